@@ -1,0 +1,6 @@
+# @package _global_
+# Case 1 (Section 4.1): the full controller, plant input saturated at +-24 V.
+defaults:
+  - override /controller: full
+saturation:
+  enabled: true

@@ -1,0 +1,6 @@
+# @package _global_
+# Case 2 (Section 4.2): as Case 1 without the output constraint (quadratic V1).
+defaults:
+  - override /controller: no_blf
+saturation:
+  enabled: true

@@ -1,0 +1,24 @@
+# heli's primary config. Pick one option per group on the command line,
+# e.g. `heli run case=2 disturbance=none sim.T=10`.
+defaults:
+  - base_config
+  - plant: paper
+  - controller: full
+  - reference: paper
+  - envelope: paper
+  - disturbance: paper
+  - sim: rk4
+  - case: "1"
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
+  - _self_
+
+hydra:
+  job:
+    name: heli
+    chdir: false
+  run:
+    dir: outputs/runs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+  sweep:
+    dir: outputs/sweeps/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+    subdir: ${hydra.job.num}_${heli_slug:${hydra.job.override_dirname}}

@@ -1,0 +1,4 @@
+# No disturbance.
+defaults:
+  - base_none
+  - _self_

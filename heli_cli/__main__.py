@@ -1,0 +1,3 @@
+from heli_cli.cli.app import main
+
+main()

@@ -1,0 +1,1 @@
+"""Config schemas, their registration with Hydra, and building domain objects."""

@@ -1,0 +1,243 @@
+"""Build domain objects from a composed config, checking every range on the way.
+
+Every failed check raises ``ConfigError`` whose message names the key and what
+is allowed; the CLI prints it as one line and exits with code 2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from heli_cli.control.adaptive import VARIANTS, AdaptiveController, AdaptiveGains
+from heli_cli.control.rbf import RBFNetwork
+from heli_cli.model.plant import PlantParams, input_matrix_determinant_bound
+from heli_cli.scenario import disturbance as dist
+from heli_cli.scenario.envelope import Bounds, Tube
+from heli_cli.scenario.reference import Reference
+from heli_cli.scenario.signals import Constant, SmoothStep, Sinusoid, SumOfSinusoids
+from heli_cli.sim.closed_loop import ClosedLoop, Saturation
+from heli_cli.sim.integrate import SolverSettings
+
+INTEGRATORS = ("rk4", "solve_ivp")
+IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+class ConfigError(ValueError):
+    """A config value out of its allowed range; ``key`` is its dotted path."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key = key
+
+
+def _pair(value, key: str) -> np.ndarray:
+    arr = np.asarray(list(value), dtype=float)
+    if arr.shape != (2,):
+        raise ConfigError(key, f"needs 2 values (pitch, yaw), got {len(arr)}")
+    if not np.all(np.isfinite(arr)):
+        raise ConfigError(key, f"must be finite, got {list(value)}")
+    return arr
+
+
+def _positive(value, key: str, allow_zero: bool = False) -> float:
+    v = float(value)
+    ok = v >= 0 if allow_zero else v > 0
+    if not ok or math.isnan(v):
+        raise ConfigError(key, f"must be {'>= 0' if allow_zero else '> 0'}, got {value}")
+    return v
+
+
+def _positive_pair(value, key: str, allow_zero: bool = False) -> np.ndarray:
+    arr = _pair(value, key)
+    for v in arr:
+        _positive(v, key, allow_zero)
+    return arr
+
+
+def _choice(value, key: str, allowed) -> str:
+    if value not in allowed:
+        raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {value!r}")
+    return value
+
+
+def build_plant(cfg, key: str = "plant") -> PlantParams:
+    """Table 1 parameters; inertias and mass must be positive, the rest finite."""
+    values = {name: float(cfg[name]) for name in PlantParams.names()}
+    for name in ("J_opp", "J_oyy", "M_o"):
+        _positive(values[name], f"{key}.{name}")
+    for name in ("D_opp", "D_oyy", "l_o", "g_o"):
+        _positive(values[name], f"{key}.{name}", allow_zero=True)
+    for name, v in values.items():
+        if not math.isfinite(v):
+            raise ConfigError(f"{key}.{name}", f"must be finite, got {v}")
+    return PlantParams(**values)
+
+
+def build_nominal(cfg, plant: PlantParams) -> PlantParams:
+    """The controller's model: the plant with the non-null ``controller.nominal`` fields."""
+    nominal = plant.with_overrides(**{n: cfg.get(n) for n in PlantParams.names()})
+    nominal = build_plant(vars(nominal), key="controller.nominal")
+    if input_matrix_determinant_bound(nominal) < 1e-12:
+        raise ConfigError("controller.nominal", "input matrix M(x) is singular: K_opp*K_oyy - K_opy*K_oyp must be non-zero")
+    return nominal
+
+
+def _sinusoid(cfg, key: str) -> Sinusoid:
+    return Sinusoid(_pair(cfg.offset, f"{key}.offset"), _pair(cfg.amplitude, f"{key}.amplitude"),
+                    _pair(cfg.omega, f"{key}.omega"), _pair(cfg.phase, f"{key}.phase"))
+
+
+def build_reference(cfg) -> Reference:
+    kind = _choice(cfg.kind, "reference.kind", ("sinusoid", "constant", "smooth_step", "multisine"))
+    if kind == "sinusoid":
+        return Reference(_sinusoid(cfg, "reference"))
+    if kind == "constant":
+        return Reference(Constant(_pair(cfg.value, "reference.value")))
+    if kind == "smooth_step":
+        return Reference(SmoothStep(_pair(cfg.start, "reference.start"), _pair(cfg.end, "reference.end"),
+                                    float(cfg.t0), _positive(cfg.duration, "reference.duration")))
+    if len(cfg.components) == 0:
+        raise ConfigError("reference.components", "needs at least one component")
+    parts = [(f"reference.components[{i}]", c) for i, c in enumerate(cfg.components)]
+    return Reference(SumOfSinusoids(
+        _pair(cfg.offset, "reference.offset"),
+        np.array([_pair(c.amplitude, f"{k}.amplitude") for k, c in parts]),
+        np.array([_pair(c.omega, f"{k}.omega") for k, c in parts]),
+        np.array([_pair(c.phase, f"{k}.phase") for k, c in parts])))
+
+
+def build_envelope(cfg, reference: Reference):
+    kind = _choice(cfg.kind, "envelope.kind", ("sinusoid", "constant", "tube"))
+    if kind == "sinusoid":
+        return Bounds(_sinusoid(cfg.lower, "envelope.lower"), _sinusoid(cfg.upper, "envelope.upper"))
+    if kind == "constant":
+        return Bounds(Constant(_pair(cfg.lower, "envelope.lower")), Constant(_pair(cfg.upper, "envelope.upper")))
+    lo = _positive_pair(cfg.lower_width, "envelope.lower_width")
+    up = _positive_pair(cfg.upper_width, "envelope.upper_width")
+    lo_f = lo if cfg.final_lower_width is None else _positive_pair(cfg.final_lower_width, "envelope.final_lower_width")
+    up_f = up if cfg.final_upper_width is None else _positive_pair(cfg.final_upper_width, "envelope.final_upper_width")
+    return Tube(reference, lo, up, lo_f, up_f, _positive(cfg.tau, "envelope.tau"))
+
+
+def build_disturbance(cfg):
+    kind = _choice(cfg.kind, "disturbance.kind", ("sinusoid", "none", "pulse", "noise"))
+    scale = float(cfg.scale)
+    if not math.isfinite(scale):
+        raise ConfigError("disturbance.scale", f"must be finite, got {cfg.scale}")
+    if kind == "sinusoid":
+        return dist.ShapeDisturbance(_sinusoid(cfg, "disturbance"), scale)
+    if kind == "none":
+        return dist.ShapeDisturbance(Constant(np.zeros(2)), scale)
+    if kind == "pulse":
+        t_on, t_off = float(cfg.t_on), float(cfg.t_off)
+        if not t_off > t_on:
+            raise ConfigError("disturbance.t_off", f"must be > disturbance.t_on ({t_on}), got {t_off}")
+        return dist.Pulse(_pair(cfg.amplitude, "disturbance.amplitude"), t_on, t_off, scale)
+    components = int(cfg.components)
+    if components < 1:
+        raise ConfigError("disturbance.components", f"must be >= 1, got {components}")
+    return dist.band_limited_noise(_positive_pair(cfg.std, "disturbance.std", allow_zero=True),
+                                   _positive(cfg.cutoff, "disturbance.cutoff"), components, int(cfg.seed), scale)
+
+
+def build_controller(cfg, plant: PlantParams) -> AdaptiveController:
+    variant = _choice(cfg.variant, "controller.variant", VARIANTS)
+    gains = AdaptiveGains(
+        c1=_positive_pair(cfg.c1, "controller.c1"), c2=_positive_pair(cfg.c2, "controller.c2"),
+        gamma=_positive_pair(cfg.gamma, "controller.gamma"),
+        Gamma1=_positive(cfg.Gamma1, "controller.Gamma1", allow_zero=True),
+        eta1=_positive(cfg.eta1, "controller.eta1", allow_zero=True),
+        Gamma2=_positive(cfg.Gamma2, "controller.Gamma2", allow_zero=True),
+        eta2=_positive(cfg.eta2, "controller.eta2", allow_zero=True),
+        d0=_positive(cfg.d0, "controller.d0"), j=_positive(cfg.j, "controller.j", allow_zero=True))
+    rbf = cfg.rbf
+    nodes = int(rbf.nodes)
+    if not 1 <= nodes <= 4096:
+        raise ConfigError("controller.rbf.nodes", f"must be in 1..4096, got {nodes}")
+    box = {k: _positive(rbf.box[k], f"controller.rbf.box.{k}", allow_zero=True)
+           for k in ("x1", "x2", "xd_dot", "xd_ddot", "alpha")}
+    network = RBFNetwork.uniform_in_box(nodes, _positive(rbf.width, "controller.rbf.width"), box, int(rbf.seed))
+    return AdaptiveController(variant, gains, network, build_nominal(cfg.nominal, plant))
+
+
+def build_saturation(cfg) -> Saturation | None:
+    if not cfg.enabled:
+        return None
+    low, high = _pair(cfg.low, "saturation.low"), _pair(cfg.high, "saturation.high")
+    if np.any(low >= high):
+        raise ConfigError("saturation.low", f"must be < saturation.high per channel, got low={low.tolist()} high={high.tolist()}")
+    return Saturation(low, high)
+
+
+def build_solver(cfg) -> SolverSettings:
+    integrator = _choice(cfg.integrator, "sim.integrator", INTEGRATORS)
+    settings = SolverSettings(
+        horizon=_positive(cfg.T, "sim.T"), dt=_positive(cfg.dt, "sim.dt"), log_every=int(cfg.log_every),
+        method=integrator, ivp_method=_choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
+        rtol=_positive(cfg.rtol, "sim.rtol"), atol=_positive(cfg.atol, "sim.atol"),
+        divergence_threshold=_positive(cfg.divergence_threshold, "sim.divergence_threshold"))
+    if settings.log_every < 1:
+        raise ConfigError("sim.log_every", f"must be >= 1, got {settings.log_every}")
+    if settings.output_dt > settings.horizon:
+        raise ConfigError("sim.dt", f"dt * log_every ({settings.output_dt}) must not exceed sim.T ({settings.horizon})")
+    if not math.isfinite(settings.horizon) or settings.horizon / settings.dt > 1e9:
+        raise ConfigError("sim.T", f"T/dt must be at most 1e9 steps, got {settings.horizon / settings.dt:.3g}")
+    return settings
+
+
+def check_envelope(loop: ClosedLoop, settings: SolverSettings, x1_0: np.ndarray) -> None:
+    """lower < upper on the whole horizon; for barrier controllers also lower < x_d < upper
+    and the initial output strictly inside (the barrier is undefined elsewhere)."""
+    n = min(int(settings.horizon / settings.dt), 200_000)
+    t = np.linspace(0.0, settings.horizon, n + 1)
+    lower, upper, _, _ = loop.envelope.evaluate(t)
+    bad = np.nonzero(np.any(lower >= upper, axis=-1))[0]
+    if bad.size:
+        raise ConfigError("envelope", f"lower must be < upper on the whole horizon; fails first at t = {t[bad[0]]:.4g} s")
+    if not loop.controller.uses_barrier:
+        return
+    xd, _, _ = loop.reference.evaluate(t)
+    bad = np.nonzero(np.any((xd <= lower) | (xd >= upper), axis=-1))[0]
+    if bad.size:
+        raise ConfigError("reference", f"must stay strictly inside the envelope for a barrier controller; leaves it at t = {t[bad[0]]:.4g} s")
+    if np.any(x1_0 <= lower[0]) or np.any(x1_0 >= upper[0]):
+        raise ConfigError("initial.x1", f"must be strictly inside the envelope for a barrier controller: "
+                          f"lower(0)={lower[0].round(4).tolist()} < x1(0)={x1_0.tolist()} < upper(0)={upper[0].round(4).tolist()}")
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """Everything one run needs: the closed loop, its initial state and the solver."""
+
+    loop: ClosedLoop
+    initial_state: np.ndarray
+    solver: SolverSettings
+    settle_window: float
+    settle_tol: float
+
+
+def build_experiment(cfg) -> Experiment:
+    """Check every range and build the closed loop of one run."""
+    from dataclasses import fields
+
+    from heli_cli.config.schema import HeliConfig
+
+    allowed = [f.name for f in fields(HeliConfig)]
+    unknown = [k for k in cfg.keys() if k not in allowed and k != "hydra"]
+    if unknown:
+        raise ConfigError(str(unknown[0]), f"unknown key; allowed keys: {', '.join(allowed)}")
+    plant = build_plant(cfg.plant)
+    reference = build_reference(cfg.reference)
+    envelope = build_envelope(cfg.envelope, reference)
+    controller = build_controller(cfg.controller, plant)
+    loop = ClosedLoop(plant, controller, reference, envelope, build_disturbance(cfg.disturbance), build_saturation(cfg.saturation))
+    solver = build_solver(cfg.sim)
+    x1_0 = _pair(cfg.initial.x1, "initial.x1")
+    check_envelope(loop, solver, x1_0)
+    m = controller.network.nodes
+    s0 = loop.pack(x1_0, _pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
+    return Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
+                      _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))

@@ -1,0 +1,271 @@
+"""Typed config schemas (dataclasses) stored in Hydra's ConfigStore.
+
+Each YAML option in ``conf/<group>/`` extends one ``base_*`` schema through its
+defaults list, so a misspelled key or a wrong type is refused when the config is
+composed. Range checks that a type cannot express live in ``build.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+def _pair(a: float, b: float):
+    return field(default_factory=lambda: [a, b])
+
+
+@dataclass
+class PlantConfig:
+    """Table 1 parameters (see ``heli_cli.model.plant.PlantParams`` for units)."""
+
+    J_opp: float = 0.0215
+    J_oyy: float = 0.0237
+    M_o: float = 1.0750
+    D_opp: float = 0.0071
+    D_oyy: float = 0.0220
+    l_o: float = 0.002
+    K_opp: float = 0.022
+    K_opy: float = 0.0221
+    K_oyp: float = -0.0227
+    K_oyy: float = 0.0022
+    g_o: float = 9.8
+
+
+@dataclass
+class NominalConfig:
+    """The controller's own copy of the plant parameters; ``null`` = same as the plant."""
+
+    J_opp: Optional[float] = None
+    J_oyy: Optional[float] = None
+    M_o: Optional[float] = None
+    D_opp: Optional[float] = None
+    D_oyy: Optional[float] = None
+    l_o: Optional[float] = None
+    K_opp: Optional[float] = None
+    K_opy: Optional[float] = None
+    K_oyp: Optional[float] = None
+    K_oyy: Optional[float] = None
+    g_o: Optional[float] = None
+
+
+@dataclass
+class CentreBoxConfig:
+    """Half-widths of the box the RBF centres are drawn from."""
+
+    x1: float = 1.5
+    x2: float = 1.0
+    xd_dot: float = 0.7
+    xd_ddot: float = 0.35
+    alpha: float = 1.0
+
+
+@dataclass
+class RBFConfig:
+    nodes: int = 64
+    width: float = 1.5
+    seed: int = 0
+    box: CentreBoxConfig = field(default_factory=CentreBoxConfig)
+
+
+@dataclass
+class ControllerConfig:
+    """Section 4 design parameters; ``variant`` in full | no_blf | no_sat_comp."""
+
+    variant: str = "full"
+    c1: list[float] = _pair(10.0, 15.0)
+    c2: list[float] = _pair(15.0, 15.0)
+    gamma: list[float] = _pair(0.1, 0.1)
+    Gamma1: float = 64.0
+    eta1: float = 0.1
+    Gamma2: float = 1.0
+    eta2: float = 0.05
+    d0: float = 0.5
+    j: float = 0.5
+    rbf: RBFConfig = field(default_factory=RBFConfig)
+    nominal: NominalConfig = field(default_factory=NominalConfig)
+
+
+@dataclass
+class SaturationConfig:
+    """Input limits of eq. (9) [V]; ``enabled: false`` applies u = u0."""
+
+    enabled: bool = True
+    low: list[float] = _pair(-24.0, -24.0)
+    high: list[float] = _pair(24.0, 24.0)
+
+
+@dataclass
+class InitialConfig:
+    """Initial state: x1 [rad], x2 [rad/s], every What entry, Dhat."""
+
+    x1: list[float] = _pair(0.5, 0.8)
+    x2: list[float] = _pair(0.0, 0.0)
+    W: float = 0.0
+    Dhat: float = 0.0
+
+
+@dataclass
+class SimConfig:
+    """Solver: horizon T and step dt [s], output every ``log_every`` steps."""
+
+    integrator: str = "rk4"
+    T: float = 40.0
+    dt: float = 1e-3
+    log_every: int = 10
+    ivp_method: str = "RK45"
+    rtol: float = 1e-6
+    atol: float = 1e-8
+    divergence_threshold: float = 1e6
+
+
+@dataclass
+class SinusoidConfig:
+    """offset + amplitude sin(omega t + phase) per axis."""
+
+    kind: str = "sinusoid"
+    offset: list[float] = _pair(0.0, 0.0)
+    amplitude: list[float] = _pair(0.0, 0.0)
+    omega: list[float] = _pair(1.0, 1.0)
+    phase: list[float] = _pair(0.0, 0.0)
+
+
+@dataclass
+class ConstantConfig:
+    kind: str = "constant"
+    value: list[float] = _pair(0.0, 0.0)
+
+
+@dataclass
+class SmoothStepConfig:
+    kind: str = "smooth_step"
+    start: list[float] = _pair(0.0, 0.0)
+    end: list[float] = _pair(0.5, 0.5)
+    t0: float = 1.0
+    duration: float = 2.0
+
+
+@dataclass
+class SineComponentConfig:
+    amplitude: list[float] = _pair(0.0, 0.0)
+    omega: list[float] = _pair(1.0, 1.0)
+    phase: list[float] = _pair(0.0, 0.0)
+
+
+@dataclass
+class MultisineConfig:
+    kind: str = "multisine"
+    offset: list[float] = _pair(0.0, 0.0)
+    components: list[SineComponentConfig] = field(default_factory=list)
+
+
+@dataclass
+class SinusoidBoundsConfig:
+    kind: str = "sinusoid"
+    lower: SinusoidConfig = field(default_factory=SinusoidConfig)
+    upper: SinusoidConfig = field(default_factory=SinusoidConfig)
+
+
+@dataclass
+class ConstantBoundsConfig:
+    kind: str = "constant"
+    lower: list[float] = _pair(-1.0, -1.0)
+    upper: list[float] = _pair(1.0, 1.0)
+
+
+@dataclass
+class TubeConfig:
+    """x_d - width_lower(t) < x1 < x_d + width_upper(t), widths from initial to final."""
+
+    kind: str = "tube"
+    lower_width: list[float] = _pair(0.5, 0.5)
+    upper_width: list[float] = _pair(0.5, 0.5)
+    final_lower_width: Optional[list[float]] = None
+    final_upper_width: Optional[list[float]] = None
+    tau: float = math.inf
+
+
+@dataclass
+class SinusoidDisturbanceConfig(SinusoidConfig):
+    scale: float = 1.0
+
+
+@dataclass
+class NoDisturbanceConfig:
+    kind: str = "none"
+    scale: float = 1.0
+
+
+@dataclass
+class PulseDisturbanceConfig:
+    kind: str = "pulse"
+    scale: float = 1.0
+    amplitude: list[float] = _pair(1.0, 1.0)
+    t_on: float = 5.0
+    t_off: float = 6.0
+
+
+@dataclass
+class NoiseDisturbanceConfig:
+    kind: str = "noise"
+    scale: float = 1.0
+    std: list[float] = _pair(0.5, 0.5)
+    cutoff: float = 5.0
+    components: int = 32
+    seed: int = 0
+
+
+@dataclass
+class MetricsConfig:
+    """Settling window [s] and tolerance on |z1| [rad] for the settling metrics."""
+
+    settle_window: float = 10.0
+    settle_tol: float = 0.05
+
+
+@dataclass
+class OutputConfig:
+    """What a run writes besides metrics.json."""
+
+    timeseries: bool = True
+    summary: bool = True
+
+
+@dataclass
+class HeliConfig:
+    plant: PlantConfig = MISSING
+    controller: ControllerConfig = MISSING
+    reference: Any = MISSING
+    envelope: Any = MISSING
+    disturbance: Any = MISSING
+    sim: SimConfig = MISSING
+    saturation: SaturationConfig = field(default_factory=SaturationConfig)
+    initial: InitialConfig = field(default_factory=InitialConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+
+
+_GROUP_SCHEMAS = {
+    "plant": {"base_plant": PlantConfig},
+    "controller": {"base_controller": ControllerConfig},
+    "controller/nominal": {"base_nominal": NominalConfig},
+    "sim": {"base_sim": SimConfig},
+    "reference": {"base_sinusoid": SinusoidConfig, "base_constant": ConstantConfig,
+                  "base_smooth_step": SmoothStepConfig, "base_multisine": MultisineConfig},
+    "envelope": {"base_sinusoid": SinusoidBoundsConfig, "base_constant": ConstantBoundsConfig, "base_tube": TubeConfig},
+    "disturbance": {"base_sinusoid": SinusoidDisturbanceConfig, "base_none": NoDisturbanceConfig,
+                    "base_pulse": PulseDisturbanceConfig, "base_noise": NoiseDisturbanceConfig},
+}
+
+
+def register() -> None:
+    """Store every schema in Hydra's ConfigStore (idempotent)."""
+    cs = ConfigStore.instance()
+    cs.store(name="base_config", node=HeliConfig)
+    for group, schemas in _GROUP_SCHEMAS.items():
+        for name, node in schemas.items():
+            cs.store(group=group, name=name, node=node)

@@ -1,0 +1,1 @@
+"""The adaptive RBF controller of the paper, its barrier terms and variants."""

@@ -1,0 +1,81 @@
+"""One run: config -> experiment -> Trajectory -> metrics -> run folder.
+
+``execute`` is pure apart from the files it writes into ``run_dir`` (through
+``sinks``); the Hydra entry point and the CLI are thin layers over it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import platform
+import subprocess
+import time
+import traceback
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+import heli_cli
+from heli_cli.sinks.files import write_json, write_parquet
+
+
+def config_hash(cfg) -> str:
+    """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits."""
+    text = OmegaConf.to_yaml(cfg, resolve=True, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(heli_cli.__file__).parent,
+                             capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or None if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def provenance(cfg) -> dict:
+    import hydra
+    import numpy
+    import scipy
+
+    seeds = {"rbf": int(cfg.controller.rbf.seed)}
+    if "seed" in cfg.disturbance:
+        seeds["disturbance"] = int(cfg.disturbance.seed)
+    return {
+        "config_hash": config_hash(cfg), "seeds": seeds, "heli_version": heli_cli.__version__,
+        "git_commit": _git_commit(), "python": platform.python_version(),
+        "numpy": numpy.__version__, "scipy": scipy.__version__, "hydra": hydra.__version__,
+    }
+
+
+def simulate_config(cfg, progress=None):
+    """Build and simulate one config; returns (experiment, trajectory, metrics)."""
+    from heli_cli.config.build import build_experiment
+    from heli_cli.metrics.core import compute_metrics
+    from heli_cli.sim.integrate import simulate
+
+    experiment = build_experiment(cfg)
+    traj = simulate(experiment.loop, experiment.initial_state, experiment.solver, progress)
+    return experiment, traj, compute_metrics(traj, experiment.settle_window, experiment.settle_tol)
+
+
+def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
+    """Run one job and write its folder; an exception becomes status ``error``.
+
+    ``metrics.json`` is written last, so its presence marks a finished job.
+    """
+    started = time.perf_counter()
+    payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
+    try:
+        payload["provenance"] = provenance(cfg)
+        _, traj, metrics = simulate_config(cfg, progress)
+        if cfg.output.timeseries:
+            write_parquet(run_dir / "timeseries.parquet", traj.to_pandas())
+        payload.update(status=traj.status, message=traj.message, metrics=metrics)
+    except Exception as exc:  # a failing job is a result of the sweep, not its end
+        payload["error"] = f"{type(exc).__name__}: {exc}"
+        payload["traceback"] = traceback.format_exc()
+    payload["wall_time_s"] = time.perf_counter() - started
+    write_json(run_dir / "metrics.json", payload)
+    return payload

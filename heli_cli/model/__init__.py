@@ -1,0 +1,1 @@
+"""Plant parameters and pure dynamics of the 2-DOF helicopter."""

@@ -1,0 +1,1 @@
+"""Closed-loop right-hand side, integrators and the Trajectory record."""

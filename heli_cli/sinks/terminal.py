@@ -1,0 +1,56 @@
+"""Terminal output: the run summary table and a progress bar (only on a terminal)."""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+ROWS = (
+    ("rmse_z1", "RMSE z1 [rad]", "{:.4g}"),
+    ("max_abs_z1", "max |z1| [rad]", "{:.4g}"),
+    ("max_abs_z1_late", "max |z1| after settle window [rad]", "{:.4g}"),
+    ("time_outside", "time outside envelope [s]", "{:.3g}"),
+    ("violations", "envelope violations [-]", "{}"),
+    ("min_margin_lower", "min margin to lower [rad]", "{:.4g}"),
+    ("min_margin_upper", "min margin to upper [rad]", "{:.4g}"),
+    ("max_abs_xi", "max |xi| [-]", "{:.4g}"),
+    ("max_abs_u0", "max |u0| [V]", "{:.4g}"),
+    ("max_abs_u", "max |u| [V]", "{:.4g}"),
+    ("saturated_fraction", "saturated fraction [-]", "{:.3g}"),
+)
+
+
+def _fmt(fmt: str, value) -> str:
+    return "-" if value is None else fmt.format(value)
+
+
+def print_summary(metrics: dict, title: str, run_dir: str, console: Console | None = None) -> None:
+    """A compact per-axis table of the headline metrics."""
+    console = console or Console()
+    table = Table(title=escape(title), caption=escape(f"status: {metrics['status']} at t = {metrics['t_end']:.3f} s · {run_dir}"))
+    table.add_column("metric")
+    table.add_column("pitch (1)", justify="right")
+    table.add_column("yaw (2)", justify="right")
+    for key, label, fmt in ROWS:
+        table.add_row(escape(label), _fmt(fmt, metrics.get(f"{key}_1")), _fmt(fmt, metrics.get(f"{key}_2")))
+    table.add_row("peak / final ||What||_F", _fmt("{:.4g}", metrics["W_norm_peak"]), _fmt("{:.4g}", metrics["W_norm_final"]))
+    table.add_row("peak / final Dhat", _fmt("{:.4g}", metrics["Dhat_peak"]), _fmt("{:.4g}", metrics["Dhat_final"]))
+    console.print(table)
+
+
+@contextmanager
+def progress_bar(total: float, description: str):
+    """Yield ``update(t)`` that advances a bar to simulated time t [s]; silent off a terminal."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.0f} s"),
+                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda t: bar.update(task, completed=t)
