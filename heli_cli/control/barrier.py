@@ -8,6 +8,8 @@ Readings of the paper's typos (project decisions, see docs/paper-reading.md):
 - (29): ``phi = h/(kb^2 - z1^2) + (1-h)/(ka^2 - z1^2)`` (as printed).
 
 All functions are elementwise over arrays of any shape (one entry per axis).
+The active side is selected with ``where`` rather than blended with h: the
+inactive term can be 0/0 (e.g. Case 1 starts with z1 = -0.6 = -kb on yaw).
 """
 
 from __future__ import annotations
@@ -22,14 +24,15 @@ def side(z1: np.ndarray) -> np.ndarray:
 
 def normalised_error(z1: np.ndarray, ka: np.ndarray, kb: np.ndarray) -> np.ndarray:
     """xi of eq. (23) [-]: z1/kb above the reference, z1/ka below; |xi| < 1 inside."""
-    h = side(z1)
-    return h * z1 / kb + (1.0 - h) * z1 / ka
+    # select, not blend: the inactive side's term may be 0/0 or inf there
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(z1 > 0, z1 / kb, z1 / ka)
 
 
 def coupling_gain(z1: np.ndarray, ka: np.ndarray, kb: np.ndarray) -> np.ndarray:
     """phi of eq. (29) [1/rad^2]: h/(kb^2 - z1^2) + (1-h)/(ka^2 - z1^2)."""
-    h = side(z1)
-    return h / (kb**2 - z1**2) + (1.0 - h) / (ka**2 - z1**2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(z1 > 0, 1.0 / (kb**2 - z1**2), 1.0 / (ka**2 - z1**2))
 
 
 def rate_gain(gamma: np.ndarray, ka: np.ndarray, kb: np.ndarray, ka_dot: np.ndarray, kb_dot: np.ndarray) -> np.ndarray:
