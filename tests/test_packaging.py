@@ -1,0 +1,19 @@
+"""pyproject lists every subpackage (the configs live outside heli_cli/ and need an explicit list)."""
+
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_every_subpackage_is_listed():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "heli_cli").rglob("__init__.py")}
+    assert found | {"heli_cli.conf"} == listed
+
+
+def test_configs_are_package_data():
+    import importlib.resources
+
+    root = importlib.resources.files("heli_cli.conf")
+    assert root.joinpath("config.yaml").is_file() and root.joinpath("case", "1.yaml").is_file()
