@@ -39,7 +39,7 @@ def provenance(cfg) -> dict:
     import numpy
     import scipy
 
-    seeds = {"rbf": int(cfg.controller.rbf.seed)}
+    seeds = {"rbf": int(cfg.controller.rbf.seed)} if "rbf" in cfg.controller else {}
     if "seed" in cfg.disturbance:
         seeds["disturbance"] = int(cfg.disturbance.seed)
     return {

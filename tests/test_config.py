@@ -24,6 +24,8 @@ def test_every_option_composes_and_builds(compose_cfg, group, option):
     assert exp.solver.horizon == cfg.sim.T
     if group == "case":
         assert exp.loop.controller.variant == {"1": "full", "2": "no_blf", "3": "no_sat_comp"}[option]
+    if group == "controller":
+        assert exp.loop.controller.variant == option
 
 
 def test_every_group_has_options():
@@ -46,7 +48,7 @@ def test_command_line_beats_case_defaults(compose_cfg):
 
 BAD = [
     (["case=4"], "case=4: unknown option; allowed: 1, 2, 3"),
-    (["controller=pid"], "controller=pid: unknown option; allowed: full, no_blf, no_sat_comp"),
+    (["controller=pid"], "controller=pid: unknown option; allowed: full, lqr, no_blf, no_sat_comp, pd"),
     (["controller.gains=1"], "controller.gains"),
     (["foo=1"], "foo"),
     (["+foo=1"], "foo: unknown key"),

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from heli_cli.control.adaptive import VARIANTS, AdaptiveController, AdaptiveGains
+from heli_cli.control.baselines import ComputedTorquePD, ReferenceLQR
 from heli_cli.control.rbf import RBFNetwork
 from heli_cli.model.plant import PlantParams, input_matrix_determinant_bound
 from heli_cli.scenario import disturbance as dist
@@ -143,8 +144,24 @@ def build_disturbance(cfg):
                                    _positive(cfg.cutoff, "disturbance.cutoff"), components, int(cfg.seed), scale)
 
 
-def build_controller(cfg, plant: PlantParams) -> AdaptiveController:
-    variant = _choice(cfg.variant, "controller.variant", VARIANTS)
+BASELINES = ("pd", "lqr")
+
+
+def build_controller(cfg, plant: PlantParams):
+    variant = _choice(cfg.variant, "controller.variant", VARIANTS + BASELINES)
+    if variant == "pd":
+        return ComputedTorquePD(_positive_pair(cfg.kp, "controller.kp"), _positive_pair(cfg.kd, "controller.kd"),
+                                build_nominal(cfg.nominal, plant))
+    if variant == "lqr":
+        q = np.asarray(list(cfg.q), dtype=float)
+        if q.shape != (4,) or np.any(q < 0) or not np.all(np.isfinite(q)):
+            raise ConfigError("controller.q", f"needs 4 values >= 0 (z1 pitch, z1 yaw, rate pitch, rate yaw), got {list(cfg.q)}")
+        r = _positive_pair(cfg.r, "controller.r")
+        nominal = build_nominal(cfg.nominal, plant)
+        try:
+            return ReferenceLQR.design(nominal, q, r, float(cfg.trim_pitch))
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise ConfigError("controller.q", f"no stabilising LQR solution for these weights ({exc})") from exc
     gains = AdaptiveGains(
         c1=_positive_pair(cfg.c1, "controller.c1"), c2=_positive_pair(cfg.c2, "controller.c2"),
         gamma=_positive_pair(cfg.gamma, "controller.gamma"),
@@ -237,7 +254,7 @@ def build_experiment(cfg) -> Experiment:
     solver = build_solver(cfg.sim)
     x1_0 = _pair(cfg.initial.x1, "initial.x1")
     check_envelope(loop, solver, x1_0)
-    m = controller.network.nodes
+    m = controller.nodes
     s0 = loop.pack(x1_0, _pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
     return Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
                       _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))

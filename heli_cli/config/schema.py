@@ -91,6 +91,27 @@ class ControllerConfig:
 
 
 @dataclass
+class PDConfig:
+    """Computed-torque PD baseline: kp [1/s^2], kd [1/s] per axis."""
+
+    variant: str = "pd"
+    kp: list[float] = _pair(25.0, 25.0)
+    kd: list[float] = _pair(10.0, 10.0)
+    nominal: NominalConfig = field(default_factory=NominalConfig)
+
+
+@dataclass
+class LQRConfig:
+    """LQR baseline: diagonal weights q on [z1, x2 - x_d'] and r on u; trim pitch [rad]."""
+
+    variant: str = "lqr"
+    q: list[float] = field(default_factory=lambda: [400.0, 400.0, 10.0, 10.0])
+    r: list[float] = _pair(1.0, 1.0)
+    trim_pitch: float = 0.0
+    nominal: NominalConfig = field(default_factory=NominalConfig)
+
+
+@dataclass
 class SaturationConfig:
     """Input limits of eq. (9) [V]; ``enabled: false`` applies u = u0."""
 
@@ -238,7 +259,7 @@ class OutputConfig:
 @dataclass
 class HeliConfig:
     plant: PlantConfig = MISSING
-    controller: ControllerConfig = MISSING
+    controller: Any = MISSING
     reference: Any = MISSING
     envelope: Any = MISSING
     disturbance: Any = MISSING
@@ -251,7 +272,7 @@ class HeliConfig:
 
 _GROUP_SCHEMAS = {
     "plant": {"base_plant": PlantConfig},
-    "controller": {"base_controller": ControllerConfig},
+    "controller": {"base_controller": ControllerConfig, "base_pd": PDConfig, "base_lqr": LQRConfig},
     "controller/nominal": {"base_nominal": NominalConfig},
     "sim": {"base_sim": SimConfig},
     "reference": {"base_sinusoid": SinusoidConfig, "base_constant": ConstantConfig,

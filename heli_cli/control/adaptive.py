@@ -73,6 +73,11 @@ class AdaptiveController:
     nominal: PlantParams
 
     @property
+    def nodes(self) -> int:
+        """Rows of What (the closed loop carries an m x 2 weight state)."""
+        return self.network.nodes
+
+    @property
     def uses_barrier(self) -> bool:
         return self.variant in ("full", "no_sat_comp")
 

@@ -10,6 +10,8 @@ slice    content      unit
 4:4+2m   What (m x 2) row-major, weights of the network
 4+2m     Dhat         compensation parameter of (35)
 ======== ============ =====================================
+
+Controllers without adaptation (the baselines) have m = 0 and a constant Dhat.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from heli_cli.control.adaptive import AdaptiveController
+from heli_cli.control.protocol import Controller
 from heli_cli.model.plant import PlantParams, acceleration, saturate
 
 
@@ -35,7 +37,7 @@ class ClosedLoop:
     """Plant, controller and scenario; ``saturation = None`` applies u = u0."""
 
     plant: PlantParams
-    controller: AdaptiveController
+    controller: Controller
     reference: object
     envelope: object
     disturbance: object
@@ -43,7 +45,7 @@ class ClosedLoop:
 
     @property
     def nodes(self) -> int:
-        return self.controller.network.nodes
+        return self.controller.nodes
 
     @property
     def state_size(self) -> int:
