@@ -60,6 +60,16 @@ def simulate_config(cfg, progress=None):
     return experiment, traj, compute_metrics(traj, experiment.settle_window, experiment.settle_tol)
 
 
+def _record(cfg, run_dir: Path, traj, overrides, metrics, payload) -> None:
+    """Write the Rerun recording; a failure is a warning in the payload, never a failed run."""
+    try:
+        from heli_cli.sinks.rerun_sink import write_run_recording
+
+        write_run_recording(cfg, run_dir, traj, overrides, metrics)
+    except Exception as exc:  # the recording is a view of the run, not the run
+        payload.setdefault("warnings", []).append(f"rerun recording not written: {type(exc).__name__}: {exc}")
+
+
 def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
     """Run one job and write its folder; an exception becomes status ``error``.
 
@@ -73,6 +83,8 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
         if cfg.output.timeseries:
             write_parquet(run_dir / "timeseries.parquet", traj.to_pandas())
         payload.update(status=traj.status, message=traj.message, metrics=metrics)
+        if cfg.rerun.enabled:
+            _record(cfg, run_dir, traj, overrides, metrics, payload)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         payload["error"] = f"{type(exc).__name__}: {exc}"
         payload["traceback"] = traceback.format_exc()

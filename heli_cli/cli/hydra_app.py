@@ -58,3 +58,5 @@ def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -
     shown = [o.replace('"', "").replace("'", "") for o in overrides]
     title = "heli run " + " ".join(shown) if shown else "heli run (defaults)"
     print_summary(payload["metrics"], title, str(run_dir), console)
+    for warning in payload.get("warnings", []):
+        Console(stderr=True).print(f"[yellow]warning[/yellow]: {warning}", markup=True, highlight=False)

@@ -236,6 +236,14 @@ class OutputConfig:
 
 
 @dataclass
+class RerunConfig:
+    """The run's Rerun recording (``recording.rrd``); ``spawn`` also sends it to a live viewer."""
+
+    enabled: bool = True
+    spawn: bool = False
+
+
+@dataclass
 class HeliConfig:
     plant: PlantConfig = MISSING
     controller: ControllerConfig = MISSING
@@ -247,6 +255,7 @@ class HeliConfig:
     initial: InitialConfig = field(default_factory=InitialConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    rerun: RerunConfig = field(default_factory=RerunConfig)
 
 
 _GROUP_SCHEMAS = {

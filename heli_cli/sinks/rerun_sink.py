@@ -1,0 +1,118 @@
+"""Write a finished run as a Rerun recording (``recording.rrd``), in bulk.
+
+Every series goes in one ``send_columns`` call on the ``sim_time`` duration
+timeline, never row by row; the entity layout and the default blueprint are
+in ``rerun_layout``. Each run has its own ``RecordingStream``, so runs in one
+process (tests, sweeps) never mix, and the file is written beside the target
+and renamed when complete. The recording is a view of the run; the record of
+truth is ``timeseries.parquet`` (an .rrd may not open in another Rerun version).
+
+rerun is imported inside the functions: it costs ~400 ms to import.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from heli_cli.sinks import rerun_layout as layout
+from heli_cli.sinks.files import atomic_path
+
+RECORDING_FILE = "recording.rrd"
+
+
+def recording_name(overrides: list[str] | tuple[str, ...]) -> str:
+    """A recording's display name from its Hydra overrides: ``['case="2"']`` -> ``case=2``."""
+    shown = [o.replace('"', "").replace("'", "") for o in overrides]
+    return " ".join(shown) if shown else "defaults"
+
+
+def metrics_markdown(metrics: dict) -> str:
+    """The metrics as a two-column markdown table (NaN shown as ``nan``)."""
+    lines = ["| metric | value |", "|---|---|"]
+    for key, value in metrics.items():
+        text = f"{value:.6g}" if isinstance(value, float) and math.isfinite(value) else str(value)
+        lines.append(f"| {key} | {text} |")
+    return "\n".join(lines) + "\n"
+
+
+def _line_style(rr, name: str, color, width: float):
+    return rr.SeriesLines(colors=[color], names=[name], widths=[width])
+
+
+def send_trajectory(rec, traj, limits: tuple | None = None) -> None:
+    """Send every series of ``traj`` (and the constant limit lines) to ``rec``, one bulk call each."""
+    import rerun as rr
+
+    t = np.asarray(traj.t, dtype=float)
+    time = [rr.TimeColumn(layout.TIMELINE, duration=t)]
+    for s in layout.SERIES:
+        values = traj[s.signal] if s.column is None else traj[s.signal][:, s.column]
+        values = np.ascontiguousarray(values, dtype=float) * s.scale
+        rec.log(s.path, _line_style(rr, s.name, s.color, s.width), static=True)
+        rec.send_columns(s.path, indexes=time, columns=rr.Scalars.columns(scalars=values))
+    # A constant needs two samples: the first and the last time of the run.
+    ends = [rr.TimeColumn(layout.TIMELINE, duration=t[[0, -1]] if t.size else np.zeros(2))]
+    lines = list(layout.XI_LINES)
+    if limits is not None:
+        lines += layout.limit_lines(*limits)
+    for path, name, color, value in lines:
+        rec.log(path, _line_style(rr, name, color, 1.0), static=True)
+        rec.send_columns(path, indexes=ends, columns=rr.Scalars.columns(scalars=np.full(2, value)))
+
+
+def send_metadata(rec, overrides: list[str], config_yaml: str, metrics: dict) -> None:
+    """Static text documents: overrides, metrics (markdown table), config (YAML); plus recording properties."""
+    import rerun as rr
+
+    shown = recording_name(overrides)
+    command = "heli run " + shown if overrides else "heli run (defaults)"
+    rec.log(layout.META_OVERRIDES, rr.TextDocument(command, media_type="text/plain"), static=True)
+    rec.log(layout.META_METRICS, rr.TextDocument(metrics_markdown(metrics), media_type="text/markdown"), static=True)
+    rec.log(layout.META_CONFIG, rr.TextDocument(config_yaml, media_type="text/plain"), static=True)
+    rec.send_property("heli", rr.AnyValues(name=shown, overrides=json.dumps(list(overrides)),
+                                           status=str(metrics.get("status", "")), t_end=float(metrics.get("t_end", math.nan))))
+
+
+def write_recording(target: str | Path, traj, *, overrides: list[str], config_yaml: str = "", metrics: dict | None = None,
+                    limits: tuple | None = None) -> Path:
+    """Write ``target`` (an .rrd) with the run's series, metadata and default blueprint.
+
+    ``limits`` = (low, high) per channel [V] draws the saturation limits of
+    eq. (9) and fixes the y range of the applied-input panel; None when the
+    plant input is not saturated.
+    """
+    import rerun as rr
+
+    target = Path(target)
+    rec = rr.RecordingStream(layout.APPLICATION_ID, make_default=False, make_thread_default=False)
+    with atomic_path(target) as tmp:
+        try:
+            rec.save(tmp, default_blueprint=layout.blueprint(limits))
+            rec.send_recording_name(recording_name(overrides))
+            send_metadata(rec, overrides, config_yaml, metrics or {})
+            send_trajectory(rec, traj, limits)
+            rec.flush()
+        finally:
+            rec.disconnect()  # closes the file and writes its footer before the rename
+    return target
+
+
+def saturation_limits(cfg) -> tuple | None:
+    """(low, high) [V] from the ``saturation`` config node, or None when saturation is off."""
+    sat = cfg.saturation
+    if not sat.enabled:
+        return None
+    return [float(v) for v in sat.low], [float(v) for v in sat.high]
+
+
+def write_run_recording(cfg, run_dir: Path, traj, overrides: list[str], metrics: dict) -> Path:
+    """The job's hook: ``run_dir/recording.rrd`` from a finished run and its config."""
+    from omegaconf import OmegaConf
+
+    return write_recording(Path(run_dir) / RECORDING_FILE, traj, overrides=list(overrides),
+                           config_yaml=OmegaConf.to_yaml(cfg, resolve=True), metrics=metrics,
+                           limits=saturation_limits(cfg))
