@@ -51,6 +51,11 @@ def run(ctx: typer.Context) -> None:
         fail(f"{len(failed)} of {len(hydra_app.RESULTS)} job(s) failed: {failed[0]['error']}", code=1)
 
 
+from heli_cli.cli.view import view  # noqa: E402  (light: rerun is imported by the viewer process only)
+
+app.command("view")(view)
+
+
 def main() -> None:
     app()
 

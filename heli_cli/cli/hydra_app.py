@@ -50,6 +50,7 @@ def hydra_task(cfg) -> None:
 
 def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -> None:
     from rich.console import Console
+    from rich.markup import escape
 
     console = Console()
     if payload["status"] == "error":
@@ -59,4 +60,4 @@ def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -
     title = "heli run " + " ".join(shown) if shown else "heli run (defaults)"
     print_summary(payload["metrics"], title, str(run_dir), console)
     for warning in payload.get("warnings", []):
-        Console(stderr=True).print(f"[yellow]warning[/yellow]: {warning}", markup=True, highlight=False)
+        Console(stderr=True).print(f"[yellow]warning[/yellow]: {escape(warning)}", markup=True, highlight=False)

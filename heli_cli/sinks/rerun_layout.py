@@ -83,7 +83,7 @@ def _series() -> tuple[Series, ...]:
 #: Every time series of the recording.
 SERIES = _series()
 
-#: Constant lines, drawn from the run's first to its last time: (path, name, colour).
+#: Constant lines, drawn from the run's first to its last time: (path, name, colour, value).
 LIMIT_LINES = "/input/limits"
 XI_LINES = (("/barrier/limits/minus_one", "xi = -1 [-]", RED, -1.0), ("/barrier/limits/plus_one", "xi = +1 [-]", RED, 1.0))
 
@@ -93,7 +93,10 @@ META_CONFIG = "/meta/config"
 
 
 def limit_lines(low, high) -> list[tuple[str, str, tuple[int, int, int], float]]:
-    """Saturation limit lines of eq. (9), one per channel and side [V]."""
+    """Saturation limit lines of eq. (9) [V]: one pair when both channels share them, else one per channel."""
+    if float(low[0]) == float(low[1]) and float(high[0]) == float(high[1]):
+        return [(f"{LIMIT_LINES}/low", "low limit u_min [V]", RED, float(low[0])),
+                (f"{LIMIT_LINES}/high", "high limit u_max [V]", RED, float(high[0]))]
     out = []
     for channel, i in CHANNELS:
         out.append((f"{LIMIT_LINES}/{channel}_low", f"{channel} low limit [V]", RED, float(low[i])))
@@ -145,4 +148,6 @@ def blueprint(limits: tuple | None = None):
         rrb.TextDocumentView(origin=META_CONFIG, name="config"),
         name="run",
     )
-    return rrb.Blueprint(rrb.Tabs(main, signals, meta, active_tab=0), collapse_panels=False)
+    # a finished run: the cursor at its end shows every sample; scrub back from there
+    time_panel = rrb.TimePanel(timeline=TIMELINE, state="expanded", play_state="following")
+    return rrb.Blueprint(rrb.Tabs(main, signals, meta, active_tab=0), time_panel, collapse_panels=False)

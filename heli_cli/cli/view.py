@@ -1,0 +1,229 @@
+"""``heli view``: open run recordings in one Rerun viewer (native, or web on 127.0.0.1).
+
+A path is a run folder, a sweep folder (every run in it) or ``.rrd`` files;
+with no path, the latest run or sweep under ``./outputs``. The viewer is the
+``rerun`` binary that ships in the rerun-sdk wheel, so it works offline; it is
+located without importing rerun (that import costs ~400 ms).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.parse
+from dataclasses import dataclass
+from pathlib import Path
+
+import typer
+
+RECORDING_FILE = "recording.rrd"  # as written by heli_cli.sinks.rerun_sink
+LOOPBACK = "127.0.0.1"
+
+
+class ViewError(Exception):
+    """A path or environment problem, reported as one line with exit code 2."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    path: Path
+    name: str
+
+
+def display_name(overrides: list[str]) -> str:
+    """``['case="2"', 'sim.T=10']`` -> ``case=2 sim.T=10``; no overrides -> ``defaults``."""
+    shown = [o.replace('"', "").replace("'", "") for o in overrides]
+    return " ".join(shown) if shown else "defaults"
+
+
+def _overrides_of(run_dir: Path) -> list[str] | None:
+    metrics = run_dir / "metrics.json"
+    if metrics.is_file():
+        try:
+            overrides = json.loads(metrics.read_text()).get("overrides")
+            if isinstance(overrides, list):
+                return [str(o) for o in overrides]
+        except (OSError, ValueError):
+            pass
+    hydra_overrides = run_dir / ".hydra" / "overrides.yaml"
+    if hydra_overrides.is_file():
+        from omegaconf import OmegaConf
+
+        try:
+            return [str(o) for o in OmegaConf.load(hydra_overrides)]
+        except Exception:  # a broken snapshot only costs the name
+            return None
+    return None
+
+
+def name_of(rrd: Path) -> str:
+    """A recording's name: its run's overrides (metrics.json or .hydra/overrides.yaml), else the file's stem."""
+    overrides = _overrides_of(rrd.parent)
+    return display_name(overrides) if overrides is not None else rrd.stem
+
+
+def _natural(path: Path):
+    """Sort key: sweep jobs ``2_...`` before ``10_...``."""
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(path))]
+
+
+def _latest(outputs: Path) -> Path:
+    """The newest run folder or sweep folder under ``outputs`` (names are <date>/<time>)."""
+    candidates = []
+    for kind in ("runs", "sweeps"):
+        for folder in (outputs / kind).glob("*/*"):
+            if folder.is_dir():
+                candidates.append(((folder.parent.name, folder.name), folder))
+    if not candidates:
+        raise ViewError(f"no runs under {outputs}/ (run `heli run case=1` first, or give a path)")
+    return max(candidates)[1]
+
+
+def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> list[Recording]:
+    """Every recording the paths name, in order, each named by its run's overrides."""
+    if not paths:
+        paths = [_latest(outputs)]
+    found: list[Recording] = []
+    for path in paths:
+        if path.is_file():
+            if path.suffix != ".rrd":
+                raise ViewError(f"{path}: not a .rrd recording")
+            files = [path]
+        elif path.is_dir():
+            own = path / RECORDING_FILE
+            files = [own] if own.is_file() else sorted(path.rglob("*.rrd"), key=_natural)
+            files = [f for f in files if not f.name.startswith(".")]  # half-written temporary files
+            if not files:
+                raise ViewError(f"{path}: no recordings found (runs write {RECORDING_FILE} unless rerun.enabled=false)")
+        else:
+            raise ViewError(f"{path}: no such file or folder")
+        found += [Recording(f, name_of(f)) for f in files]
+    return found
+
+
+def rerun_binary() -> str:
+    """Path of the viewer binary in the rerun-sdk wheel (what the ``rerun`` script runs)."""
+    if "RERUN_CLI_PATH" in os.environ:
+        return os.environ["RERUN_CLI_PATH"]
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is None or spec.origin is None:
+        raise ViewError("rerun-sdk is not installed: pip install rerun-sdk==0.41.0")
+    exe = Path(spec.origin).parent / ("rerun.exe" if sys.platform.startswith("win") else "rerun")
+    if not exe.is_file():
+        raise ViewError(f"the rerun viewer binary is missing: {exe}")
+    return str(exe)
+
+
+def free_port(host: str = LOOPBACK) -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def viewer_command(files: list[Path], web: bool = False, web_port: int = 0, grpc_port: int = 0,
+                   binary: str | None = None) -> list[str]:
+    """The ``rerun`` command line; every server it starts binds to 127.0.0.1 (Rerun's default is 0.0.0.0)."""
+    cmd = [binary or rerun_binary(), *map(str, files), "--bind", LOOPBACK]
+    if web:
+        cmd += ["--web-viewer", "--web-viewer-port", str(web_port), "--port", str(grpc_port)]
+    return cmd
+
+
+def web_url(web_port: int, grpc_port: int) -> str:
+    proxy = f"rerun+http://{LOOPBACK}:{grpc_port}/proxy"
+    return f"http://{LOOPBACK}:{web_port}/?url={urllib.parse.quote(proxy, safe='')}"
+
+
+def has_display() -> bool:
+    """A native window can open: always on macOS/Windows, with DISPLAY or WAYLAND_DISPLAY on Linux."""
+    if not sys.platform.startswith("linux"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def wait_http(url: str, timeout: float, process: subprocess.Popen | None = None) -> bool:
+    """Poll ``url`` until it answers 200 or ``timeout`` [s] passes (or ``process`` exits)."""
+    import urllib.error
+    import urllib.request
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if process is not None and process.poll() is not None:
+            return False
+        try:
+            with urllib.request.urlopen(url, timeout=1.0) as response:
+                if response.status == 200:
+                    return True
+        except (urllib.error.URLError, OSError):
+            pass
+        time.sleep(0.1)
+    return False
+
+
+def _stop(process: subprocess.Popen) -> None:
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT if os.name == "posix" else signal.CTRL_C_EVENT)
+        try:
+            process.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            process.terminate()
+            process.wait(timeout=5)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _quiet() -> dict:
+    # the viewer's own log lines are noise on the terminal; errors still reach stderr
+    return {"env": {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}}
+
+
+def view(
+    paths: list[Path] = typer.Argument(None, help="Run folders, sweep folders or .rrd files (default: the latest under ./outputs)."),
+    web: bool = typer.Option(False, "--web", help="Serve the web viewer on 127.0.0.1 and print its URL."),
+    port: int = typer.Option(0, "--port", help="HTTP port of the web viewer (0: a free port)."),
+    timeout: float = typer.Option(30.0, "--timeout", help="Seconds to wait for the web viewer to answer."),
+) -> None:
+    """Open recordings in one Rerun viewer, each named by its overrides (a sweep opens all its runs)."""
+    from heli_cli.cli.app import fail
+
+    try:
+        recordings = collect_recordings(list(paths or []))
+        if not web and not has_display():
+            raise ViewError("no display; use --web")
+        binary = rerun_binary()
+    except ViewError as exc:
+        fail(str(exc))
+    names = ", ".join(r.name for r in recordings)
+    typer.echo(f"opening {len(recordings)} recording(s): {names}", err=True)
+    files = [r.path for r in recordings]
+    if not web:
+        process = subprocess.Popen(viewer_command(files, binary=binary), **_quiet())
+        try:
+            raise typer.Exit(process.wait())
+        except KeyboardInterrupt:
+            _stop(process)
+            raise typer.Exit(130)
+    signal.signal(signal.SIGTERM, _interrupt)  # a terminated heli view must not leave the viewer running
+    web_port, grpc_port = port or free_port(), free_port()
+    process = subprocess.Popen(viewer_command(files, web=True, web_port=web_port, grpc_port=grpc_port, binary=binary),
+                               **_quiet())
+    try:
+        if not wait_http(f"http://{LOOPBACK}:{web_port}/", timeout, process):
+            _stop(process)
+            fail(f"the web viewer did not answer on {LOOPBACK}:{web_port} within {timeout:g} s", code=1)
+        typer.echo(web_url(web_port, grpc_port))
+        typer.echo("serving on 127.0.0.1 only; Ctrl-C to stop", err=True)
+        code = process.wait()
+        raise typer.Exit(code)
+    except KeyboardInterrupt:
+        _stop(process)
+        raise typer.Exit(130)
