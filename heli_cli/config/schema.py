@@ -237,10 +237,9 @@ class OutputConfig:
 
 @dataclass
 class RerunConfig:
-    """The run's Rerun recording (``recording.rrd``); ``spawn`` also sends it to a live viewer."""
+    """The run's Rerun recording (``recording.rrd`` in the run folder)."""
 
     enabled: bool = True
-    spawn: bool = False
 
 
 @dataclass
