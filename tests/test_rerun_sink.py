@@ -11,7 +11,7 @@ import pytest
 from heli_cli.cli.view import rerun_binary
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
 from heli_cli.sinks import rerun_layout as layout
-from heli_cli.sinks.rerun_sink import recording_name, write_recording
+from heli_cli.sinks.rerun_sink import recording_id, recording_name, write_recording
 
 LIMITS = ([-24.0, -20.0], [24.0, 22.0])
 
@@ -61,6 +61,11 @@ def recorded(tmp_path_factory):
 def test_recording_name_strips_quotes():
     assert recording_name(['case="2"', "reference='paper'"]) == "case=2 reference=paper"
     assert recording_name([]) == "defaults"
+
+
+def test_recording_id_is_readable_and_unique():
+    a, b = recording_id(['case="2"', "sim.T=1"]), recording_id(['case="2"', "sim.T=1"])
+    assert a.startswith("case=2_sim.T=1_") and b.startswith("case=2_sim.T=1_") and a != b
 
 
 def test_recording_is_a_valid_rrd(recorded):

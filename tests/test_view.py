@@ -153,3 +153,9 @@ def test_web_viewer_serves_on_loopback_and_stops(tmp_path):
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+
+
+def test_cli_import_stays_light():
+    code = "import sys, heli_cli.cli.app; print(sorted(m for m in ('rerun', 'rerun_bindings', 'pandas') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out.stderr

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,14 @@ def recording_name(overrides: list[str] | tuple[str, ...]) -> str:
     """A recording's display name from its Hydra overrides: ``['case="2"']`` -> ``case=2``."""
     shown = [o.replace('"', "").replace("'", "") for o in overrides]
     return " ".join(shown) if shown else "defaults"
+
+
+def recording_id(overrides: list[str] | tuple[str, ...]) -> str:
+    """A unique recording id that starts with the name: viewers show it where the name is not loaded yet."""
+    import uuid
+
+    readable = re.sub(r"[^A-Za-z0-9._=,+-]+", "_", recording_name(overrides))[:80]
+    return f"{readable}_{uuid.uuid4().hex[:8]}"
 
 
 def metrics_markdown(metrics: dict) -> str:
@@ -88,7 +97,8 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
     import rerun as rr
 
     target = Path(target)
-    rec = rr.RecordingStream(layout.APPLICATION_ID, make_default=False, make_thread_default=False)
+    rec = rr.RecordingStream(layout.APPLICATION_ID, recording_id=recording_id(overrides),
+                             make_default=False, make_thread_default=False)
     with atomic_path(target) as tmp:
         try:
             rec.save(tmp, default_blueprint=layout.blueprint(limits))
