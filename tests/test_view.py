@@ -131,11 +131,15 @@ def _read_line(stream, timeout: float) -> str:
 
 
 def test_web_viewer_serves_on_loopback_and_stops(tmp_path):
-    from test_rerun_sink import synthetic_trajectory
+    import numpy as np
 
+    from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
     from heli_cli.sinks.rerun_sink import write_recording
 
-    rrd = write_recording(tmp_path / "run" / "recording.rrd", synthetic_trajectory(n=21), overrides=['case="1"'])
+    t = np.linspace(0.0, 0.2, 21)
+    signals = {n: np.zeros((t.size, 2)) for n in AXIS_SIGNALS} | {n: np.zeros(t.size) for n in SCALAR_SIGNALS}
+    traj = Trajectory(t, signals, "ok", 0.2)
+    rrd = write_recording(tmp_path / "run" / "recording.rrd", traj, overrides=['case="1"'])
     proc = subprocess.Popen([sys.executable, "-m", "heli_cli", "view", "--web", "--timeout", "60", str(rrd.parent)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
