@@ -257,6 +257,13 @@ class OutputConfig:
 
 
 @dataclass
+class RerunConfig:
+    """The run's Rerun recording (``recording.rrd`` in the run folder)."""
+
+    enabled: bool = True
+
+
+@dataclass
 class HeliConfig:
     plant: PlantConfig = MISSING
     controller: Any = MISSING
@@ -268,6 +275,7 @@ class HeliConfig:
     initial: InitialConfig = field(default_factory=InitialConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    rerun: RerunConfig = field(default_factory=RerunConfig)
 
 
 _GROUP_SCHEMAS = {
