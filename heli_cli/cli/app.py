@@ -55,6 +55,10 @@ from heli_cli.cli.view import view  # noqa: E402  (light: rerun is imported by t
 
 app.command("view")(view)
 
+from heli_cli.cli.verify import verify  # noqa: E402
+
+app.command("verify")(verify)
+
 
 def main() -> None:
     app()
