@@ -99,13 +99,34 @@ def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> li
         elif path.is_dir():
             own = path / RECORDING_FILE
             files = [own] if own.is_file() else sorted(path.rglob("*.rrd"), key=_natural)
-            files = [f for f in files if not f.name.startswith(".")]  # half-written temporary files
+            files = [f for f in files if not f.name.startswith(".") and f.name != "comparison.rrd"]  # temporaries, overlays
             if not files:
                 raise ViewError(f"{path}: no recordings found (runs write {RECORDING_FILE} unless rerun.enabled=false)")
         else:
             raise ViewError(f"{path}: no such file or folder")
         found += [Recording(f, name_of(f)) for f in files]
     return found
+
+
+def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | None:
+    """With two or more runs that have time series, write a recording overlaying them.
+
+    It goes into the sweep folder when one folder was given, else a temporary folder.
+    """
+    import tempfile
+
+    from heli_cli.sim.trajectory import Trajectory
+
+    runs = [(r.name, r.path.parent / "timeseries.parquet") for r in recordings]
+    runs = [(name, series) for name, series in runs if series.is_file()]
+    if len(runs) < 2:
+        return None
+    import pandas as pd
+
+    from heli_cli.sinks.rerun_compare import COMPARISON_FILE, write_comparison
+
+    folder = paths[0] if len(paths) == 1 and paths[0].is_dir() and os.access(paths[0], os.W_OK) else Path(tempfile.mkdtemp(prefix="heli-view-"))
+    return write_comparison(folder / COMPARISON_FILE, [(name, Trajectory.from_pandas(pd.read_parquet(s))) for name, s in runs])
 
 
 def rerun_binary() -> str:
@@ -205,6 +226,10 @@ def view(
     names = ", ".join(r.name for r in recordings)
     typer.echo(f"opening {len(recordings)} recording(s): {names}", err=True)
     files = [r.path for r in recordings]
+    comparison = comparison_for(recordings, list(paths or []))
+    if comparison is not None:
+        typer.echo(f"and {comparison}, which overlays them in the Figure 2 panels", err=True)
+        files = [comparison, *files]
     if not web:
         process = subprocess.Popen(viewer_command(files, binary=binary), **_quiet())
         try:
