@@ -59,6 +59,10 @@ from heli_cli.cli.verify import verify  # noqa: E402
 
 app.command("verify")(verify)
 
+from heli_cli.cli.plot import plot  # noqa: E402
+
+app.command("plot")(plot)
+
 
 def main() -> None:
     app()

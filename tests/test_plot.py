@@ -1,0 +1,46 @@
+"""Static figures: the Figure 2 panels for a run and a sweep overlay, written as PNG and PDF."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from heli_cli.cli.app import app
+from heli_cli.plots.figures import figure2, panel_titles
+from heli_cli.sim.integrate import simulate
+
+
+def test_figure_has_the_four_panels_per_axis(experiment_for):
+    exp = experiment_for('case="1"', "sim.T=0.5")
+    traj = simulate(exp.loop, exp.initial_state, exp.solver)
+    fig = figure2([("case=1", traj)], limits=([-24, -24], [24, 24]))
+    titles = panel_titles(fig)
+    assert len(titles) == 8
+    for row in ("(a) tracking", "(b) tracking error", "(c) controller output", "(d) applied input"):
+        assert sum(t.startswith(row + ":") for t in titles) == 2
+    applied = fig.axes[6]
+    plotted = [line for line in applied.get_lines() if line.get_label() == "$u$"]
+    np.testing.assert_array_equal(plotted[0].get_ydata(), traj["u"][:, 0])
+    horizontal = {float(line.get_ydata()[0]) for line in applied.get_lines() if len(set(line.get_ydata())) == 1}
+    assert {-24.0, 24.0} <= horizontal
+
+
+def test_heli_plot_run_and_sweep(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert CliRunner().invoke(app, ["run", "-m", "case=1,3", "sim.T=0.2", "output.summary=false", "rerun.enabled=false"]).exit_code == 0
+    (sweep,) = list((tmp_path / "outputs" / "sweeps").glob("*/*"))
+    result = CliRunner().invoke(app, ["plot", str(sweep)])
+    assert result.exit_code == 0, result.output
+    assert (sweep / "figure2.png").stat().st_size > 10_000 and (sweep / "figure2.pdf").read_bytes().startswith(b"%PDF")
+    job = sorted(p for p in sweep.iterdir() if p.is_dir())[0]
+    result = CliRunner().invoke(app, ["plot", str(job), "--format", "png", "--out", str(tmp_path / "one")])
+    assert result.exit_code == 0 and (tmp_path / "one.png").is_file() and not (tmp_path / "one.pdf").exists()
+
+
+@pytest.mark.parametrize("args,needle", [(["nowhere"], "no such folder"), (["."], "no run with timeseries.parquet"),
+                                          ([".", "--format", "gif"], "--format")])
+def test_heli_plot_errors(tmp_path, monkeypatch, args, needle):
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(app, ["plot", *args])
+    assert result.exit_code == 2 and needle in result.output and len(result.output.strip().splitlines()) == 1
