@@ -216,7 +216,8 @@ def test_cancelled_job_fails_the_multirun_instead_of_hanging(app):
     output = stdout + stderr
     assert proc.returncode != 0, output[-3000:]
     assert "CANCELLED" in output, output[-3000:]
-    print(f"multirun exited {proc.returncode} {elapsed:.1f} s after scancel")
+    last = [line for line in output.splitlines() if "CANCELLED" in line][:1]
+    print(f"multirun exited {proc.returncode} {elapsed:.1f} s after scancel: {last}")
     for x in (1, 3):
         app.wait_for(f"result_{x}.txt", 30)
     assert "2" not in {str(k) for k in app.results()}
