@@ -22,3 +22,7 @@ hydra:
   sweep:
     dir: outputs/sweeps/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
     subdir: ${hydra.job.num}_${heli_slug:${hydra.job.override_dirname}}
+  # writes <sweep>/metrics.{parquet,csv} when a sweep ends (heli run -m also writes them itself)
+  callbacks:
+    sweep_table:
+      _target_: heli_cli.sweeps.callback.SweepTable

@@ -34,6 +34,16 @@ def _git_commit() -> str | None:
         return None
 
 
+def _git_dirty() -> bool | None:
+    """True if tracked files differ from the commit (the run is not reproducible from it alone)."""
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=Path(heli_cli.__file__).parent,
+                             capture_output=True, text=True, timeout=5)
+        return bool(out.stdout.strip()) if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def provenance(cfg) -> dict:
     import hydra
     import numpy
@@ -44,7 +54,7 @@ def provenance(cfg) -> dict:
         seeds["disturbance"] = int(cfg.disturbance.seed)
     return {
         "config_hash": config_hash(cfg), "seeds": seeds, "heli_version": heli_cli.__version__,
-        "git_commit": _git_commit(), "python": platform.python_version(),
+        "git_commit": _git_commit(), "git_dirty": _git_dirty(), "python": platform.python_version(),
         "numpy": numpy.__version__, "scipy": scipy.__version__, "hydra": hydra.__version__,
     }
 
@@ -58,6 +68,25 @@ def simulate_config(cfg, progress=None):
     experiment = build_experiment(cfg)
     traj = simulate(experiment.loop, experiment.initial_state, experiment.solver, progress)
     return experiment, traj, compute_metrics(traj, experiment.settle_window, experiment.settle_tol)
+
+
+def finished(cfg, run_dir: Path) -> dict | None:
+    """The payload of a job already done in ``run_dir`` for this same config, else None.
+
+    Done means a simulation result (``ok``, ``diverged``, ``barrier_crossed``,
+    ``solver_failed``) with the same config hash; ``error`` or a changed config is
+    not done. Used when a sweep is resumed (``heli run --resume``).
+    """
+    from heli_cli.sim.trajectory import STATUSES
+    from heli_cli.sinks.files import read_json
+
+    path = Path(run_dir) / "metrics.json"
+    try:
+        payload = read_json(path)
+    except (OSError, ValueError):
+        return None
+    same = (payload.get("provenance") or {}).get("config_hash") == config_hash(cfg)
+    return payload if payload.get("status") in STATUSES and same else None
 
 
 def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import sys
+from pathlib import Path
+from typing import Optional
 
 import typer
 
@@ -26,29 +27,49 @@ def fail(message: str, code: int = 2) -> None:
 
 
 @app.command(context_settings=HYDRA_ARGS)
-def run(ctx: typer.Context) -> None:
+def run(ctx: typer.Context,
+        resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
+                                              help="Re-run the sweep in SWEEP_DIR with its recorded overrides, "
+                                                   "skipping jobs that already have a result.")) -> None:
     """Run one simulation or a sweep (-m). Arguments are Hydra overrides, e.g.
     `heli run case=1 sim.T=10`, `heli run -m case=1,2,3 hydra/launcher=joblib`."""
     from heli_cli.config.build import ConfigError
     from heli_cli.config.compose import check_overrides, quote_case
 
     args = quote_case(list(ctx.args))
+    if resume is not None:
+        from heli_cli.sweeps.resume import ResumeError, resume_args
+
+        try:
+            args = resume_args(resume, [a for a in args if a not in ("-m", "--multirun")])
+        except ResumeError as exc:
+            fail(str(exc))
     try:
         check_overrides(args)
     except ConfigError as exc:
         fail(str(exc).removeprefix("override: "))
+    from heli_cli.cli import sweep
+
+    if sweep.is_multirun(args) and not _info_only(args):
+        outcome = sweep.run_sweep(args)
+        problem = sweep.report(outcome)
+        if problem:
+            fail(problem, code=1)
+        return
     from heli_cli.cli import hydra_app
 
-    hydra_app.RESULTS.clear()
-    saved = sys.argv
-    sys.argv = ["heli", *args]
-    try:
-        hydra_app.hydra_task()
-    finally:
-        sys.argv = saved
+    code = sweep.call_hydra(args)
+    if code:
+        raise typer.Exit(code)
     failed = [r for r in hydra_app.RESULTS if r["status"] == "error"]
     if failed:
         fail(f"{len(failed)} of {len(hydra_app.RESULTS)} job(s) failed: {failed[0]['error']}", code=1)
+
+
+def _info_only(args: list[str]) -> bool:
+    from heli_cli.config.compose import split_args
+
+    return split_args(args)[2]
 
 
 def main() -> None:

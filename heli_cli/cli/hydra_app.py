@@ -6,14 +6,18 @@ plugins, ``--cfg job`` and the ``.hydra/`` snapshot working.
 
 from __future__ import annotations
 
+import hashlib
+import os
 import re
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
+from heli_cli.sweeps.resume import ENV as RESUME_ENV
 
 register()
 
@@ -22,10 +26,34 @@ RESULTS: list[dict] = []
 
 
 def slug(text: str, limit: int = 80) -> str:
-    """A path-safe, readable folder name from an override string."""
-    safe = re.sub(r"[^A-Za-z0-9._=,+-]+", "-", text.replace("/", "-").replace("'", "").replace('"', ""))
-    safe = safe.strip("-.") or "default"
-    return safe[:limit]
+    """A path-safe, readable folder name from Hydra's ``override_dirname``.
+
+    ``controller/nominal=paper,initial.x1=[0.1,-0.2]`` -> ``controller-nominal=paper,initial.x1=0.1_-0.2``:
+    ``,`` stays the separator between overrides, inside ``[...]``/``{...}`` it becomes ``_``;
+    quotes and brackets go, ``/``, spaces and anything else unsafe become ``-``. A name
+    longer than ``limit`` is cut and ends in a hash of the whole text, so it stays distinct.
+    """
+    out, depth = [], 0
+    for ch in text:
+        if ch in "[{(":
+            depth += 1
+        elif ch in "]})":
+            depth = max(depth - 1, 0)
+        elif ch in "'\"\\":
+            continue
+        elif ch == "," and depth:
+            out.append("_")
+        elif ch == ":" and depth:
+            out.append("-")
+        elif ch.isascii() and (ch.isalnum() or ch in "._=,+-"):
+            out.append(ch)
+        else:
+            out.append("-")
+    safe = re.sub(r"-{2,}", "-", "".join(out)).strip("-.") or "default"
+    if len(safe) > limit:
+        digest = hashlib.sha1(text.encode()).hexdigest()[:8]
+        safe = safe[: limit - 9].rstrip("-.") + "-" + digest
+    return safe
 
 
 if not OmegaConf.has_resolver("heli_slug"):
@@ -40,12 +68,38 @@ def hydra_task(cfg) -> None:
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)
+    multirun = hc.mode == RunMode.MULTIRUN
+    if multirun and os.environ.get(RESUME_ENV) == "1":
+        from heli_cli.job import finished
+
+        done = finished(cfg, run_dir)
+        if done is not None:
+            RESULTS.append({**done, "run_dir": str(run_dir), "skipped": True})
+            if cfg.output.summary:
+                _job_line(done, run_dir, skipped=True)
+            return
     with progress_bar(float(cfg.sim.T), "simulating") as progress:
         payload = execute(cfg, run_dir, overrides, progress)
     payload["run_dir"] = str(run_dir)
     RESULTS.append(payload)
-    if cfg.output.summary:
+    if cfg.output.summary and multirun:
+        _job_line(payload, run_dir)
+    elif cfg.output.summary:
         _report(payload, overrides, run_dir, print_summary)
+
+
+def _job_line(payload: dict, run_dir: Path, skipped: bool = False) -> None:
+    """One line per sweep job (a sweep would print a table per job otherwise)."""
+    from rich.console import Console
+    from rich.markup import escape
+
+    if payload["status"] == "error":
+        Console(stderr=True, soft_wrap=True).print(f"[red]error[/red] {escape(run_dir.name)}: {escape(str(payload['error']))}", highlight=False)
+        return
+    m = payload.get("metrics") or {}
+    rmse = "/".join(f"{m[k]:.4g}" if isinstance(m.get(k), (int, float)) else "-" for k in ("rmse_z1_1", "rmse_z1_2"))
+    note = "skipped (done)" if skipped else f"{payload.get('wall_time_s', 0.0):.1f} s"
+    Console(soft_wrap=True).print(f"{escape(run_dir.name)}: {payload['status']}, rmse z1 {rmse} rad, {note}", highlight=False)
 
 
 def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -> None:

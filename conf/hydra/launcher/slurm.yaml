@@ -1,0 +1,24 @@
+# Hydra launcher preset "slurm": each job of a sweep is one task of a Slurm job
+# array, submitted through submitit (hydra-submitit-launcher 1.2.0):
+#   heli run -m hydra/launcher=slurm hydra.launcher.partition=NAME case=1,2,3
+# Every key is a field of the plugin's SlurmQueueConf, so a misspelt key fails at
+# composition. Other sbatch flags go in additional_parameters, e.g. {mail-type: END}.
+# Locally, `hydra/launcher=submitit_local` runs the same path without a cluster.
+defaults:
+  - submitit_slurm
+  - _self_
+
+# sbatch --partition; null submits to the cluster's default partition
+partition: null
+# wall-clock limit per job [min] (sbatch --time); a 40 s simulation needs far less
+timeout_min: 60
+# sbatch --cpus-per-task: one simulation is single-threaded numpy
+cpus_per_task: 1
+# memory per node [GB] (sbatch --mem); one 40 s run records about 30 MB
+mem_gb: 2
+nodes: 1
+tasks_per_node: 1
+# at most this many array tasks at once (sbatch --array=...%N)
+array_parallelism: 16
+# submitit's pickles and each job's stdout/stderr (%j = Slurm job id), inside the sweep
+submitit_folder: ${hydra.sweep.dir}/.submitit/%j

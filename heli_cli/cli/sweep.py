@@ -1,0 +1,139 @@
+"""A Hydra multirun from the CLI: launch, then always write the sweep table and count failures.
+
+The sweep runs through Hydra itself (its sweeper and the chosen launcher plugin).
+The CLI fixes ``hydra.sweep.dir`` before launching, so it knows where the jobs
+are, and reads their results from the job folders afterwards: with the joblib or
+submitit launchers the jobs run in other processes, and Hydra skips its
+end-of-sweep callback when a job raised.
+
+Failed means status ``error`` (the job raised) or a job that left no
+``metrics.json``; ``diverged``, ``barrier_crossed`` and ``solver_failed`` are
+results of the experiment, not failures.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+SWEEP_ROOT = Path("outputs") / "sweeps"
+MULTIRUN_FLAGS = ("-m", "--multirun")
+
+
+def is_multirun(args: list[str]) -> bool:
+    return any(a in MULTIRUN_FLAGS for a in args)
+
+
+def _unquote(value: str) -> str:
+    return value[1:-1] if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"" else value
+
+
+def with_sweep_dir(args: list[str], root: Path = SWEEP_ROOT) -> tuple[list[str], Path]:
+    """The arguments with an explicit ``hydra.sweep.dir`` and that folder.
+
+    A ``hydra.sweep.dir=`` given by the user wins; otherwise the folder is
+    ``<root>/<date>/<time with microseconds>`` (the pattern of ``conf/config.yaml``).
+    """
+    from heli_cli.sweeps.resume import hydra_value
+
+    for arg in args:
+        key, _, value = arg.partition("=")
+        if key.lstrip("+") == "hydra.sweep.dir":
+            return args, Path(_unquote(value))
+    now = datetime.now()
+    folder = root / now.strftime("%Y-%m-%d") / now.strftime("%H-%M-%S-%f")
+    return [*args, f"hydra.sweep.dir={hydra_value(str(folder))}"], folder
+
+
+def expected_jobs(args: list[str]) -> int | None:
+    """How many jobs the basic sweeper makes of these overrides (None if it cannot tell)."""
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from heli_cli.config.compose import split_args
+
+    overrides = [o for o in split_args(args)[0] if not o.lstrip("+~").startswith(("hydra.", "hydra/"))]
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+        return len(BasicSweeper.split_arguments(parsed, None)[0])
+    except Exception:  # an exotic sweeper syntax: the table still counts what ran
+        return None
+
+
+@dataclass
+class SweepOutcome:
+    sweep_dir: Path
+    table: object = None  # pandas.DataFrame of the jobs found, or None if no folder was made
+    expected: int | None = None
+    hydra_exit: int = 0
+    counts: dict = field(default_factory=dict)
+    failures: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def jobs(self) -> int:
+        return 0 if self.table is None else len(self.table)
+
+    @property
+    def not_run(self) -> int:
+        return max((self.expected or 0) - self.jobs, 0)
+
+    @property
+    def failed(self) -> int:
+        return len(self.failures) + self.not_run
+
+
+def call_hydra(args: list[str]) -> int:
+    """Hand ``args`` to the ``@hydra.main`` entry; its exit code (Hydra exits 1 on an error)."""
+    from heli_cli.cli import hydra_app
+
+    hydra_app.RESULTS.clear()
+    saved = sys.argv
+    sys.argv = ["heli", *args]
+    try:
+        hydra_app.hydra_task()
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else 1
+    finally:
+        sys.argv = saved
+    return 0
+
+
+def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
+    """Launch the multirun, then write ``metrics.parquet``/``metrics.csv`` whatever happened."""
+    from heli_cli.sweeps.collect import FAILED
+    from heli_cli.sweeps.sweep_table import write_sweep_table
+
+    args, sweep_dir = with_sweep_dir(args, root)
+    outcome = SweepOutcome(sweep_dir=sweep_dir, expected=expected_jobs(args))
+    try:
+        outcome.hydra_exit = call_hydra(args)
+    finally:
+        if sweep_dir.is_dir():
+            outcome.table = write_sweep_table(sweep_dir)
+    if outcome.table is not None and len(outcome.table):
+        table = outcome.table
+        outcome.counts = table["status"].value_counts(sort=False).to_dict()
+        bad = table[table["status"].isin(FAILED)]
+        outcome.failures = [(Path(str(p)).name, str(e)) for p, e in zip(bad["path"], bad["error"])]
+    return outcome
+
+
+def report(outcome: SweepOutcome) -> str | None:
+    """Print the sweep's one-line summary; return the failure message, if any."""
+    import typer
+
+    from heli_cli.sweeps.collect import TABLE_NAMES
+
+    counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
+    where = f"{outcome.sweep_dir}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
+    typer.echo(f"sweep {outcome.sweep_dir}: {outcome.jobs} job(s): {counts}; table: {where}")
+    if outcome.failed:
+        total = max(outcome.expected or 0, outcome.jobs)
+        first = f": {outcome.failures[0][0]}: {outcome.failures[0][1]}" if outcome.failures else ""
+        extra = f" ({outcome.not_run} never ran)" if outcome.not_run else ""
+        return f"{outcome.failed} of {total} job(s) failed{extra}{first}"
+    if outcome.hydra_exit:
+        return f"the sweep stopped with exit code {outcome.hydra_exit} (see Hydra's message above)"
+    return None

@@ -1,0 +1,274 @@
+"""Run and sweep folders -> one tidy DataFrame, one row per job.
+
+A *job folder* is any folder with a ``metrics.json`` or a ``.hydra/overrides.yaml``
+(a single run, or one job of a sweep); a *sweep folder* holds ``multirun.yaml``
+and its jobs. A job folder without ``metrics.json`` (killed, timed out, still
+running) becomes a row with status ``missing``.
+
+Columns, in order: ``sweep`` (the sweep folder, empty for a single run), ``job``
+(the sweep's job number), one column per overridden key (``case``,
+``disturbance.scale``, ``controller/nominal``, ...), ``status``, ``error``,
+``message``, every metric of ``heli_cli.metrics.core.compute_metrics`` (per-axis
+ones end in ``_1`` pitch / ``_2`` yaw), then provenance (``wall_time_s``,
+``config_hash``, ``seed_*``, versions, ``git_commit``, ``git_dirty``) and ``path``.
+
+Where one job overrides a key that another does not, the other's cell holds its
+effective value: its config-group choice from ``.hydra/hydra.yaml`` or its
+config value from ``.hydra/config.yaml``. So ``--where case=1`` also finds a run
+that used the default case.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from heli_cli.sinks.files import read_json
+
+SWEEP_MARKER = "multirun.yaml"
+TABLE_NAMES = ("metrics.parquet", "metrics.csv")
+#: Statuses that count as a failed job (diverged / barrier_crossed / solver_failed are results).
+FAILED = ("error", "missing")
+
+META_FRONT = ("sweep", "job")
+OUTCOME = ("status", "error", "message")
+_VERSIONS = ("heli_version", "python", "numpy", "scipy", "hydra")
+_NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+_INT = re.compile(r"^[+-]?\d+$")
+_JOB_NUM = re.compile(r"^(\d+)_")
+
+
+@dataclass(frozen=True)
+class JobFolder:
+    path: Path
+    sweep: Path | None
+
+
+def is_job(folder: Path) -> bool:
+    return (folder / "metrics.json").is_file() or (folder / ".hydra" / "overrides.yaml").is_file()
+
+
+def is_sweep(folder: Path) -> bool:
+    return (folder / SWEEP_MARKER).is_file()
+
+
+def find_jobs(paths) -> list[JobFolder]:
+    """Every job folder in or under ``paths``, sorted by (sweep or run folder, job number).
+
+    Raises FileNotFoundError for a path that does not exist.
+    """
+    found: dict[Path, JobFolder] = {}
+    for raw in paths:
+        root = Path(raw)
+        if not root.exists():
+            raise FileNotFoundError(str(raw))
+        if root.is_file():
+            root = root.parent
+        if is_job(root):
+            _add(found, root)
+            continue
+        for here, dirs, _ in os.walk(root):
+            folder = Path(here)
+            if folder != root and is_job(folder):
+                _add(found, folder)
+                dirs[:] = []
+                continue
+            dirs[:] = sorted(d for d in dirs if not d.startswith("."))
+    return sorted(found.values(), key=_order)
+
+
+def _add(found: dict, folder: Path) -> None:
+    key = folder.resolve()
+    if key not in found:
+        found[key] = JobFolder(folder, folder.parent if is_sweep(folder.parent) else None)
+
+
+def _order(job: JobFolder):
+    return (str(job.sweep if job.sweep is not None else job.path), job_number(job.path) or 0, job.path.name)
+
+
+def job_number(folder: Path) -> int | None:
+    m = _JOB_NUM.match(folder.name)
+    return int(m.group(1)) if m else None
+
+
+def _load_yaml(path: Path):
+    import yaml
+
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    with open(path) as fh:
+        return yaml.load(fh, Loader=loader)
+
+
+def read_overrides(folder: Path, payload: dict | None) -> list[str]:
+    if payload is not None and isinstance(payload.get("overrides"), list):
+        return [str(o) for o in payload["overrides"]]
+    path = folder / ".hydra" / "overrides.yaml"
+    return [str(o) for o in (_load_yaml(path) or [])] if path.is_file() else []
+
+
+def split_override(text: str) -> tuple[str, str | None]:
+    """``+disturbance.scale=0.5`` -> (``disturbance.scale``, ``0.5``); quotes around the value go."""
+    key, _, value = text.partition("=")
+    deleted = key.startswith("~")
+    key = key.lstrip("+~")
+    value = value.strip()
+    if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
+        value = value[1:-1]
+    return key, (None if deleted and not value else value)
+
+
+def _text(value) -> str | None:
+    """A config value written as an override would write it: ``[0.5,0.8]``, ``true``, ``paper``."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_text(v) or "null" for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ",".join(f"{k}:{_text(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
+def effective_value(folder: Path, key: str, cache: dict) -> str | None:
+    """The value a job used for ``key`` without overriding it: group choice, else config value."""
+    if folder not in cache:
+        hydra_yaml, config_yaml = folder / ".hydra" / "hydra.yaml", folder / ".hydra" / "config.yaml"
+        choices = (_load_yaml(hydra_yaml) or {}).get("hydra", {}).get("runtime", {}).get("choices", {}) if hydra_yaml.is_file() else {}
+        config = (_load_yaml(config_yaml) or {}) if config_yaml.is_file() else {}
+        cache[folder] = (choices or {}, config)
+    choices, config = cache[folder]
+    if key in choices:
+        return _text(choices[key])
+    node = config
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return _text(node)
+
+
+def _typed(values: list, name: str, empty: str = "object") -> pd.Series:
+    """Numbers as Int64/float64, everything else as strings (one dtype per column).
+
+    A column with no value at all gets dtype ``empty`` (``float64`` for metrics).
+    """
+    present = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    if not present and empty == "float64":
+        return pd.Series([math.nan] * len(values), name=name, dtype="float64")
+    if present and all(isinstance(v, bool) for v in present):
+        return pd.Series(values, name=name, dtype="boolean")
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pd.Series(values, name=name, dtype="Int64")
+    if present and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present):
+        return pd.Series([math.nan if v is None else float(v) for v in values], name=name, dtype="float64")
+    if present and all(isinstance(v, str) and _NUMBER.match(v) for v in present):
+        if all(_INT.match(v) for v in present):
+            return pd.Series([None if v is None else int(v) for v in values], name=name, dtype="Int64")
+        return pd.Series([math.nan if v is None else float(v) for v in values], name=name, dtype="float64")
+    # let pandas infer: the default string dtype in pandas 3 (what Parquet reads back), object before
+    return pd.Series([None if v is None or (isinstance(v, float) and math.isnan(v)) else str(v) for v in values], name=name)
+
+
+def _display(path: Path | None) -> str | None:
+    if path is None:
+        return None
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path.resolve())
+
+
+def read_job(job: JobFolder) -> dict:
+    """One job folder as a record: overrides, outcome, metrics, provenance."""
+    path = job.path / "metrics.json"
+    payload = read_json(path) if path.is_file() else None
+    record = {
+        "sweep": _display(job.sweep), "job": job_number(job.path) if job.sweep is not None else None,
+        "overrides": dict(split_override(o) for o in read_overrides(job.path, payload)),
+        "path": _display(job.path), "folder": job.path,
+    }
+    if payload is None:
+        record.update(status="missing", error="no metrics.json: the job did not finish", message=None, metrics={}, provenance={})
+        return record
+    metrics = {k: v for k, v in (payload.get("metrics") or {}).items() if k != "status"}
+    prov = dict(payload.get("provenance") or {})
+    flat = {"wall_time_s": payload.get("wall_time_s"), "config_hash": prov.get("config_hash")}
+    flat.update({f"seed_{k}": v for k, v in (prov.get("seeds") or {}).items()})
+    flat.update({(k if k.endswith("_version") else f"{k}_version"): prov.get(k) for k in _VERSIONS if k in prov})
+    flat["git_commit"] = prov.get("git_commit")
+    if "git_dirty" in prov:
+        flat["git_dirty"] = prov["git_dirty"]
+    record.update(status=payload.get("status"), error=payload.get("error"), message=payload.get("message") or None,
+                  metrics=metrics, provenance=flat)
+    return record
+
+
+def frame(records: list[dict], fill: bool = True) -> pd.DataFrame:
+    """Records of ``read_job`` -> the tidy table (see the module docstring for its columns)."""
+    override_keys = _ordered(r["overrides"] for r in records)
+    metric_keys = _ordered(r["metrics"] for r in records)
+    prov_keys = _ordered(r["provenance"] for r in records)
+    cache: dict = {}
+    columns: dict[str, pd.Series] = {
+        "sweep": _typed([r["sweep"] for r in records], "sweep"),
+        "job": pd.Series([r["job"] for r in records], name="job", dtype="Int64"),
+    }
+    for key in override_keys:
+        values = []
+        for r in records:
+            if key in r["overrides"]:
+                values.append(r["overrides"][key])
+            else:
+                values.append(effective_value(r["folder"], key, cache) if fill else None)
+        columns[key] = _typed(values, key)
+    for key in OUTCOME:
+        columns[key] = _typed([r[key] for r in records], key)
+    for key in metric_keys:
+        columns[key] = _typed([r["metrics"].get(key) for r in records], key, empty="float64")
+    for key in prov_keys:
+        columns[key] = _typed([r["provenance"].get(key) for r in records], key)
+    columns["path"] = _typed([r["path"] for r in records], "path")
+    if not records:
+        return pd.DataFrame({k: pd.Series([], dtype=object) for k in (*META_FRONT, *OUTCOME, "path")})
+    return pd.DataFrame(columns)
+
+
+def _ordered(dicts) -> list[str]:
+    seen: dict[str, None] = {}
+    for d in dicts:
+        for k in d:
+            seen.setdefault(k, None)
+    return list(seen)
+
+
+def collect(paths, fill: bool = True) -> pd.DataFrame:
+    """Every job under ``paths`` as one table (see the module docstring)."""
+    return frame([read_job(j) for j in find_jobs(paths)], fill)
+
+
+def override_columns(table: pd.DataFrame) -> list[str]:
+    """The columns that came from overrides (between ``job`` and ``status``)."""
+    cols = list(table.columns)
+    return cols[cols.index("job") + 1: cols.index("status")] if "job" in cols and "status" in cols else []
+
+
+def metric_columns(table: pd.DataFrame) -> list[str]:
+    """The metric columns (between ``message`` and ``wall_time_s`` / ``path``)."""
+    cols = list(table.columns)
+    if "message" not in cols:
+        return []
+    start = cols.index("message") + 1
+    end = cols.index("wall_time_s") if "wall_time_s" in cols else cols.index("path")
+    return cols[start:end]
+
+
+def failed(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows whose job failed (status ``error`` or ``missing``)."""
+    return table[table["status"].isin(FAILED)]

@@ -1,0 +1,142 @@
+"""Filter, select and aggregate a metric table, from plain strings (never eval'd).
+
+``where``: ``key=value``, ``key!=value``, ``key<value``, ``key<=value``,
+``key>value``, ``key>=value``; several conditions all have to hold. A numeric
+column compares numbers, a text column compares text (only ``=`` and ``!=``).
+``columns``: names or shell-style patterns (``rmse_*``). ``group_by``: keys whose
+rows are pooled (e.g. over seeds) with ``mean``, ``std`` (sample, ddof 1),
+``min``, ``max``, ``median``, ``count``; the result has the keys, ``n`` (rows in
+the group) and ``<metric>_<agg>`` columns.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import math
+import re
+from dataclasses import dataclass
+
+import pandas as pd
+
+from heli_cli.sweeps.collect import metric_columns
+
+OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
+AGGREGATES = ("mean", "std", "min", "max", "median", "count")
+_CONDITION = re.compile(r"^\s*([^!<>=\s]+)\s*(!=|<=|>=|==|=|<|>)\s*(.*?)\s*$")
+
+
+class QueryError(ValueError):
+    """A bad --where / --columns / --group-by / --agg; ``key`` names the option."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key = key
+
+
+@dataclass(frozen=True)
+class Condition:
+    column: str
+    op: str
+    value: str
+
+    def __str__(self) -> str:
+        return f"{self.column}{self.op}{self.value}"
+
+
+def parse_condition(text: str) -> Condition:
+    m = _CONDITION.match(text)
+    if not m:
+        raise QueryError("--where", f"cannot read {text!r}; write KEY=VALUE, KEY!=VALUE, KEY<VALUE, KEY<=VALUE, KEY>VALUE or KEY>=VALUE")
+    column, op, value = m.groups()
+    op = "=" if op == "==" else op
+    if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
+        value = value[1:-1]
+    return Condition(column, op, value)
+
+
+def _number(text: str, cond: Condition) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise QueryError("--where", f"{cond}: {cond.column} is numeric, {text!r} is not a number") from None
+    return value
+
+
+def _mask(table: pd.DataFrame, cond: Condition) -> pd.Series:
+    if cond.column not in table.columns:
+        raise QueryError("--where", f"unknown column {cond.column!r}; columns: {', '.join(map(str, table.columns))}")
+    col = table[cond.column]
+    numeric = pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)
+    if numeric:
+        value = _number(cond.value, cond)
+        data = col.astype("float64")
+        if math.isnan(value):
+            hit = data.isna()
+            return ~hit if cond.op == "!=" else hit
+    else:
+        if cond.op not in ("=", "!="):
+            raise QueryError("--where", f"{cond}: {cond.column} is text; only = and != apply")
+        data = col.astype(object).map(lambda v: None if v is None or (isinstance(v, float) and math.isnan(v)) else _plain(v))
+        value = cond.value
+    ops = {"=": data.eq, "!=": data.ne, "<": data.lt, "<=": data.le, ">": data.gt, ">=": data.ge}
+    return ops[cond.op](value).fillna(cond.op == "!=").astype(bool)
+
+
+def _plain(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def where(table: pd.DataFrame, conditions) -> pd.DataFrame:
+    """Rows meeting every condition (strings or ``Condition``)."""
+    mask = pd.Series(True, index=table.index)
+    for cond in conditions:
+        cond = cond if isinstance(cond, Condition) else parse_condition(cond)
+        mask &= _mask(table, cond)
+    return table[mask].reset_index(drop=True)
+
+
+def split_list(text: str | None) -> list[str]:
+    """``"a, b,c"`` -> ``["a", "b", "c"]``; repeated options are joined by the caller."""
+    return [p.strip() for p in (text or "").split(",") if p.strip()]
+
+
+def select(table: pd.DataFrame, patterns, option: str = "--columns") -> list[str]:
+    """Column names matching ``patterns`` (names or globs), in pattern order, each once."""
+    out: list[str] = []
+    for pattern in patterns:
+        hits = [c for c in table.columns if fnmatch.fnmatchcase(str(c), pattern)]
+        if not hits:
+            raise QueryError(option, f"no column matches {pattern!r}; columns: {', '.join(map(str, table.columns))}")
+        out.extend(h for h in hits if h not in out)
+    return out
+
+
+def group(table: pd.DataFrame, keys, aggregates, metrics=None) -> pd.DataFrame:
+    """Pool the rows of each ``keys`` group; ``metrics`` default to every numeric metric column."""
+    keys = select(table, keys, "--group-by")
+    for agg in aggregates:
+        if agg not in AGGREGATES:
+            raise QueryError("--agg", f"unknown aggregate {agg!r}; allowed: {', '.join(AGGREGATES)}")
+    if not aggregates:
+        raise QueryError("--agg", f"needs at least one of {', '.join(AGGREGATES)}")
+    candidates = metric_columns(table) if metrics is None else [m for m in metrics if m not in keys]
+    values = [c for c in candidates if pd.api.types.is_numeric_dtype(table[c]) and not pd.api.types.is_bool_dtype(table[c])]
+    numeric = table[values].astype("float64")
+    grouped = pd.concat([table[keys], numeric], axis=1).groupby(keys, dropna=False, sort=True)
+    out = grouped.size().rename("n").to_frame()
+    if values:
+        stats = grouped[values].agg(list(aggregates))
+        stats.columns = [f"{metric}_{agg}" for metric, agg in stats.columns]
+        out = out.join(stats)
+    return out.reset_index()
+
+
+def shape(table: pd.DataFrame, conditions=(), columns=(), group_by=(), aggregates=("mean", "std")) -> pd.DataFrame:
+    """where -> (group-by) -> columns: the one pipeline behind ``heli table`` and studies."""
+    rows = where(table, conditions)
+    if group_by:
+        chosen = select(rows, columns) if columns else None
+        return group(rows, group_by, list(aggregates), chosen)
+    return rows[select(rows, columns)] if columns else rows

@@ -1,0 +1,70 @@
+"""Resume a sweep: rebuild its command line from the ``multirun.yaml`` Hydra left in it.
+
+Resuming re-launches the same sweep into the same folder with the environment
+variable ``HELI_RESUME=1`` set in every job (through ``hydra.job.env_set``, so
+it reaches joblib and Slurm workers and is not part of any job's overrides or
+config hash). A job whose ``metrics.json`` holds a simulation result (``ok``,
+``diverged``, ``barrier_crossed``, ``solver_failed``) for the same resolved
+config is skipped (``heli_cli.job.finished``); ``error`` and unfinished jobs run
+again. The plain-Hydra equivalent is
+``heli run -m <same overrides> hydra.sweep.dir=DIR ++hydra.job.env_set.HELI_RESUME=1``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from heli_cli.sweeps.collect import SWEEP_MARKER
+
+ENV = "HELI_RESUME"
+RESUME_OVERRIDE = f"++hydra.job.env_set.{ENV}=1"
+
+
+class ResumeError(ValueError):
+    pass
+
+
+def hydra_value(text: str) -> str:
+    """``text`` as a Hydra override value: quoted when it holds anything but ``A-Za-z0-9_./-``."""
+    import re
+
+    if re.fullmatch(r"[A-Za-z0-9_./-]+", text):
+        return text
+    quote = "'" if "'" not in text else '"'
+    return quote + text + quote
+
+
+def _key(override: str) -> str:
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
+    """Hydra arguments that re-run the sweep in ``sweep_dir``.
+
+    ``extra`` may only hold Hydra settings (``hydra/launcher=joblib``,
+    ``hydra.launcher.n_jobs=2``): they replace the recorded ones with the same key.
+    """
+    import yaml
+
+    sweep_dir = Path(sweep_dir)
+    marker = sweep_dir / SWEEP_MARKER
+    if not marker.is_file():
+        raise ResumeError(f"--resume: {sweep_dir} is not a sweep folder (no {SWEEP_MARKER})")
+    recorded = (yaml.safe_load(marker.read_text()) or {}).get("hydra", {})
+    overrides = recorded.get("overrides", {}) or {}
+    task = [str(o) for o in overrides.get("task", []) or []]
+    not_hydra = [e for e in extra if not (_key(e) == "hydra" or _key(e).startswith(("hydra.", "hydra/")))]
+    if not_hydra:
+        raise ResumeError(f"--resume: {not_hydra[0]}: only hydra settings (hydra/launcher=..., hydra.launcher.*=...) "
+                          "can change when resuming; the sweep's own overrides come from its multirun.yaml")
+    replaced = {_key(e) for e in extra} | {"hydra.sweep.dir", f"hydra.job.env_set.{ENV}"}
+    hydra = [str(o) for o in overrides.get("hydra", []) or [] if _key(str(o)) not in replaced]
+    hydra = [o for o in hydra if _key(o) != "hydra.mode"]
+    flags: list[str] = []
+    config_name = (recorded.get("job") or {}).get("config_name")
+    if config_name and config_name != "config":
+        flags += ["--config-name", str(config_name)]
+    for source in (recorded.get("runtime") or {}).get("config_sources") or []:
+        if source.get("provider") == "command-line" and source.get("schema") == "file":
+            flags += ["--config-dir", str(source["path"])]
+    return ["-m", *flags, *hydra, *extra, f"hydra.sweep.dir={hydra_value(str(sweep_dir))}", RESUME_OVERRIDE, *task]
