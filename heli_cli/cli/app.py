@@ -72,6 +72,15 @@ def _info_only(args: list[str]) -> bool:
     return split_args(args)[2]
 
 
+from heli_cli.cli.experiment import experiment as _experiment  # noqa: E402  (commands import typer only)
+from heli_cli.cli.runs import runs as _runs  # noqa: E402
+from heli_cli.cli.table import table as _table  # noqa: E402
+
+app.command("table")(_table)
+app.command("runs")(_runs)
+app.command("experiment", context_settings=HYDRA_ARGS)(_experiment)
+
+
 def main() -> None:
     app()
 

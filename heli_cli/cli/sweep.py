@@ -31,20 +31,35 @@ def _unquote(value: str) -> str:
 
 
 def with_sweep_dir(args: list[str], root: Path = SWEEP_ROOT) -> tuple[list[str], Path]:
-    """The arguments with an explicit ``hydra.sweep.dir`` and that folder.
+    """The arguments with an explicit, absolute ``hydra.sweep.dir`` and that folder.
 
     A ``hydra.sweep.dir=`` given by the user wins; otherwise the folder is
     ``<root>/<date>/<time with microseconds>`` (the pattern of ``conf/config.yaml``).
+    Absolute, because a worker process (joblib reuses its workers within one Python
+    process, Slurm starts elsewhere) may not share the caller's working directory.
     """
     from heli_cli.sweeps.resume import hydra_value
 
+    rest, folder = [], None
     for arg in args:
         key, _, value = arg.partition("=")
         if key.lstrip("+") == "hydra.sweep.dir":
-            return args, Path(_unquote(value))
-    now = datetime.now()
-    folder = root / now.strftime("%Y-%m-%d") / now.strftime("%H-%M-%S-%f")
-    return [*args, f"hydra.sweep.dir={hydra_value(str(folder))}"], folder
+            folder = Path(_unquote(value))
+        else:
+            rest.append(arg)
+    if folder is None:
+        now = datetime.now()
+        folder = root / now.strftime("%Y-%m-%d") / now.strftime("%H-%M-%S-%f")
+    folder = folder.expanduser().absolute()
+    return [*rest, f"hydra.sweep.dir={hydra_value(str(folder))}"], folder
+
+
+def shown(path: Path) -> str:
+    """``path`` relative to the working directory when it is inside it."""
+    try:
+        return str(path.relative_to(Path.cwd()))
+    except ValueError:
+        return str(path)
 
 
 def expected_jobs(args: list[str]) -> int | None:
@@ -127,8 +142,8 @@ def report(outcome: SweepOutcome) -> str | None:
     from heli_cli.sweeps.collect import TABLE_NAMES
 
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
-    where = f"{outcome.sweep_dir}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
-    typer.echo(f"sweep {outcome.sweep_dir}: {outcome.jobs} job(s): {counts}; table: {where}")
+    where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
+    typer.echo(f"sweep {shown(outcome.sweep_dir)}: {outcome.jobs} job(s): {counts}; table: {where}")
     if outcome.failed:
         total = max(outcome.expected or 0, outcome.jobs)
         first = f": {outcome.failures[0][0]}: {outcome.failures[0][1]}" if outcome.failures else ""

@@ -29,18 +29,35 @@ def format_for(path: str | Path | None, fmt: str | None) -> str | None:
     return SUFFIXES.get(Path(path).suffix.lower()) if path else None
 
 
-def _objects(table: pd.DataFrame) -> pd.DataFrame:
-    """Object cells with None for every missing value (NaN, NA, None), numbers as numbers."""
-    def cell(v):
-        if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
-            return None
-        return v.item() if hasattr(v, "item") else v
-    return pd.DataFrame({c: [cell(v) for v in table[c].tolist()] for c in table.columns}, columns=table.columns)
+def _missing(v) -> bool:
+    return v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v))
+
+
+def _numeric(col: pd.Series) -> bool:
+    return pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)
+
+
+def _cell(v, precision: int) -> str:
+    if _missing(v):
+        return MISSING
+    if isinstance(v, float):
+        return f"{v:.{precision}f}"
+    return str(v)
 
 
 def to_markdown(table: pd.DataFrame, precision: int = 4) -> str:
-    """A pipe table; missing cells read ``--``."""
-    return _objects(table).to_markdown(index=False, missingval=MISSING, floatfmt=f".{precision}f", disable_numparse=False) + "\n"
+    """A pipe table; floats with ``precision`` decimals, missing cells ``--``, numbers right-aligned.
+
+    Cells are formatted here rather than by tabulate, which would read a hash such as
+    ``1e5a...`` as a number and turn an all-numeric frame's ints into floats.
+    """
+    from tabulate import tabulate
+
+    columns = [str(c) for c in table.columns]
+    cells = [[_cell(v, precision) for v in table[c].astype(object).tolist()] for c in table.columns]
+    rows = [list(r) for r in zip(*cells)] if cells else []
+    align = ["right" if _numeric(table[c]) else "left" for c in table.columns]
+    return tabulate(rows, headers=columns, tablefmt="pipe", disable_numparse=True, colalign=align or None) + "\n"
 
 
 def to_latex(table: pd.DataFrame, precision: int = 4, caption: str | None = None) -> str:
@@ -49,8 +66,7 @@ def to_latex(table: pd.DataFrame, precision: int = 4, caption: str | None = None
               .format_index(escape="latex", axis=1).hide(axis="index"))
     if caption:
         styler = styler.set_caption(caption)
-    align = "".join("r" if pd.api.types.is_numeric_dtype(table[c]) and not pd.api.types.is_bool_dtype(table[c]) else "l"
-                    for c in table.columns)
+    align = "".join("r" if _numeric(table[c]) else "l" for c in table.columns)
     return styler.to_latex(hrules=True, column_format=align or None)
 
 

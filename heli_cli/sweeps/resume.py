@@ -46,7 +46,7 @@ def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
     """
     import yaml
 
-    sweep_dir = Path(sweep_dir)
+    sweep_dir = Path(sweep_dir).expanduser().absolute()
     marker = sweep_dir / SWEEP_MARKER
     if not marker.is_file():
         raise ResumeError(f"--resume: {sweep_dir} is not a sweep folder (no {SWEEP_MARKER})")

@@ -1,0 +1,97 @@
+"""``heli experiment NAME [OVERRIDES...]``: run a named study and write its tables."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+EXPERIMENT_ROOT = Path("outputs") / "experiments"
+
+
+def _key(override: str) -> str:
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def merge_overrides(study: tuple[str, ...], extra: list[str]) -> list[str]:
+    """The study's overrides, with any key given again in ``extra`` replaced by the extra one."""
+    replaced = {_key(e) for e in extra if not e.startswith("-")}
+    return [o for o in study if _key(o) not in replaced] + list(extra)
+
+
+def write_tables(study, sweep_dir: Path):
+    """Shape and write every table of the study into ``<sweep>/tables/``; returns the step context."""
+    from heli_cli.studies.steps import StudyContext
+    from heli_cli.sweeps import export
+    from heli_cli.sweeps.collect import collect
+    from heli_cli.sweeps.query import shape
+
+    full = collect([sweep_dir])
+    out_dir = sweep_dir / "tables"
+    context = StudyContext(study, sweep_dir, full, out_dir=out_dir)
+    for spec in study.tables:
+        shaped = shape(full, spec.where, spec.columns, spec.group_by, spec.agg)
+        context.tables[spec.name] = shaped
+        context.files[spec.name] = [export.write(shaped, out_dir / f"{spec.name}{export.EXTENSIONS[fmt]}", fmt, spec.precision)
+                                    for fmt in spec.formats]
+    return context
+
+
+def experiment(
+    ctx: typer.Context,
+    name: Optional[str] = typer.Argument(None, help="Study name (a YAML in experiments/); omit to list the studies."),
+    resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
+                                          help="Finish an earlier run of this study in SWEEP_DIR, then write its tables."),
+) -> None:
+    """Run a named study (a sweep) and write its tables into <sweep>/tables/. Extra arguments are
+    Hydra overrides added to the study's, e.g. `heli experiment paper_cases hydra/launcher=local_parallel`."""
+    from heli_cli.cli.app import fail
+    from heli_cli.studies.spec import StudyError, available, load
+
+    if name is None:
+        for study_name, source in available().items():
+            try:
+                typer.echo(f"{study_name}: {load(study_name).description}")
+            except StudyError as exc:
+                typer.echo(f"{study_name}: (broken: {exc})")
+        return
+    try:
+        study = load(name)
+    except StudyError as exc:
+        fail(str(exc))
+    from heli_cli.cli import sweep
+    from heli_cli.config.build import ConfigError
+    from heli_cli.config.compose import check_overrides, quote_case
+
+    extra = [a for a in ctx.args if a not in sweep.MULTIRUN_FLAGS]
+    if resume is not None:
+        from heli_cli.sweeps.resume import ResumeError, resume_args
+
+        try:
+            args = resume_args(resume, quote_case(extra))
+        except ResumeError as exc:
+            fail(str(exc))
+    else:
+        args = ["-m", *quote_case(merge_overrides(study.overrides, extra))]
+    try:
+        check_overrides(args)
+    except ConfigError as exc:
+        fail(str(exc).removeprefix("override: "))
+    outcome = sweep.run_sweep(args, root=EXPERIMENT_ROOT / study.name)
+    problem = sweep.report(outcome)
+    if outcome.table is not None and len(outcome.table):
+        from heli_cli.studies.steps import resolve
+        from heli_cli.sweeps.query import QueryError
+
+        try:
+            context = write_tables(study, outcome.sweep_dir)
+        except QueryError as exc:
+            fail(f"{study.name}: tables: {exc}")
+        for files in context.files.values():
+            for path in files:
+                typer.echo(f"wrote {path}")
+        for step in study.post:
+            resolve(step)(context)
+    if problem:
+        fail(problem, code=1)

@@ -1,0 +1,63 @@
+"""``heli table PATH ...``: runs and sweeps as one metric table, filtered, grouped, exported."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+
+def _joined(values: Optional[List[str]]) -> list[str]:
+    from heli_cli.sweeps.query import split_list
+
+    return [item for v in values or [] for item in split_list(v)]
+
+
+def table(
+    paths: Optional[List[Path]] = typer.Argument(None, help="Run folders, sweep folders or folders holding them [default: outputs]."),
+    fmt: Optional[str] = typer.Option(None, "--format", "-f", help="csv, parquet, md, latex or json [default: from --out, else md]."),
+    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Write to FILE (atomically) instead of stdout."),
+    columns: Optional[List[str]] = typer.Option(None, "--columns", "-c", help="Columns to keep, comma-separated; globs allowed (rmse_*)."),
+    where: Optional[List[str]] = typer.Option(None, "--where", "-w", help="Row filter KEY=V, KEY!=V, KEY<V, KEY<=V, KEY>V, KEY>=V; repeat for AND."),
+    group_by: Optional[List[str]] = typer.Option(None, "--group-by", "-g", help="Pool rows by these keys (e.g. over seeds)."),
+    agg: str = typer.Option("mean,std", "--agg", help="Aggregates for --group-by: mean, std, min, max, median, count."),
+    precision: int = typer.Option(4, "--precision", help="Decimals in md and latex."),
+    save: bool = typer.Option(False, "--save", help="Also rewrite metrics.parquet and metrics.csv in every sweep folder found."),
+) -> None:
+    """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw)."""
+    from heli_cli.cli.app import fail
+    from heli_cli.sweeps import export
+    from heli_cli.sweeps.query import QueryError, shape, split_list
+
+    fmt = export.format_for(out, fmt) or "md"
+    if fmt not in export.FORMATS:
+        fail(f"--format: unknown format {fmt!r}; allowed: {', '.join(export.FORMATS)}")
+    if fmt == "parquet" and out is None:
+        fail("--format parquet: needs --out FILE (Parquet is binary)")
+    if precision < 0 or precision > 15:
+        fail(f"--precision: must be in 0..15, got {precision}")
+    from heli_cli.sweeps.collect import find_jobs, frame, read_job
+
+    roots = list(paths or [Path("outputs")])
+    try:
+        jobs = find_jobs(roots)
+    except FileNotFoundError as exc:
+        fail(f"PATH: no such file or folder: {exc}")
+    if not jobs:
+        fail(f"PATH: no runs or sweeps under {', '.join(map(str, roots))}")
+    if save:
+        from heli_cli.sweeps.sweep_table import write_sweep_table
+
+        for sweep_dir in dict.fromkeys(j.sweep for j in jobs if j.sweep is not None):
+            write_sweep_table(sweep_dir)
+    full = frame([read_job(j) for j in jobs])
+    try:
+        result = shape(full, list(where or []), _joined(columns), _joined(group_by), split_list(agg))
+    except QueryError as exc:
+        fail(str(exc))
+    if out is not None:
+        export.write(result, out, fmt, precision)
+        typer.echo(f"{len(result)} row(s) -> {out}", err=True)
+    else:
+        typer.echo(export.render(result, fmt, precision), nl=False)

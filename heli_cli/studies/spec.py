@@ -1,0 +1,156 @@
+"""A study file, read and checked before anything runs.
+
+```yaml
+description: Cases 1-3 of Section 4            # one line, shown by `heli experiment --list`
+overrides: [case=1,2,3]                          # Hydra overrides of the sweep (`heli run -m ...`)
+tables:                                          # tables written into <sweep>/tables/
+  - name: paper_cases                            # file stem: paper_cases.csv, .md, .tex, ...
+    columns: [case, status, rmse_z1_*]           # names or globs (default: all)
+    where: [status=ok]                           # as `heli table --where` (default: none)
+    group_by: []                                 # as `heli table --group-by` (default: none)
+    agg: [mean, std]                             # with group_by
+    formats: [csv, md, latex]                    # any of csv, parquet, md, latex, json
+    precision: 4                                 # decimals in md and latex
+post: [print_table]                              # steps of heli_cli.studies.steps.STEPS, in order
+```
+
+Studies are looked up as ``./experiments/NAME.yaml`` first, then among those
+shipped with heli (the package ``heli_cli.experiments``).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from heli_cli.sweeps.export import FORMATS
+from heli_cli.sweeps.query import AGGREGATES
+
+LOCAL_DIR = Path("experiments")
+_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+STUDY_KEYS = ("description", "overrides", "tables", "post")
+TABLE_KEYS = ("name", "columns", "where", "group_by", "agg", "formats", "precision")
+
+
+class StudyError(ValueError):
+    """A bad study file or name; ``key`` names the field."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}")
+        self.key = key
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    name: str
+    columns: tuple[str, ...] = ()
+    where: tuple[str, ...] = ()
+    group_by: tuple[str, ...] = ()
+    agg: tuple[str, ...] = ("mean", "std")
+    formats: tuple[str, ...] = ("csv", "md", "latex")
+    precision: int = 4
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    path: Path
+    description: str = ""
+    overrides: tuple[str, ...] = ()
+    tables: tuple[TableSpec, ...] = ()
+    post: tuple[str, ...] = field(default=())
+
+
+def _strings(value, key: str) -> tuple[str, ...]:
+    if value is None:
+        return ()
+    if isinstance(value, (str, int, float)) and not isinstance(value, bool):
+        return (str(value),)
+    if not isinstance(value, list) or not all(isinstance(v, (str, int, float)) and not isinstance(v, bool) for v in value):
+        raise StudyError(key, f"must be a list of strings, got {value!r}")
+    return tuple(str(v) for v in value)
+
+
+def _unknown(data: dict, allowed, key: str) -> None:
+    for k in data:
+        if k not in allowed:
+            raise StudyError(f"{key}{k}", f"unknown key; allowed keys: {', '.join(allowed)}")
+
+
+def _table(data, index: int) -> TableSpec:
+    key = f"tables[{index}]"
+    if not isinstance(data, dict):
+        raise StudyError(key, f"must be a mapping with keys {', '.join(TABLE_KEYS)}")
+    _unknown(data, TABLE_KEYS, f"{key}.")
+    name = str(data.get("name") or "")
+    if not _NAME.match(name):
+        raise StudyError(f"{key}.name", f"needs a file-name-safe name (letters, digits, _ . -), got {name!r}")
+    formats = _strings(data.get("formats", ["csv", "md", "latex"]), f"{key}.formats")
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise StudyError(f"{key}.formats", f"unknown format {fmt!r}; allowed: {', '.join(FORMATS)}")
+    agg = _strings(data.get("agg", ["mean", "std"]), f"{key}.agg")
+    for a in agg:
+        if a not in AGGREGATES:
+            raise StudyError(f"{key}.agg", f"unknown aggregate {a!r}; allowed: {', '.join(AGGREGATES)}")
+    precision = data.get("precision", 4)
+    if not isinstance(precision, int) or isinstance(precision, bool) or not 0 <= precision <= 15:
+        raise StudyError(f"{key}.precision", f"must be an integer in 0..15, got {precision!r}")
+    return TableSpec(name, _strings(data.get("columns"), f"{key}.columns"), _strings(data.get("where"), f"{key}.where"),
+                     _strings(data.get("group_by"), f"{key}.group_by"), agg, formats, precision)
+
+
+def parse(data, name: str, path: Path) -> Study:
+    """Check a loaded study mapping; raise StudyError naming the first bad field."""
+    from heli_cli.studies.steps import STEPS
+
+    if not isinstance(data, dict):
+        raise StudyError(name, f"{path} must hold a mapping with keys {', '.join(STUDY_KEYS)}")
+    _unknown(data, STUDY_KEYS, "")
+    overrides = _strings(data.get("overrides"), "overrides")
+    if not overrides:
+        raise StudyError("overrides", "needs at least one override to sweep, e.g. [case=1,2,3]")
+    tables = data.get("tables") or []
+    if not isinstance(tables, list):
+        raise StudyError("tables", "must be a list of tables")
+    specs = tuple(_table(t, i) for i, t in enumerate(tables))
+    names = [t.name for t in specs]
+    if len(set(names)) != len(names):
+        raise StudyError("tables", f"table names must differ, got {names}")
+    post = _strings(data.get("post"), "post")
+    for step in post:
+        if step not in STEPS:
+            raise StudyError("post", f"unknown step {step!r}; allowed: {', '.join(STEPS)}")
+    return Study(name, path, str(data.get("description") or ""), overrides, specs, post)
+
+
+def available() -> dict[str, Path | resources.abc.Traversable]:
+    """Study name -> file: the shipped ones, then ``./experiments/`` (which wins on a name clash)."""
+    found: dict = {}
+    shipped = resources.files("heli_cli.experiments")
+    for entry in sorted(shipped.iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".yaml"):
+            found[entry.name[:-5]] = entry
+    if LOCAL_DIR.is_dir():
+        for entry in sorted(LOCAL_DIR.glob("*.yaml")):
+            found[entry.stem] = entry
+    return found
+
+
+def load(name: str) -> Study:
+    """The study called ``name`` (a name, not a path)."""
+    import yaml
+
+    if not _NAME.match(name):
+        raise StudyError("NAME", f"a study name has letters, digits, _ . - only, got {name!r}")
+    studies = available()
+    if name not in studies:
+        raise StudyError("NAME", f"unknown study {name!r}; allowed: {', '.join(studies) or '(none)'}")
+    source = studies[name]
+    try:
+        data = yaml.safe_load(source.read_text())
+    except yaml.YAMLError as exc:
+        raise StudyError(name, f"{source} is not valid YAML: {str(exc).splitlines()[0]}") from None
+    return parse(data, name, Path(str(source)))

@@ -1,0 +1,107 @@
+"""The runs and sweeps under a folder, newest first, for ``heli runs``.
+
+Reads only ``metrics.json`` and ``multirun.yaml`` (no pandas): a sweep is one
+entry with its jobs' status counts, a run is one entry with its headline metrics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+
+from heli_cli.sweeps.collect import SWEEP_MARKER, is_job, is_sweep, job_number
+
+#: (metric, header, format): the headline metrics of ``heli_cli.metrics.core.HEADLINE``, pitch/yaw.
+HEADLINE = (
+    ("rmse_z1", "rmse z1 [rad]", "{:.3g}"),
+    ("max_abs_z1", "max |z1| [rad]", "{:.3g}"),
+    ("time_outside", "time outside [s]", "{:.3g}"),
+    ("max_abs_u0", "max |u0| [V]", "{:.3g}"),
+    ("saturated_fraction", "sat. fraction", "{:.2f}"),
+)
+HEADERS = ("time", "kind", "status", "overrides", *(h for _, h, _ in HEADLINE), "path")
+_STAMP = re.compile(r"(\d{4}-\d{2}-\d{2})[/\\](\d{2}-\d{2}-\d{2})(?:-(\d{1,6}))?$")
+
+
+@dataclass
+class Entry:
+    kind: str  # "run" or "sweep"
+    path: Path
+    time: datetime
+    status: str
+    overrides: list[str] = field(default_factory=list)
+    metrics: dict = field(default_factory=dict)
+
+    def cells(self) -> list[str]:
+        pairs = []
+        for key, _, fmt in HEADLINE:
+            values = [self.metrics.get(f"{key}_{i}") for i in (1, 2)]
+            pairs.append("" if all(v is None for v in values) else
+                         "/".join("-" if v is None else fmt.format(v) for v in values))
+        shown = " ".join(o.replace('"', "").replace("'", "") for o in self.overrides)
+        return [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status, shown, *pairs, str(self.path)]
+
+
+def folder_time(folder: Path) -> datetime:
+    """The time in a ``<date>/<time>`` folder name, else the folder's modification time."""
+    m = _STAMP.search(folder.as_posix())
+    if m:
+        micro = (m.group(3) or "0").ljust(6, "0")
+        try:
+            return datetime.strptime(f"{m.group(1)} {m.group(2)} {micro}", "%Y-%m-%d %H-%M-%S %f")
+        except ValueError:
+            pass
+    return datetime.fromtimestamp(folder.stat().st_mtime)
+
+
+def _payload(job: Path) -> dict | None:
+    try:
+        return json.loads((job / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _run_entry(folder: Path) -> Entry:
+    payload = _payload(folder)
+    if payload is None:
+        return Entry("run", folder, folder_time(folder), "missing")
+    return Entry("run", folder, folder_time(folder), str(payload.get("status")), list(payload.get("overrides") or []),
+                 dict(payload.get("metrics") or {}))
+
+
+def _sweep_entry(folder: Path) -> Entry:
+    import yaml
+
+    counts: dict[str, int] = {}
+    for child in sorted(folder.iterdir(), key=lambda p: (job_number(p) or 0, p.name)):
+        if child.is_dir() and not child.name.startswith(".") and is_job(child):
+            payload = _payload(child)
+            status = "missing" if payload is None else str(payload.get("status"))
+            counts[status] = counts.get(status, 0) + 1
+    try:
+        recorded = yaml.safe_load((folder / SWEEP_MARKER).read_text()) or {}
+        overrides = [str(o) for o in recorded.get("hydra", {}).get("overrides", {}).get("task", []) or []]
+    except (OSError, yaml.YAMLError):
+        overrides = []
+    status = ", ".join(f"{n} {s}" for s, n in counts.items()) or "no jobs"
+    return Entry("sweep", folder, folder_time(folder), status, overrides)
+
+
+def list_entries(root: Path) -> list[Entry]:
+    """Every run and sweep under ``root``, newest first."""
+    entries: list[Entry] = []
+    for here, dirs, _ in os.walk(root):
+        folder = Path(here)
+        if is_sweep(folder):
+            entries.append(_sweep_entry(folder))
+            dirs[:] = []
+        elif is_job(folder):
+            entries.append(_run_entry(folder))
+            dirs[:] = []
+        else:
+            dirs[:] = [d for d in dirs if not d.startswith(".")]
+    return sorted(entries, key=lambda e: e.time, reverse=True)
