@@ -73,6 +73,11 @@ def test_basic_launcher_sweep_writes_table_with_overrides_then_metrics(in_tmp):
         assert {f"{name}_1", f"{name}_2"} <= set(cols)
     assert not list(sweep.rglob("*.tmp")), "a temporary file was left behind"
     assert "2 ok" in result.output
+    # the table is rebuilt from the job folders after it was deleted
+    for name in ("metrics.parquet", "metrics.csv"):
+        (sweep / name).unlink()
+    assert heli("table", "sw", "--save", "-f", "csv").exit_code == 0
+    pd.testing.assert_frame_equal(pd.read_parquet(sweep / "metrics.parquet"), table)
 
 
 def test_metrics_json_carries_provenance_and_the_config_hash_of_the_saved_config(in_tmp):

@@ -1,8 +1,9 @@
 """A study file, read and checked before anything runs.
 
 ```yaml
-description: Cases 1-3 of Section 4            # one line, shown by `heli experiment --list`
-overrides: [case=1,2,3]                          # Hydra overrides of the sweep (`heli run -m ...`)
+description: Cases 1-3 of Section 4            # one line, shown by `heli experiment` without a name
+overrides:                                       # Hydra overrides of the sweep (`heli run -m ...`),
+  - case=1,2,3                                   #   one per line: YAML would split [case=1,2,3] at commas
 tables:                                          # tables written into <sweep>/tables/
   - name: paper_cases                            # file stem: paper_cases.csv, .md, .tex, ...
     columns: [case, status, rmse_z1_*]           # names or globs (default: all)
@@ -66,11 +67,13 @@ class Study:
 def _strings(value, key: str) -> tuple[str, ...]:
     if value is None:
         return ()
-    if isinstance(value, (str, int, float)) and not isinstance(value, bool):
-        return (str(value),)
-    if not isinstance(value, list) or not all(isinstance(v, (str, int, float)) and not isinstance(v, bool) for v in value):
-        raise StudyError(key, f"must be a list of strings, got {value!r}")
-    return tuple(str(v) for v in value)
+    if isinstance(value, str):
+        return (value,)
+    if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+        hint = ("; YAML splits a flow list [case=1,2] at its commas: write one override per line "
+                "(- case=1,2) or quote it ('case=1,2')") if isinstance(value, list) else ""
+        raise StudyError(key, f"must be a list of strings, got {value!r}{hint}")
+    return tuple(value)
 
 
 def _unknown(data: dict, allowed, key: str) -> None:
@@ -111,7 +114,7 @@ def parse(data, name: str, path: Path) -> Study:
     _unknown(data, STUDY_KEYS, "")
     overrides = _strings(data.get("overrides"), "overrides")
     if not overrides:
-        raise StudyError("overrides", "needs at least one override to sweep, e.g. [case=1,2,3]")
+        raise StudyError("overrides", "needs at least one override to sweep, e.g. a line '- case=1,2,3'")
     tables = data.get("tables") or []
     if not isinstance(tables, list):
         raise StudyError("tables", "must be a list of tables")
