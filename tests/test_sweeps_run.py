@@ -231,3 +231,14 @@ def test_bad_resume_folder_is_one_line_exit_2(in_tmp):
     (in_tmp / "nowhere" / "multirun.yaml").write_text("hydra: {overrides: {task: [case=1], hydra: []}}\n")
     result = heli("run", "--resume", "nowhere", "case=2")
     assert result.exit_code == 2 and "only hydra settings" in result.stderr
+
+
+@pytest.mark.parametrize("bad, word", [
+    ("hydra/launcher=nope", "hydra/launcher=nope: unknown option; allowed: basic, joblib, local_parallel, slurm"),
+    ("hydra.launcher.n_jobs=2", "hydra.launcher.n_jobs"),  # the basic launcher has no n_jobs
+])
+def test_bad_hydra_settings_are_refused_before_anything_runs(in_tmp, bad, word):
+    result = heli("run", "-m", "case=1,2", SHORT, bad)
+    assert result.exit_code == 2
+    assert word in result.stderr and result.stderr.count("\n") == 1
+    assert not (in_tmp / "outputs").exists()

@@ -51,6 +51,10 @@ def run(ctx: typer.Context,
     from heli_cli.cli import sweep
 
     if sweep.is_multirun(args) and not _info_only(args):
+        try:
+            sweep.check_hydra(args)
+        except ConfigError as exc:
+            fail(str(exc).removeprefix("override: "))
         outcome = sweep.run_sweep(args)
         problem = sweep.report(outcome)
         if problem:

@@ -76,6 +76,7 @@ def experiment(
         args = ["-m", *quote_case(merge_overrides(study.overrides, extra))]
     try:
         check_overrides(args)
+        sweep.check_hydra(args)
     except ConfigError as exc:
         fail(str(exc).removeprefix("override: "))
     outcome = sweep.run_sweep(args, root=EXPERIMENT_ROOT / study.name)

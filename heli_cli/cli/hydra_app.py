@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+from contextlib import nullcontext
 import re
 from pathlib import Path
 
@@ -78,7 +79,9 @@ def hydra_task(cfg) -> None:
             if cfg.output.summary:
                 _job_line(done, run_dir, skipped=True)
             return
-    with progress_bar(float(cfg.sim.T), "simulating") as progress:
+    # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
+    in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith("BasicLauncher")
+    with progress_bar(float(cfg.sim.T), "simulating") if in_process else nullcontext() as progress:
         payload = execute(cfg, run_dir, overrides, progress)
     payload["run_dir"] = str(run_dir)
     RESULTS.append(payload)

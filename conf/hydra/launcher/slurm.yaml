@@ -14,7 +14,7 @@ partition: null
 timeout_min: 60
 # sbatch --cpus-per-task: one simulation is single-threaded numpy
 cpus_per_task: 1
-# memory per node [GB] (sbatch --mem); one 40 s run records about 30 MB
+# memory per node [GB] (sbatch --mem); a 40 s Case 1 job peaks at about 170 MB resident
 mem_gb: 2
 nodes: 1
 tasks_per_node: 1
