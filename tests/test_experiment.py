@@ -116,3 +116,24 @@ def test_bad_studies_are_one_line_exit_2(in_tmp):
     assert not (in_tmp / "outputs").exists(), "nothing may be written for bad input"
     with pytest.raises(StudyError):
         load("../etc/passwd")
+
+
+def test_experiment_resume_finishes_a_failed_job_and_writes_the_tables(in_tmp, monkeypatch):
+    import heli_cli.job as job
+
+    real = job.simulate_config
+
+    def flaky(cfg, progress=None):
+        if cfg.controller.variant == "no_sat_comp":  # case 3
+            raise RuntimeError("planned failure (test hook)")
+        return real(cfg, progress)
+
+    monkeypatch.setattr(job, "simulate_config", flaky)
+    result = heli("experiment", "paper_cases", "sim.T=0.2")
+    assert result.exit_code == 1 and "1 of 3 job(s) failed" in result.stderr
+    sweep = only_sweep(in_tmp / "outputs")
+    assert pd.read_csv(sweep / "tables" / "paper_cases.csv")["status"].tolist() == ["ok", "ok", "error"]
+    monkeypatch.undo()
+    result = heli("experiment", "paper_cases", "--resume", str(sweep))
+    assert result.exit_code == 0, result.output
+    assert pd.read_csv(sweep / "tables" / "paper_cases.csv")["status"].tolist() == ["ok", "ok", "ok"]

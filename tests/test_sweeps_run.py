@@ -242,3 +242,15 @@ def test_bad_hydra_settings_are_refused_before_anything_runs(in_tmp, bad, word):
     assert result.exit_code == 2
     assert word in result.stderr and result.stderr.count("\n") == 1
     assert not (in_tmp / "outputs").exists()
+
+
+def test_the_hydra_callback_alone_writes_the_sweep_table(in_tmp, monkeypatch):
+    """Without the CLI (hydra_task called directly), on_multirun_end writes the table."""
+    import sys
+
+    from heli_cli.cli import hydra_app
+
+    monkeypatch.setattr(sys, "argv", ["heli", "-m", 'case="1"', "sim.T=0.2", f"hydra.sweep.dir={in_tmp / 'sw'}"])
+    hydra_app.hydra_task()
+    table = assert_table_matches_jobs(in_tmp / "sw", 1)
+    assert table["case"].tolist() == [1]

@@ -1,8 +1,8 @@
 """Sweeps and metric tables: job folders -> one tidy DataFrame -> exports.
 
-``collect`` reads run and sweep folders, ``query`` filters, selects and
-aggregates, ``export`` renders CSV / Parquet / Markdown / LaTeX / JSON,
-``resume`` rebuilds a sweep's command line, ``callback`` writes a sweep's table
-from Hydra. Nothing here imports pandas at module import time except
-``collect``, ``query`` and ``export``.
+``collect`` reads run and sweep folders into one table, ``query`` filters,
+selects and aggregates it, ``export`` renders CSV / Parquet / Markdown / LaTeX /
+JSON, ``sweep_table`` writes a sweep's ``metrics.parquet``/``metrics.csv``,
+``callback`` does that from Hydra, ``resume`` rebuilds a sweep's command line,
+``listing`` lists runs and sweeps for ``heli runs``.
 """
