@@ -84,6 +84,9 @@ def test_a_run_without_an_override_shows_its_effective_value(tmp_path, sweep):
     assert (sweep_rows["sim.T"] == 40.0).all()  # from the sweep jobs' config.yaml
     missing = table[table["path"].str.endswith("10-00-00-000002")].iloc[0]
     assert missing["status"] == "missing" and "did not finish" in missing["error"]
+    (run / "metrics.json").write_text("{not json")
+    damaged = collect([run]).iloc[0]
+    assert damaged["status"] == "missing" and "unreadable" in damaged["error"]
     assert run.exists() and unfinished.exists()
 
 

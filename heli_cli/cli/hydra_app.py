@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import hashlib
 import os
-from contextlib import nullcontext
 import re
+from contextlib import nullcontext
 from pathlib import Path
 
 import hydra

@@ -2,8 +2,8 @@
 
 A *job folder* is any folder with a ``metrics.json`` or a ``.hydra/overrides.yaml``
 (a single run, or one job of a sweep); a *sweep folder* holds ``multirun.yaml``
-and its jobs. A job folder without ``metrics.json`` (killed, timed out, still
-running) becomes a row with status ``missing``.
+and its jobs. A job folder without a readable ``metrics.json`` (killed, timed out,
+still running) becomes a row with status ``missing``.
 
 Columns, in order: ``sweep`` (the sweep folder, empty for a single run), ``job``
 (the sweep's job number), one column per overridden key (``case``,
@@ -188,14 +188,19 @@ def _display(path: Path | None) -> str | None:
 def read_job(job: JobFolder) -> dict:
     """One job folder as a record: overrides, outcome, metrics, provenance."""
     path = job.path / "metrics.json"
-    payload = read_json(path) if path.is_file() else None
+    payload, problem = None, "no metrics.json: the job did not finish"
+    if path.is_file():
+        try:
+            payload = read_json(path)
+        except (OSError, ValueError) as exc:  # edited or damaged by hand: still one row, not a crash
+            problem = f"metrics.json unreadable: {exc}"
     record = {
         "sweep": _display(job.sweep), "job": job_number(job.path) if job.sweep is not None else None,
         "overrides": dict(split_override(o) for o in read_overrides(job.path, payload)),
         "path": _display(job.path), "folder": job.path,
     }
     if payload is None:
-        record.update(status="missing", error="no metrics.json: the job did not finish", message=None, metrics={}, provenance={})
+        record.update(status="missing", error=problem, message=None, metrics={}, provenance={})
         return record
     metrics = {k: v for k, v in (payload.get("metrics") or {}).items() if k != "status"}
     prov = dict(payload.get("provenance") or {})
