@@ -34,6 +34,16 @@ def _git_commit() -> str | None:
         return None
 
 
+def _git_dirty() -> bool | None:
+    """True if tracked files differ from the commit (the run is not reproducible from it alone)."""
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=Path(heli_cli.__file__).parent,
+                             capture_output=True, text=True, timeout=5)
+        return bool(out.stdout.strip()) if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def provenance(cfg) -> dict:
     import hydra
     import numpy
@@ -44,7 +54,7 @@ def provenance(cfg) -> dict:
         seeds["disturbance"] = int(cfg.disturbance.seed)
     return {
         "config_hash": config_hash(cfg), "seeds": seeds, "heli_version": heli_cli.__version__,
-        "git_commit": _git_commit(), "python": platform.python_version(),
+        "git_commit": _git_commit(), "git_dirty": _git_dirty(), "python": platform.python_version(),
         "numpy": numpy.__version__, "scipy": scipy.__version__, "hydra": hydra.__version__,
     }
 
@@ -68,6 +78,24 @@ def _record(cfg, run_dir: Path, traj, overrides, metrics, payload) -> None:
         write_run_recording(cfg, run_dir, traj, overrides, metrics)
     except Exception as exc:  # the recording is a view of the run, not the run
         payload.setdefault("warnings", []).append(f"rerun recording not written: {type(exc).__name__}: {exc}")
+
+def finished(cfg, run_dir: Path) -> dict | None:
+    """The payload of a job already done in ``run_dir`` for this same config, else None.
+
+    Done means a simulation result (``ok``, ``diverged``, ``barrier_crossed``,
+    ``solver_failed``) with the same config hash; ``error`` or a changed config is
+    not done. Used when a sweep is resumed (``heli run --resume``).
+    """
+    from heli_cli.sim.trajectory import STATUSES
+    from heli_cli.sinks.files import read_json
+
+    path = Path(run_dir) / "metrics.json"
+    try:
+        payload = read_json(path)
+    except (OSError, ValueError):
+        return None
+    same = (payload.get("provenance") or {}).get("config_hash") == config_hash(cfg)
+    return payload if payload.get("status") in STATUSES and same else None
 
 
 def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:

@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_every_subpackage_is_listed():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "heli_cli").rglob("__init__.py")}
-    assert found | {"heli_cli.conf"} == listed
+    assert found | {"heli_cli.conf", "heli_cli.experiments"} == listed
 
 
 def test_configs_are_package_data():

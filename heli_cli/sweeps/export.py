@@ -1,0 +1,103 @@
+"""Render a metric table as CSV, Parquet, Markdown, LaTeX or JSON.
+
+Markdown (tabulate) and LaTeX (pandas Styler, booktabs rules) print missing
+values as ``--`` and floats with a fixed number of decimals; LaTeX escapes
+column names and text (``rmse_z1_1`` -> ``rmse\\_z1\\_1``). CSV, JSON and
+Parquet keep full precision; Parquet reads back equal (``pandas.read_parquet``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pandas as pd
+
+from heli_cli.sinks.files import atomic_path
+
+FORMATS = ("csv", "parquet", "md", "latex", "json")
+SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".md": "md", ".markdown": "md",
+            ".tex": "latex", ".latex": "latex", ".json": "json"}
+EXTENSIONS = {"csv": ".csv", "parquet": ".parquet", "md": ".md", "latex": ".tex", "json": ".json"}
+MISSING = "--"
+
+
+def format_for(path: str | Path | None, fmt: str | None) -> str | None:
+    """The explicit format, else the one the file suffix names, else None."""
+    if fmt:
+        return fmt
+    return SUFFIXES.get(Path(path).suffix.lower()) if path else None
+
+
+def _missing(v) -> bool:
+    return v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v))
+
+
+def _numeric(col: pd.Series) -> bool:
+    return pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)
+
+
+def _cell(v, precision: int) -> str:
+    if _missing(v):
+        return MISSING
+    if isinstance(v, float):
+        return f"{v:.{precision}f}"
+    return str(v)
+
+
+def to_markdown(table: pd.DataFrame, precision: int = 4) -> str:
+    """A pipe table; floats with ``precision`` decimals, missing cells ``--``, numbers right-aligned.
+
+    Cells are formatted here rather than by tabulate, which would read a hash such as
+    ``1e5a...`` as a number and turn an all-numeric frame's ints into floats.
+    """
+    from tabulate import tabulate
+
+    columns = [str(c) for c in table.columns]
+    cells = [[_cell(v, precision) for v in table[c].astype(object).tolist()] for c in table.columns]
+    rows = [list(r) for r in zip(*cells)] if cells else []
+    align = ["right" if _numeric(table[c]) else "left" for c in table.columns]
+    return tabulate(rows, headers=columns, tablefmt="pipe", disable_numparse=True, colalign=align or None) + "\n"
+
+
+def to_latex(table: pd.DataFrame, precision: int = 4, caption: str | None = None) -> str:
+    """A booktabs tabular (needs ``\\usepackage{booktabs}``); names and text escaped."""
+    styler = (table.style.format(escape="latex", na_rep=MISSING, precision=precision)
+              .format_index(escape="latex", axis=1).hide(axis="index"))
+    if caption:
+        styler = styler.set_caption(caption)
+    align = "".join("r" if _numeric(table[c]) else "l" for c in table.columns)
+    return styler.to_latex(hrules=True, column_format=align or None)
+
+
+def to_json(table: pd.DataFrame) -> str:
+    """A list of records; missing values are null."""
+    return table.to_json(orient="records", indent=2, double_precision=15) + "\n"
+
+
+def to_csv(table: pd.DataFrame) -> str:
+    return table.to_csv(index=False)
+
+
+def render(table: pd.DataFrame, fmt: str, precision: int = 4) -> str:
+    """The table as text in ``fmt`` (not ``parquet``, which is binary)."""
+    if fmt == "md":
+        return to_markdown(table, precision)
+    if fmt == "latex":
+        return to_latex(table, precision)
+    if fmt == "json":
+        return to_json(table)
+    if fmt == "csv":
+        return to_csv(table)
+    raise ValueError(f"format {fmt!r} has no text form; allowed: csv, md, latex, json")
+
+
+def write(table: pd.DataFrame, path: str | Path, fmt: str, precision: int = 4) -> Path:
+    """Write atomically (temporary file, then rename)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        if fmt == "parquet":
+            table.to_parquet(tmp, index=False)
+        else:
+            tmp.write_text(render(table, fmt, precision))
+    return path
