@@ -86,6 +86,12 @@ def test_a_no_blf_controller_may_start_outside_the_envelope():
     check_overrides(quote_case(["case=2", "initial.x1=[2.7,0.8]", "sim.T=1"]))
 
 
+def test_an_initial_output_on_a_bound_up_to_rounding_is_refused():
+    # tube lower width 0.6 at t = 0: lower_2 = 1.4 - 0.6 = 0.7999999999999998, x1_2(0) = 0.8
+    with pytest.raises(ConfigError, match="initial.x1: must be strictly inside"):
+        check_overrides(["envelope=tube", "envelope.lower_width=[0.6,0.6]", "sim.T=1"])
+
+
 def test_reference_must_stay_inside_for_barrier_controllers():
     with pytest.raises(ConfigError, match="reference: must stay strictly inside"):
         check_overrides(["reference=constant", "reference.value=[2.5,0]"])

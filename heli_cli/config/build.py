@@ -23,6 +23,8 @@ from heli_cli.sim.closed_loop import ClosedLoop, Saturation
 from heli_cli.sim.integrate import SolverSettings
 
 INTEGRATORS = ("rk4", "solve_ivp")
+#: Fraction of the envelope width that "strictly inside" keeps from each bound.
+INSIDE_TOLERANCE = 1e-9
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
@@ -217,10 +219,13 @@ def check_envelope(loop: ClosedLoop, settings: SolverSettings, x1_0: np.ndarray)
     if not loop.controller.uses_barrier:
         return
     xd, _, _ = loop.reference.evaluate(t)
-    bad = np.nonzero(np.any((xd <= lower) | (xd >= upper), axis=-1))[0]
+    # "strictly" with a relative margin: a point on a bound up to rounding (e.g. 1.4 - 0.6 vs 0.8)
+    # would pass an exact test and make phi = 1/(ka^2 - z1^2) blow up
+    tol = INSIDE_TOLERANCE * (upper - lower)
+    bad = np.nonzero(np.any((xd <= lower + tol) | (xd >= upper - tol), axis=-1))[0]
     if bad.size:
         raise ConfigError("reference", f"must stay strictly inside the envelope for a barrier controller; leaves it at t = {t[bad[0]]:.4g} s")
-    if np.any(x1_0 <= lower[0]) or np.any(x1_0 >= upper[0]):
+    if np.any(x1_0 <= lower[0] + tol[0]) or np.any(x1_0 >= upper[0] - tol[0]):
         raise ConfigError("initial.x1", f"must be strictly inside the envelope for a barrier controller: "
                           f"lower(0)={lower[0].round(4).tolist()} < x1(0)={x1_0.tolist()} < upper(0)={upper[0].round(4).tolist()}")
 
