@@ -116,6 +116,11 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         payload["error"] = f"{type(exc).__name__}: {exc}"
         payload["traceback"] = traceback.format_exc()
+    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM turned into it by the CLI: mark the job, then stop
+        payload.update(status="interrupted", error="interrupted by a signal before the run finished")
+        payload["wall_time_s"] = time.perf_counter() - started
+        write_json(run_dir / "metrics.json", payload)
+        raise
     payload["wall_time_s"] = time.perf_counter() - started
     write_json(run_dir / "metrics.json", payload)
     return payload

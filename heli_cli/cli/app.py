@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
@@ -55,14 +56,24 @@ def run(ctx: typer.Context,
             sweep.check_hydra(args)
         except ConfigError as exc:
             fail(str(exc).removeprefix("override: "))
-        outcome = sweep.run_sweep(args)
+        args, sweep_dir = sweep.with_sweep_dir(args)
+        try:
+            with _signals_interrupt():
+                outcome = sweep.run_sweep(args)
+        except KeyboardInterrupt:
+            fail(f"interrupted; finished jobs are kept in {sweep.shown(sweep_dir)} (table written); "
+                 f"finish it with: heli run --resume {sweep.shown(sweep_dir)}", code=130)
         problem = sweep.report(outcome)
         if problem:
             fail(problem, code=1)
         return
     from heli_cli.cli import hydra_app
 
-    code = sweep.call_hydra(args)
+    try:
+        with _signals_interrupt():
+            code = sweep.call_hydra(args)
+    except KeyboardInterrupt:
+        fail("interrupted; the run folder holds metrics.json with status 'interrupted'", code=130)
     if code:
         raise typer.Exit(code)
     failed = [r for r in hydra_app.RESULTS if r["status"] == "error"]
@@ -81,6 +92,21 @@ app.command("verify")(verify)
 from heli_cli.cli.plot import plot  # noqa: E402
 
 app.command("plot")(plot)
+
+@contextmanager
+def _signals_interrupt():
+    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so a terminated run marks its job and keeps the rest."""
+    import signal
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
 
 def _info_only(args: list[str]) -> bool:
     from heli_cli.config.compose import split_args

@@ -33,7 +33,7 @@ from heli_cli.sinks.files import read_json
 SWEEP_MARKER = "multirun.yaml"
 TABLE_NAMES = ("metrics.parquet", "metrics.csv")
 #: Statuses that count as a failed job (diverged / barrier_crossed / solver_failed are results).
-FAILED = ("error", "missing")
+FAILED = ("error", "missing", "interrupted")
 
 META_FRONT = ("sweep", "job")
 OUTCOME = ("status", "error", "message")
