@@ -22,6 +22,7 @@ from heli_cli.sim.closed_loop import ClosedLoop, Saturation
 from heli_cli.sim.integrate import SolverSettings
 
 INTEGRATORS = ("rk4", "solve_ivp")
+RK4_BACKENDS = ("numba", "numpy")
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
@@ -176,7 +177,7 @@ def build_solver(cfg) -> SolverSettings:
     integrator = _choice(cfg.integrator, "sim.integrator", INTEGRATORS)
     settings = SolverSettings(
         horizon=_positive(cfg.T, "sim.T"), dt=_positive(cfg.dt, "sim.dt"), log_every=int(cfg.log_every),
-        method=integrator, ivp_method=_choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
+        method=integrator, backend=_choice(cfg.backend, "sim.backend", RK4_BACKENDS), ivp_method=_choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
         rtol=_positive(cfg.rtol, "sim.rtol"), atol=_positive(cfg.atol, "sim.atol"),
         divergence_threshold=_positive(cfg.divergence_threshold, "sim.divergence_threshold"))
     if settings.log_every < 1:

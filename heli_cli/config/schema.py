@@ -114,6 +114,7 @@ class SimConfig:
     """Solver: horizon T and step dt [s], output every ``log_every`` steps."""
 
     integrator: str = "rk4"
+    backend: str = "numba"  #: rk4 only: numba (compiled) | numpy (reference)
     T: float = 40.0
     dt: float = 1e-3
     log_every: int = 10

@@ -25,6 +25,7 @@ class SolverSettings:
     dt: float = 1e-3
     log_every: int = 10
     method: str = "rk4"  #: "rk4" or "solve_ivp"
+    backend: str = "numba"  #: rk4 only: "numba" (compiled.py) or "numpy" (simulate_rk4, the reference)
     ivp_method: str = "RK45"
     rtol: float = 1e-6
     atol: float = 1e-8
@@ -142,6 +143,10 @@ def simulate_ivp(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings) -> 
 
 def simulate(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings, progress=None) -> Trajectory:
     """Simulate the closed loop with the configured integrator."""
+    if settings.method == "rk4" and settings.backend == "numba":
+        from heli_cli.sim.compiled import simulate_compiled  # imports numba: only when used
+
+        return simulate_compiled(loop, s0, settings, progress)
     if settings.method == "rk4":
         return simulate_rk4(loop, s0, settings, progress)
     return simulate_ivp(loop, s0, settings)
