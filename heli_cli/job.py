@@ -69,10 +69,44 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     try:
         payload["provenance"] = provenance(cfg)
+        if "mc" in cfg and int(cfg.mc.n) > 0:
+            return _execute_study(cfg, run_dir, payload, started)
         _, traj, metrics = simulate_config(cfg, progress)
         if cfg.output.timeseries:
             write_parquet(run_dir / "timeseries.parquet", traj.to_pandas())
         payload.update(status=traj.status, message=traj.message, metrics=metrics)
+    except Exception as exc:  # a failing job is a result of the sweep, not its end
+        payload["error"] = f"{type(exc).__name__}: {exc}"
+        payload["traceback"] = traceback.format_exc()
+    payload["wall_time_s"] = time.perf_counter() - started
+    write_json(run_dir / "metrics.json", payload)
+    return payload
+
+
+def _execute_study(cfg, run_dir: Path, payload: dict, started: float) -> dict:
+    """The Monte Carlo branch of ``execute``: mc_metrics.parquet, mc_summary.json, then metrics.json.
+
+    ``metrics`` of metrics.json holds the summary flattened (``rmse_z1_1_median``,
+    ``left_envelope_probability``, ...); ``mc`` holds it nested.
+    """
+    from heli_cli.config.build import build_experiment
+    from heli_cli.montecarlo import runner
+    from heli_cli.montecarlo.settings import build_study
+    from heli_cli.sinks.mc_report import study_progress, write_study
+
+    try:
+        experiment = build_experiment(cfg)
+        settings = build_study(cfg.mc, experiment)
+        with study_progress(settings.n) as progress:
+            result = runner.run(experiment, settings, progress)
+        write_study(run_dir, result.rows, result.summary)
+        if cfg.output.timeseries:
+            write_parquet(run_dir / "mc_worst_timeseries.parquet", result.worst_trajectory.to_pandas())
+        flat = {"status": "ok", "t_end": float(experiment.solver.horizon)}
+        for key, value in result.summary.items():
+            if isinstance(value, dict) and key != "status_counts":
+                flat.update({f"{key}_{k}": v for k, v in value.items() if not isinstance(v, (dict, list))})
+        payload.update(status="ok", metrics=flat, mc=result.summary)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         payload["error"] = f"{type(exc).__name__}: {exc}"
         payload["traceback"] = traceback.format_exc()

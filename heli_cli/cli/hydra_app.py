@@ -57,4 +57,9 @@ def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -
         return
     shown = [o.replace('"', "").replace("'", "") for o in overrides]
     title = "heli run " + " ".join(shown) if shown else "heli run (defaults)"
+    if "mc" in payload:
+        from heli_cli.sinks.mc_report import print_study
+
+        print_study(payload["mc"], title, str(run_dir), console)
+        return
     print_summary(payload["metrics"], title, str(run_dir), console)

@@ -240,5 +240,10 @@ def build_experiment(cfg) -> Experiment:
     check_envelope(loop, solver, x1_0)
     m = controller.network.nodes
     s0 = loop.pack(x1_0, _pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
-    return Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
-                      _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))
+    experiment = Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
+                            _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))
+    if "mc" in cfg:
+        from heli_cli.montecarlo.settings import build_study
+
+        build_study(cfg.mc, experiment)  # checked here so that a bad mc.* value stops before any run
+    return experiment

@@ -237,6 +237,25 @@ class OutputConfig:
 
 
 @dataclass
+class MCConfig:
+    """Monte Carlo study (``heli_cli.montecarlo``); ``n = 0`` is a single run.
+
+    Each name in ``parameters`` is drawn uniformly within +-``plant_spread``
+    (relative); the controller's nominal model stays unperturbed.
+    """
+
+    n: int = 0
+    seed: int = 0
+    plant_spread: float = 0.0
+    parameters: list[str] = field(default_factory=lambda: ["J_opp", "J_oyy", "M_o", "D_opp", "D_oyy", "l_o",
+                                                           "K_opp", "K_opy", "K_oyp", "K_oyy"])
+    disturbance_amplitude_spread: float = 0.0
+    disturbance_phase: bool = False
+    threads: int = 0
+    worst_by: str = "max_abs_xi"
+
+
+@dataclass
 class HeliConfig:
     plant: PlantConfig = MISSING
     controller: ControllerConfig = MISSING
@@ -248,6 +267,7 @@ class HeliConfig:
     initial: InitialConfig = field(default_factory=InitialConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     output: OutputConfig = field(default_factory=OutputConfig)
+    mc: MCConfig = field(default_factory=MCConfig)
 
 
 _GROUP_SCHEMAS = {
@@ -255,6 +275,7 @@ _GROUP_SCHEMAS = {
     "controller": {"base_controller": ControllerConfig},
     "controller/nominal": {"base_nominal": NominalConfig},
     "sim": {"base_sim": SimConfig},
+    "mc": {"base_mc": MCConfig},
     "reference": {"base_sinusoid": SinusoidConfig, "base_constant": ConstantConfig,
                   "base_smooth_step": SmoothStepConfig, "base_multisine": MultisineConfig},
     "envelope": {"base_sinusoid": SinusoidBoundsConfig, "base_constant": ConstantBoundsConfig, "base_tube": TubeConfig},

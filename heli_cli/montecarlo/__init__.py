@@ -1,0 +1,1 @@
+"""Monte Carlo robustness studies: sample plants and disturbances, run them batched, summarise."""

@@ -1,0 +1,97 @@
+"""Batched simulation: B closed loops in one call, spread over the machine's cores.
+
+Each member is its own ``ClosedLoop`` (plant parameters, controller gains and
+network, reference, envelope, disturbance with its seed) and initial state; all
+share the solver settings. Members run on a pool of threads over the compiled
+kernel, which releases the GIL (``nogil=True``), so ``threads`` cores work at
+once. A reference and envelope shared by several members (the same objects)
+are tabulated once for the whole horizon when that table is small.
+
+Results stream: ``iter_batch`` yields ``(index, reduce(index, trajectory))`` as
+members finish, with at most ``2 * threads`` members in flight, so memory is
+bounded by the reduced results, not by B trajectories.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+import numpy as np
+
+from heli_cli.sim.closed_loop import ClosedLoop
+from heli_cli.sim.integrate import SolverSettings
+from heli_cli.sim.trajectory import Trajectory
+
+#: Largest shared path table kept for a whole horizon [bytes]; longer horizons tabulate per chunk.
+SHARED_PATH_LIMIT = 256 * 2**20
+
+Member = tuple[ClosedLoop, np.ndarray]
+
+
+def default_threads() -> int:
+    """Cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _shared_paths(members: Sequence[Member], settings: SolverSettings) -> dict[tuple[int, int], np.ndarray]:
+    """Whole-horizon path tables for every (reference, envelope) pair used by two or more members."""
+    from heli_cli.sim.compiled import path_table, stage_times
+
+    n_steps = (settings.grid().size - 1) * settings.log_every
+    if n_steps * 3 * 14 * 8 > SHARED_PATH_LIMIT:
+        return {}
+    counts: dict[tuple[int, int], list[ClosedLoop]] = {}
+    for loop, _ in members:
+        counts.setdefault((id(loop.reference), id(loop.envelope)), []).append(loop)
+    times = None
+    tables = {}
+    for key, loops in counts.items():
+        if len(loops) > 1:
+            times = stage_times(settings.dt, 0, n_steps) if times is None else times
+            tables[key] = path_table(loops[0], times)
+    return tables
+
+
+def iter_batch(members: Sequence[Member], settings: SolverSettings, threads: int | None = None,
+               reduce: Callable[[int, Trajectory], object] | None = None) -> Iterator[tuple[int, object]]:
+    """Simulate every member with the compiled RK4; yield (index, reduce(index, trajectory)) as they finish.
+
+    ``reduce`` runs in the worker thread (default: keep the Trajectory).
+    Order of results is the order of completion; use the index.
+    """
+    from heli_cli.sim.compiled import simulate_compiled
+
+    threads = default_threads() if threads is None else max(1, int(threads))
+    paths = _shared_paths(members, settings)
+
+    def work(i: int):
+        loop, s0 = members[i]
+        traj = simulate_compiled(loop, s0, settings, path=paths.get((id(loop.reference), id(loop.envelope))))
+        return i, traj if reduce is None else reduce(i, traj)
+
+    if threads == 1:
+        for i in range(len(members)):
+            yield work(i)
+        return
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="heli-batch") as pool:
+        pending, next_i = set(), 0
+        while next_i < len(members) or pending:
+            while next_i < len(members) and len(pending) < 2 * threads:
+                pending.add(pool.submit(work, next_i))
+                next_i += 1
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+
+
+def simulate_batch(members: Sequence[Member], settings: SolverSettings, threads: int | None = None) -> list[Trajectory]:
+    """Every member's Trajectory, in member order (keeps all B in memory: for small batches)."""
+    out: list = [None] * len(members)
+    for i, traj in iter_batch(members, settings, threads):
+        out[i] = traj
+    return out

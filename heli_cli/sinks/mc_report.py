@@ -1,0 +1,63 @@
+"""Monte Carlo outputs: the per-scenario Parquet table, the summary JSON, the terminal table and progress."""
+
+from __future__ import annotations
+
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from heli_cli.sinks.files import write_json, write_parquet
+
+LABELS = {
+    "rmse_z1": ("RMSE z1 [rad]", "{:.4g}"), "max_abs_z1": ("max |z1| [rad]", "{:.4g}"),
+    "time_outside": ("time outside envelope [s]", "{:.3g}"), "max_abs_u0": ("max |u0| [V]", "{:.4g}"),
+    "saturated_fraction": ("saturated fraction [-]", "{:.3g}"),
+}
+
+
+def write_study(run_dir: Path, rows, summary: dict) -> None:
+    """``mc_metrics.parquet`` (one row per scenario) and ``mc_summary.json``."""
+    write_parquet(Path(run_dir) / "mc_metrics.parquet", rows)
+    write_json(Path(run_dir) / "mc_summary.json", summary)
+
+
+def _fmt(fmt: str, value) -> str:
+    return "-" if value is None or value != value else fmt.format(value)
+
+
+def print_study(summary: dict, title: str, run_dir: str, console: Console | None = None) -> None:
+    """Median / 95th percentile / worst per axis, and P(leave the envelope) with its 95 % interval."""
+    console = console or Console()
+    le = summary["left_envelope"]
+    caption = (f"P(leave envelope) = {le['probability']:.4g} ({le['count']} of {summary['n']}), "
+               f"95 % CI [{le['ci95_low']:.4g}, {le['ci95_high']:.4g}] · worst: scenario "
+               f"{summary['worst']['scenario']} by {summary['worst']['by']} · {run_dir}")
+    table = Table(title=escape(title), caption=escape(caption))
+    table.add_column("metric")
+    for axis in ("pitch", "yaw"):
+        for stat in ("median", "p95", "worst"):
+            table.add_column(f"{axis} {stat}", justify="right")
+    for key, (label, fmt) in LABELS.items():
+        cells = [_fmt(fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
+        table.add_row(escape(label), *cells)
+    console.print(table)
+    counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())
+    console.print(escape(f"statuses: {counts}"), highlight=False)
+
+
+@contextmanager
+def study_progress(total: int):
+    """Yield ``update(done)`` advancing a bar over scenarios; silent off a terminal."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn("Monte Carlo"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("scenarios", total=total)
+        yield lambda done: bar.update(task, completed=done)
