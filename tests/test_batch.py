@@ -1,0 +1,46 @@
+"""Batched runs: each member its own plant, controller, disturbance and seed; threads do not change numbers."""
+
+from dataclasses import replace
+
+import numpy as np
+
+from heli_cli.control.rbf import PAPER_BOX, RBFNetwork
+from heli_cli.scenario.disturbance import band_limited_noise
+from heli_cli.sim.batch import iter_batch, simulate_batch
+from heli_cli.sim.compiled import simulate_compiled
+
+
+def members(e):
+    loop = e.loop
+    gains = replace(loop.controller.gains, c1=np.array([12.0, 14.0]))
+    network = RBFNetwork.uniform_in_box(64, 1.5, PAPER_BOX, seed=7)
+    return [
+        (loop, e.initial_state),
+        (replace(loop, plant=replace(loop.plant, M_o=1.3, K_opy=0.02)), e.initial_state),
+        (replace(loop, controller=replace(loop.controller, gains=gains, network=network)), e.initial_state),
+        (replace(loop, disturbance=band_limited_noise(np.array([0.5, 0.5]), 5.0, 16, seed=3)), e.initial_state),
+        (replace(loop, disturbance=band_limited_noise(np.array([0.5, 0.5]), 5.0, 16, seed=4)), e.initial_state * 0.5),
+    ]
+
+
+def test_batch_equals_one_run_per_member_for_one_and_two_threads(experiment_for):
+    e = experiment_for('case="1"', "sim.T=0.5")
+    ms = members(e)
+    alone = [simulate_compiled(loop, s0, e.solver) for loop, s0 in ms]
+    for threads in (1, 2):
+        batch = simulate_batch(ms, e.solver, threads=threads)
+        for a, b in zip(alone, batch):
+            assert a.status == b.status
+            for name in a.signals:
+                np.testing.assert_array_equal(a.signals[name], b.signals[name])
+    # every member really differs from the first one (its own parameters reach the kernel)
+    z1 = [tr["z1"][-1] for tr in alone]
+    assert all(not np.allclose(z1[0], z) for z in z1[1:])
+
+
+def test_iter_batch_streams_reduced_results_by_index(experiment_for):
+    e = experiment_for('case="2"', "sim.T=0.2")
+    ms = members(e)
+    got = dict(iter_batch(ms, e.solver, threads=2, reduce=lambda i, tr: (i, tr.t_end)))
+    assert sorted(got) == list(range(len(ms)))
+    assert all(v == (i, 0.2) for i, v in got.items())

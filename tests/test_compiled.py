@@ -1,0 +1,82 @@
+"""The compiled RK4 gives the numpy reference's numbers: every recorded signal, status and stop step."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from heli_cli.sim.compiled import simulate_compiled
+from heli_cli.sim.integrate import simulate, simulate_rk4
+
+TOL = 1e-9
+
+
+def assert_same(a, b):
+    assert a.status == b.status
+    assert a.t_end == pytest.approx(b.t_end, abs=1e-12)
+    assert a.t.shape == b.t.shape
+    np.testing.assert_allclose(a.t, b.t, rtol=0, atol=1e-12)
+    assert set(a.signals) == set(b.signals)
+    for name in a.signals:
+        assert a.signals[name].shape == b.signals[name].shape, name
+        both_nan = np.isnan(a.signals[name]) & np.isnan(b.signals[name])
+        diff = np.where(both_nan, 0.0, np.abs(a.signals[name] - b.signals[name]))
+        assert np.max(diff) < TOL, f"{name}: {np.max(diff):.3g}"
+
+
+@pytest.mark.parametrize("case", ["1", "2", "3"])
+def test_every_signal_matches_numpy_on_the_paper_cases(experiment_for, case):
+    e = experiment_for(f'case="{case}"', "sim.T=2")
+    a = simulate_compiled(e.loop, e.initial_state, e.solver)
+    b = simulate_rk4(e.loop, e.initial_state, e.solver)
+    assert a.status == "ok" and a.t.size == 201
+    assert_same(a, b)
+
+
+def test_barrier_crossing_stops_at_the_same_step_with_a_discontinuous_disturbance(experiment_for):
+    # a 400 rad/s^2 pulse from t = 0.2 s (a grid time, where stage times round differently) pushes
+    # Case 3 (barrier, no saturation handling) out of its envelope
+    e = experiment_for('case="3"', "disturbance=pulse", "disturbance.amplitude=[400,400]",
+                       "disturbance.t_on=0.2", "sim.T=0.5", "sim.log_every=7")
+    a = simulate_compiled(e.loop, e.initial_state, e.solver)
+    b = simulate_rk4(e.loop, e.initial_state, e.solver)
+    assert a.status == "barrier_crossed"
+    assert 0.2 < a.t_end < 0.5
+    assert_same(a, b)
+
+
+def test_divergence_stops_at_the_same_step(experiment_for):
+    e = experiment_for('case="1"', "sim.T=1", "sim.divergence_threshold=1.5")
+    a = simulate_compiled(e.loop, e.initial_state, e.solver)
+    b = simulate_rk4(e.loop, e.initial_state, e.solver)
+    assert a.status == "diverged" and a.t_end < 1.0
+    assert_same(a, b)
+
+
+def test_initial_state_beyond_the_threshold_is_diverged_at_t0(experiment_for):
+    e = experiment_for('case="2"', "sim.T=0.2")
+    s0 = e.initial_state.copy()
+    s0[4] = 1e7  # a weight above sim.divergence_threshold
+    with np.errstate(all="ignore"):
+        a = simulate_compiled(e.loop, s0, e.solver)
+        b = simulate_rk4(e.loop, s0, e.solver)
+    assert a.status == b.status == "diverged"
+    assert a.t_end == 0.0 and a.t.size == 1
+    assert_same(a, b)
+
+
+def test_chunking_does_not_change_the_result(experiment_for):
+    e = experiment_for('case="1"', "sim.T=1")
+    whole = simulate_compiled(e.loop, e.initial_state, e.solver)
+    chunked = simulate_compiled(e.loop, e.initial_state, e.solver, chunk_steps=30)
+    for name in whole.signals:
+        np.testing.assert_array_equal(whole.signals[name], chunked.signals[name])
+
+
+def test_backend_dispatch(experiment_for):
+    e = experiment_for('case="1"', "sim.T=0.3", "sim.backend=numpy")
+    assert e.solver.backend == "numpy"
+    ref = simulate(e.loop, e.initial_state, e.solver)
+    fast = simulate(e.loop, e.initial_state, replace(e.solver, backend="numba"))
+    assert_same(fast, ref)
+    assert experiment_for('case="1"').solver.backend == "numba"
