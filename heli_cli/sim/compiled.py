@@ -290,10 +290,7 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, p, flags, ct, sig, log_firs
     phi = np.empty(m)
     bits = np.empty(m, dtype=np.int64)
     twok = bits.view(np.float64)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
+    K = np.empty((4, n))
     tmp = np.empty(n)
     half = 0.5 * dt
     sixth = dt / 6.0
@@ -303,18 +300,19 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, p, flags, ct, sig, log_firs
         rows = 1
     for k in range(n_steps):
         r = 3 * k
-        _rhs(s, path[r], dist[r], p, flags, ct, phi, bits, twok, k1)
+        # one call site for the four stages keeps the compiled code (and compile time) small
+        for j in range(4):
+            if j == 0:
+                for i in range(n):
+                    tmp[i] = s[i]
+            else:
+                c = dt if j == 3 else half
+                for i in range(n):
+                    tmp[i] = s[i] + c * K[j - 1, i]
+            row = r if j == 0 else (r + 2 if j == 3 else r + 1)
+            _rhs(tmp, path[row], dist[row], p, flags, ct, phi, bits, twok, K[j])
         for i in range(n):
-            tmp[i] = s[i] + half * k1[i]
-        _rhs(tmp, path[r + 1], dist[r + 1], p, flags, ct, phi, bits, twok, k2)
-        for i in range(n):
-            tmp[i] = s[i] + half * k2[i]
-        _rhs(tmp, path[r + 1], dist[r + 1], p, flags, ct, phi, bits, twok, k3)
-        for i in range(n):
-            tmp[i] = s[i] + dt * k3[i]
-        _rhs(tmp, path[r + 2], dist[r + 2], p, flags, ct, phi, bits, twok, k4)
-        for i in range(n):
-            s[i] = s[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            s[i] = s[i] + sixth * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
         code = _stop_code(s, path[r + 2], p, flags)
         if code != 0:
             finite = True
