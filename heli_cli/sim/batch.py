@@ -38,22 +38,23 @@ def default_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _shared_paths(members: Sequence[Member], settings: SolverSettings) -> dict[tuple[int, int], np.ndarray]:
-    """Whole-horizon path tables for every (reference, envelope) pair used by two or more members."""
+def _shared_paths(members: Sequence[Member], settings: SolverSettings) -> dict[tuple[int, int], tuple]:
+    """(times, index, path table) of the whole horizon for every (reference, envelope) pair used by two or more members."""
     from heli_cli.sim.compiled import path_table, stage_times
 
     n_steps = (settings.grid().size - 1) * settings.log_every
-    if n_steps * 3 * 14 * 8 > SHARED_PATH_LIMIT:
+    if n_steps * 3 * 16 * 8 > SHARED_PATH_LIMIT:
         return {}
     counts: dict[tuple[int, int], list[ClosedLoop]] = {}
     for loop, _ in members:
         counts.setdefault((id(loop.reference), id(loop.envelope)), []).append(loop)
-    times = None
+    times = index = None
     tables = {}
     for key, loops in counts.items():
         if len(loops) > 1:
-            times = stage_times(settings.dt, 0, n_steps) if times is None else times
-            tables[key] = path_table(loops[0], times)
+            if times is None:
+                times, index = stage_times(settings.dt, 0, n_steps)
+            tables[key] = (times, index, path_table(loops[0], times))
     return tables
 
 
@@ -71,7 +72,8 @@ def iter_batch(members: Sequence[Member], settings: SolverSettings, threads: int
 
     def work(i: int):
         loop, s0 = members[i]
-        traj = simulate_compiled(loop, s0, settings, path=paths.get((id(loop.reference), id(loop.envelope))))
+        traj = simulate_compiled(loop, s0, settings, shared=paths.get((id(loop.reference), id(loop.envelope))),
+                                 overlap=False)
         return i, traj if reduce is None else reduce(i, traj)
 
     if threads == 1:

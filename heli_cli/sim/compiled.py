@@ -45,7 +45,7 @@ _PLANT, _NOMINAL = 0, 11
  _SAT_LOW, _SAT_HIGH, _THRESHOLD, N_PARAMS) = (22, 24, 26, 28, 29, 30, 31, 32, 33, 34, 35, 37, 39, 40)
 #: Kernel status codes, in order.
 STATUS_NAMES = ("ok", "diverged", "barrier_crossed")
-#: Steps per chunk: bounds the scenario tables (3 rows of 16 floats per step).
+#: Steps per chunk: bounds the scenario tables (about 2.3 rows of 16 floats per step).
 DEFAULT_CHUNK_STEPS = 20_000
 
 #: LLVM fast-math flags: fuse multiply-adds, reassociate sums, reciprocals; never assume finite values
@@ -72,10 +72,25 @@ def pack_loop(loop: ClosedLoop, threshold: float) -> tuple[np.ndarray, np.ndarra
     return p, flags, np.ascontiguousarray(c.network.centres.T, dtype=float)
 
 
-def stage_times(dt: float, k0: int, k1: int) -> np.ndarray:
-    """RK4 stage times of steps k0..k1-1, three per step [s], rounded as the numpy path rounds them."""
-    t = np.arange(k0, k1, dtype=float) * dt
-    return np.stack([t, t + 0.5 * dt, t + dt], axis=1).reshape(-1)
+def stage_times(dt: float, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
+    """RK4 stage times of steps k0..k1-1 [s], rounded as the numpy path rounds them.
+
+    Returns (times, index): step k's stages are at ``times[index[k - k0]]``,
+    ``k dt``, ``k dt + dt/2`` and ``k dt + dt``. The last equals the next step's
+    ``(k+1) dt`` in about two steps of three; only the others get rows of their
+    own, so the scenario is evaluated about 2.3 times per step instead of 3.
+    """
+    n = k1 - k0
+    ta = np.arange(k0, k1 + 1, dtype=float) * dt
+    tb = ta[:-1] + 0.5 * dt
+    tc = ta[:-1] + dt
+    odd = np.nonzero(tc != ta[1:])[0]
+    index = np.empty((n, 3), dtype=np.int64)
+    index[:, 0] = np.arange(n)
+    index[:, 1] = np.arange(n + 1, 2 * n + 1)
+    index[:, 2] = np.arange(1, n + 1)
+    index[odd, 2] = 2 * n + 1 + np.arange(odd.size)
+    return np.concatenate([ta, tb, tc[odd]]), index
 
 
 def path_table(loop: ClosedLoop, t: np.ndarray) -> np.ndarray:
@@ -277,11 +292,11 @@ def _stop_code(s, pa, p, flags):
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
-def rk4_chunk(s, n_steps, dt, log_every, path, dist, p, flags, ct, sig, log_first):
+def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, ct, sig, log_first):
     """Advance s in place by up to n_steps RK4 steps on a chunk's tables.
 
-    ``path``/``dist`` hold three rows per step (stage times k dt, k dt + dt/2,
-    k dt + dt). Writes a row of ``sig`` for the initial state if ``log_first``,
+    Step k's stages (times k dt, k dt + dt/2, k dt + dt) read rows
+    ``index[k]`` of ``path`` and ``dist``. Writes a row of ``sig`` for the initial state if ``log_first``,
     after every ``log_every``-th step, and for a finite stopping state.
     Returns (status code, steps taken, rows written).
     """
@@ -296,10 +311,9 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, p, flags, ct, sig, log_firs
     sixth = dt / 6.0
     rows = 0
     if log_first:
-        _write_signals(s, path[0], dist[0], p, flags, ct, phi, bits, twok, sig[0])
+        _write_signals(s, path[index[0, 0]], dist[index[0, 0]], p, flags, ct, phi, bits, twok, sig[0])
         rows = 1
     for k in range(n_steps):
-        r = 3 * k
         # one call site for the four stages keeps the compiled code (and compile time) small
         for j in range(4):
             if j == 0:
@@ -309,21 +323,22 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, p, flags, ct, sig, log_firs
                 c = dt if j == 3 else half
                 for i in range(n):
                     tmp[i] = s[i] + c * K[j - 1, i]
-            row = r if j == 0 else (r + 2 if j == 3 else r + 1)
+            row = index[k, 0] if j == 0 else (index[k, 2] if j == 3 else index[k, 1])
             _rhs(tmp, path[row], dist[row], p, flags, ct, phi, bits, twok, K[j])
         for i in range(n):
             s[i] = s[i] + sixth * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
-        code = _stop_code(s, path[r + 2], p, flags)
+        rc = index[k, 2]
+        code = _stop_code(s, path[rc], p, flags)
         if code != 0:
             finite = True
             for i in range(n):
                 finite = finite and np.isfinite(s[i])
             if finite:
-                _write_signals(s, path[r + 2], dist[r + 2], p, flags, ct, phi, bits, twok, sig[rows])
+                _write_signals(s, path[rc], dist[rc], p, flags, ct, phi, bits, twok, sig[rows])
                 rows += 1
             return code, k + 1, rows
         if (k + 1) % log_every == 0:
-            _write_signals(s, path[r + 2], dist[r + 2], p, flags, ct, phi, bits, twok, sig[rows])
+            _write_signals(s, path[rc], dist[rc], p, flags, ct, phi, bits, twok, sig[rows])
             rows += 1
     return 0, n_steps, rows
 
@@ -336,13 +351,21 @@ def trajectory_from_rows(t: np.ndarray, rows: np.ndarray, status: str, t_end: fl
     return Trajectory(t, signals, status, t_end)
 
 
+def _tables(loop: ClosedLoop, dt: float, k0: int, k1: int):
+    times, index = stage_times(dt, k0, k1)
+    return path_table(loop, times), disturbance_table(loop, times), index
+
+
 def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings, progress=None,
-                      chunk_steps: int = DEFAULT_CHUNK_STEPS, path: np.ndarray | None = None) -> Trajectory:
+                      chunk_steps: int = DEFAULT_CHUNK_STEPS, shared=None, overlap: bool = True) -> Trajectory:
     """Fixed-step RK4 with the compiled kernel: the Trajectory of ``simulate_rk4``.
 
-    ``path`` may hold the whole horizon's path table (``path_table`` at
-    ``stage_times(dt, 0, n_steps)``), computed once and shared by a batch of
-    runs with the same reference and envelope.
+    ``shared = (times, index, path)`` for the whole horizon (``stage_times(dt,
+    0, n_steps)`` and its ``path_table``) is computed once and reused by a
+    batch of runs with the same reference and envelope. Otherwise the tables
+    are made chunk by chunk; with ``overlap`` the next chunk's tables are
+    computed on a helper thread while the kernel (which releases the GIL)
+    integrates the current one.
     """
     grid = settings.grid()
     log_every, dt = settings.log_every, settings.dt
@@ -352,24 +375,44 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
     if reason is not None:
         return record(loop, grid[:1], s0[None, :], reason, 0.0)
     p, flags, ct = pack_loop(loop, threshold)
-    chunk_steps = max(log_every, (chunk_steps // log_every) * log_every)
     rows = np.empty((grid.size + 1, len(SIGNAL_COLUMNS)))
     s = np.array(s0, dtype=float)
-    status, t_end, row, k0 = "ok", float(grid[-1]), 0, 0
-    while k0 < n_steps:
-        k1 = min(k0 + chunk_steps, n_steps)
-        times = None if path is not None else stage_times(dt, k0, k1)
-        pa = path[3 * k0:3 * k1] if path is not None else path_table(loop, times)
-        dd = disturbance_table(loop, times if times is not None else stage_times(dt, k0, k1))
-        with np.errstate(all="ignore"):
-            code, taken, written = rk4_chunk(s, k1 - k0, dt, log_every, pa, dd, p, flags, ct, rows[row:], k0 == 0)
-        row += written
-        if code != 0:
-            status, t_end = STATUS_NAMES[code], (k0 + taken) * dt
-            break
-        k0 = k1
-        if progress is not None:
-            progress(k0 * dt)
+    if shared is not None:
+        times, index, path = shared
+        dist = disturbance_table(loop, times)
+        chunk_steps = n_steps  # everything is tabulated already
+    else:
+        if overlap:
+            chunk_steps = min(chunk_steps, max(1, n_steps // 8))
+        chunk_steps = max(log_every, (chunk_steps // log_every) * log_every)
+    bounds = [(k0, min(k0 + chunk_steps, n_steps)) for k0 in range(0, n_steps, chunk_steps)]
+    helper = None
+    if shared is None and overlap and len(bounds) > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        helper = ThreadPoolExecutor(max_workers=1, thread_name_prefix="heli-tables")
+    status, t_end, row = "ok", float(grid[-1]), 0
+    try:
+        upcoming = None if shared is not None else _tables(loop, dt, *bounds[0])
+        for c, (k0, k1) in enumerate(bounds):
+            if shared is not None:
+                pa, dd, ix = path, dist, index[k0:k1]
+            else:
+                pa, dd, ix = upcoming if not hasattr(upcoming, "result") else upcoming.result()
+                if c + 1 < len(bounds):
+                    upcoming = (helper.submit(_tables, loop, dt, *bounds[c + 1]) if helper is not None
+                                else _tables(loop, dt, *bounds[c + 1]))
+            with np.errstate(all="ignore"):
+                code, taken, written = rk4_chunk(s, k1 - k0, dt, log_every, pa, dd, ix, p, flags, ct, rows[row:], k0 == 0)
+            row += written
+            if code != 0:
+                status, t_end = STATUS_NAMES[code], (k0 + taken) * dt
+                break
+            if progress is not None:
+                progress(k1 * dt)
+    finally:
+        if helper is not None:
+            helper.shutdown(wait=True, cancel_futures=True)
     t = grid[:row].copy()
     if status != "ok" and row > 0 and np.all(np.isfinite(s)):
         t[-1] = t_end
