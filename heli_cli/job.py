@@ -72,9 +72,12 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
         if "mc" in cfg and int(cfg.mc.n) > 0:
             return _execute_study(cfg, run_dir, payload, started)
         _, traj, metrics = simulate_config(cfg, progress)
-        if cfg.output.timeseries:
-            write_parquet(run_dir / "timeseries.parquet", traj.to_pandas())
-        payload.update(status=traj.status, message=traj.message, metrics=metrics)
+        status, message = traj.status, traj.message
+        frame = traj.to_pandas() if cfg.output.timeseries else None
+        del traj  # a long run's signals then exist once while the Parquet file is written
+        if frame is not None:
+            write_parquet(run_dir / "timeseries.parquet", frame)
+        payload.update(status=status, message=message, metrics=metrics)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         payload["error"] = f"{type(exc).__name__}: {exc}"
         payload["traceback"] = traceback.format_exc()
