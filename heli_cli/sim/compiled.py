@@ -22,7 +22,7 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
 
 numba is imported only here, and this module only when the compiled path runs,
 so ``heli --help`` does not pay for it. The first call in a fresh install
-compiles the kernel (about 10 s) and caches it in ``__pycache__``; later
+compiles the kernel (about 5 s on this machine) and caches it in ``__pycache__``; later
 processes load it from disk.
 """
 
