@@ -79,6 +79,7 @@ def _record(cfg, run_dir: Path, traj, overrides, metrics, payload) -> None:
     except Exception as exc:  # the recording is a view of the run, not the run
         payload.setdefault("warnings", []).append(f"rerun recording not written: {type(exc).__name__}: {exc}")
 
+
 def finished(cfg, run_dir: Path) -> dict | None:
     """The payload of a job already done in ``run_dir`` for this same config, else None.
 
@@ -101,26 +102,66 @@ def finished(cfg, run_dir: Path) -> dict | None:
 def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
     """Run one job and write its folder; an exception becomes status ``error``.
 
-    ``metrics.json`` is written last, so its presence marks a finished job.
+    ``metrics.json`` is written last, so its presence marks a finished job. A
+    KeyboardInterrupt (Ctrl-C, or SIGTERM turned into it by the CLI) marks the job
+    ``interrupted`` and is raised again.
     """
     started = time.perf_counter()
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     try:
         payload["provenance"] = provenance(cfg)
-        _, traj, metrics = simulate_config(cfg, progress)
-        if cfg.output.timeseries:
-            write_parquet(run_dir / "timeseries.parquet", traj.to_pandas())
-        payload.update(status=traj.status, message=traj.message, metrics=metrics)
-        if cfg.rerun.enabled:
-            _record(cfg, run_dir, traj, overrides, metrics, payload)
+        if "mc" in cfg and int(cfg.mc.n) > 0:
+            _run_study(cfg, run_dir, payload)
+        else:
+            _run_single(cfg, run_dir, overrides, payload, progress)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         payload["error"] = f"{type(exc).__name__}: {exc}"
         payload["traceback"] = traceback.format_exc()
-    except KeyboardInterrupt:  # Ctrl-C, or SIGTERM turned into it by the CLI: mark the job, then stop
+    except KeyboardInterrupt:
         payload.update(status="interrupted", error="interrupted by a signal before the run finished")
+        raise
+    finally:
         payload["wall_time_s"] = time.perf_counter() - started
         write_json(run_dir / "metrics.json", payload)
-        raise
-    payload["wall_time_s"] = time.perf_counter() - started
-    write_json(run_dir / "metrics.json", payload)
     return payload
+
+
+def _run_single(cfg, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
+    """One simulation: timeseries.parquet, then recording.rrd; the payload gets status and metrics."""
+    _, traj, metrics = simulate_config(cfg, progress)
+    status, message = traj.status, traj.message
+    frame = traj.to_pandas() if cfg.output.timeseries else None
+    if frame is not None:
+        del traj  # a long run's signals then exist once while the Parquet file is written
+        write_parquet(run_dir / "timeseries.parquet", frame)
+    payload.update(status=status, message=message, metrics=metrics)
+    if cfg.rerun.enabled:
+        from heli_cli.sim.trajectory import Trajectory
+
+        record = Trajectory.from_pandas(frame, status, metrics["t_end"]) if frame is not None else traj
+        _record(cfg, run_dir, record, overrides, metrics, payload)
+
+
+def _run_study(cfg, run_dir: Path, payload: dict) -> None:
+    """The Monte Carlo branch: mc_metrics.parquet, mc_summary.json; the payload gets the summary.
+
+    ``metrics`` of metrics.json holds the summary flattened (``rmse_z1_1_median``,
+    ``left_envelope_probability``, ...); ``mc`` holds it nested.
+    """
+    from heli_cli.config.build import build_experiment
+    from heli_cli.montecarlo import runner
+    from heli_cli.montecarlo.settings import build_study
+    from heli_cli.sinks.mc_report import study_progress, write_study
+
+    experiment = build_experiment(cfg)
+    settings = build_study(cfg.mc, experiment)
+    with study_progress(settings.n) as progress:
+        result = runner.run(experiment, settings, progress)
+    write_study(run_dir, result.rows, result.summary)
+    if cfg.output.timeseries:
+        write_parquet(run_dir / "mc_worst_timeseries.parquet", result.worst_trajectory.to_pandas())
+    flat = {"status": "ok", "t_end": float(experiment.solver.horizon)}
+    for key, value in result.summary.items():
+        if isinstance(value, dict) and key != "status_counts":
+            flat.update({f"{key}_{k}": v for k, v in value.items() if not isinstance(v, (dict, list))})
+    payload.update(status="ok", metrics=flat, mc=result.summary)

@@ -3,19 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from hydra import compose, initialize_config_module
-from hydra.core.global_hydra import GlobalHydra
 
 from heli_cli.config.build import build_experiment
-from heli_cli.config.schema import register
-
-
-def compose_config(*overrides: str):
-    """Compose heli's config with overrides (``case="1"`` style for the case group)."""
-    register()
-    GlobalHydra.instance().clear()
-    with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
+from heli_cli.config.compose import compose_config
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ from heli_cli.sim.integrate import simulate
 
 @pytest.fixture(scope="module")
 def runs():
-    from conftest import compose_config
+    from heli_cli.config.compose import compose_config
     from heli_cli.config.build import build_experiment
 
     out = {}

@@ -25,6 +25,7 @@ from heli_cli.sim.integrate import SolverSettings
 INTEGRATORS = ("rk4", "solve_ivp")
 #: Fraction of the envelope width that "strictly inside" keeps from each bound.
 INSIDE_TOLERANCE = 1e-9
+RK4_BACKENDS = ("numba", "numpy")
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
@@ -195,7 +196,7 @@ def build_solver(cfg) -> SolverSettings:
     integrator = _choice(cfg.integrator, "sim.integrator", INTEGRATORS)
     settings = SolverSettings(
         horizon=_positive(cfg.T, "sim.T"), dt=_positive(cfg.dt, "sim.dt"), log_every=int(cfg.log_every),
-        method=integrator, ivp_method=_choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
+        method=integrator, backend=_choice(cfg.backend, "sim.backend", RK4_BACKENDS), ivp_method=_choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
         rtol=_positive(cfg.rtol, "sim.rtol"), atol=_positive(cfg.atol, "sim.atol"),
         divergence_threshold=_positive(cfg.divergence_threshold, "sim.divergence_threshold"))
     if settings.log_every < 1:
@@ -261,5 +262,10 @@ def build_experiment(cfg) -> Experiment:
     check_envelope(loop, solver, x1_0)
     m = controller.nodes
     s0 = loop.pack(x1_0, _pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
-    return Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
-                      _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))
+    experiment = Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
+                            _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))
+    if "mc" in cfg:
+        from heli_cli.montecarlo.settings import build_study
+
+        build_study(cfg.mc, experiment)  # checked here so that a bad mc.* value stops before any run
+    return experiment

@@ -144,3 +144,22 @@ def check_overrides(args: list[str]) -> None:
         raise ConfigError("override", one_line(exc)) from exc
     finally:
         GlobalHydra.instance().clear()
+
+
+def compose_config(*overrides: str, config_name: str = "config"):
+    """heli's config composed with Hydra overrides, for use from Python (tests, notebooks).
+
+    Write the case as a string here: ``compose_config('case="2"', "sim.T=5")``.
+    """
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+
+    from heli_cli.config.schema import register
+
+    register()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
+            return compose(config_name=config_name, overrides=list(overrides))
+    finally:
+        GlobalHydra.instance().clear()
