@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-PRESET = REPO / "conf_snippets" / "slurm_launcher.yaml"
+PRESET = REPO / "conf" / "hydra" / "launcher" / "slurm.yaml"  # the preset heli ships
 
 
 def _cluster_problem() -> str | None:
