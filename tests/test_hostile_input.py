@@ -63,3 +63,13 @@ def test_random_overrides_end_cleanly(tmp_path_factory, args):
         payload = json.loads((run_dir / "metrics.json").read_text())
         assert payload["status"] in ("ok", "diverged", "barrier_crossed", "solver_failed")
         assert not list(run_dir.glob(".*.tmp"))
+
+
+def test_target_keys_are_refused_not_instantiated(tmp_path, monkeypatch):
+    """heli never instantiates `_target_`; a config naming one is an unknown key."""
+    monkeypatch.chdir(tmp_path)
+    for args in (["+controller._target_=os.system"], ["+_target_=subprocess.run"], ["+sim._target_=builtins.eval"]):
+        result = CliRunner().invoke(app, ["run", *args, "sim.T=0.05"])
+        assert result.exit_code == 2, result.output
+        assert "_target_: unknown key" in result.output
+    assert not (tmp_path / "outputs").exists()

@@ -231,6 +231,34 @@ def check_envelope(loop: ClosedLoop, settings: SolverSettings, x1_0: np.ndarray)
                           f"lower(0)={lower[0].round(4).tolist()} < x1(0)={x1_0.tolist()} < upper(0)={upper[0].round(4).tolist()}")
 
 
+def check_schema_keys(cfg, prefix: str = "") -> None:
+    """Refuse keys a node's schema does not have.
+
+    Hydra's ``+key=value`` appends even to a structured node, so a typo written
+    with ``+`` (or a ``_target_``) would otherwise pass composition silently.
+    """
+    from dataclasses import fields, is_dataclass
+
+    from omegaconf import DictConfig, ListConfig, OmegaConf
+
+    schema = OmegaConf.get_type(cfg)
+    if is_dataclass(schema):
+        allowed = [f.name for f in fields(schema)]
+        extra = [k for k in cfg.keys() if k not in allowed]
+        if extra:
+            raise ConfigError(f"{prefix}{extra[0]}", f"unknown key; allowed keys: {', '.join(allowed)}")
+    for key in cfg.keys():
+        if key == "hydra":
+            continue
+        child = cfg._get_node(key)
+        if isinstance(child, DictConfig) and not child._is_none():
+            check_schema_keys(child, f"{prefix}{key}.")
+        elif isinstance(child, ListConfig) and not child._is_none():
+            for i, item in enumerate(child):
+                if isinstance(item, DictConfig):
+                    check_schema_keys(item, f"{prefix}{key}[{i}].")
+
+
 @dataclass(frozen=True)
 class Experiment:
     """Everything one run needs: the closed loop, its initial state and the solver."""
@@ -252,6 +280,7 @@ def build_experiment(cfg) -> Experiment:
     unknown = [k for k in cfg.keys() if k not in allowed and k != "hydra"]
     if unknown:
         raise ConfigError(str(unknown[0]), f"unknown key; allowed keys: {', '.join(allowed)}")
+    check_schema_keys(cfg)
     plant = build_plant(cfg.plant)
     reference = build_reference(cfg.reference)
     envelope = build_envelope(cfg.envelope, reference)
