@@ -64,3 +64,17 @@ def test_metrics_json_is_strict_json(tmp_path, monkeypatch):
     run_dir = _one_run(tmp_path, monkeypatch, "case=1", "sim.T=0.4")
     text = (run_dir / "metrics.json").read_text()
     assert "NaN" not in text and json.loads(text)["metrics"]["max_abs_z1_late_1"] is None
+
+
+def test_joblib_worker_and_in_process_runs_are_bit_identical(tmp_path, monkeypatch):
+    """The same config gives the same bits in a joblib worker process as in this one (compiled path)."""
+    single = _one_run(tmp_path, monkeypatch, "case=1", "sim.T=0.5", "disturbance=noise")
+    sweep = tmp_path / "sweep"
+    result = CliRunner().invoke(app, ["run", "-m", "case=1,2", "sim.T=0.5", "disturbance=noise", "output.summary=false",
+                                      "rerun.enabled=false", "hydra/launcher=local_parallel", f"hydra.sweep.dir={sweep}"])
+    assert result.exit_code == 0, result.output
+    (job,) = [p for p in sweep.iterdir() if p.name.startswith("0_")]
+    a, b = pd.read_parquet(single / "timeseries.parquet"), pd.read_parquet(job / "timeseries.parquet")
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    ma, mb = (json.loads((p / "metrics.json").read_text())["metrics"] for p in (single, job))
+    assert ma == mb
