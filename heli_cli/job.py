@@ -70,12 +70,12 @@ def simulate_config(cfg, progress=None):
     return experiment, traj, compute_metrics(traj, experiment.settle_window, experiment.settle_tol)
 
 
-def _record(cfg, run_dir: Path, traj, overrides, metrics, payload) -> None:
+def _record(cfg, run_dir: Path, traj, overrides, metrics, payload, bands=None) -> None:
     """Write the Rerun recording; a failure is a warning in the payload, never a failed run."""
     try:
         from heli_cli.sinks.rerun_sink import write_run_recording
 
-        write_run_recording(cfg, run_dir, traj, overrides, metrics)
+        write_run_recording(cfg, run_dir, traj, overrides, metrics, bands=bands)
     except Exception as exc:  # the recording is a view of the run, not the run
         payload.setdefault("warnings", []).append(f"rerun recording not written: {type(exc).__name__}: {exc}")
 
@@ -165,3 +165,8 @@ def _run_study(cfg, run_dir: Path, payload: dict) -> None:
         if isinstance(value, dict) and key != "status_counts":
             flat.update({f"{key}_{k}": v for k, v in value.items() if not isinstance(v, (dict, list))})
     payload.update(status="ok", metrics=flat, mc=result.summary)
+    if cfg.rerun.enabled:
+        from heli_cli.montecarlo.runner import views
+
+        worst, bands = views(result)
+        _record(cfg, run_dir, worst, list(payload["overrides"]), flat, payload, bands=bands)

@@ -280,7 +280,7 @@ class MCConfig:
     disturbance_amplitude_spread: float = 0.0
     disturbance_phase: bool = False
     threads: int = 0
-    worst_by: str = "max_abs_xi"
+    worst_by: str = "rmse_z1"
 
 
 @dataclass

@@ -41,7 +41,7 @@ class StudySettings:
     disturbance_amplitude_spread: float = 0.0
     disturbance_phase: bool = False
     threads: int | None = None
-    worst_by: str = "max_abs_xi"
+    worst_by: str = "rmse_z1"
 
 
 @dataclass
@@ -136,11 +136,12 @@ def run(experiment, settings: StudySettings, progress=None) -> MonteCarloResult:
     return MonteCarloResult(rows, summary, worst, worst_traj, bands)
 
 
-def worst_scenario(rows, metric: str = "max_abs_xi") -> int:
-    """Index of the worst scenario: a diverged one first, else the largest metric over both axes."""
-    diverged = np.nonzero(rows["status"].to_numpy() == "diverged")[0]
-    if diverged.size:
-        return int(diverged[0])
+def worst_scenario(rows, metric: str = "rmse_z1") -> int:
+    """Index of the worst scenario: a diverged one first, then a barrier crossing, else the largest metric over both axes."""
+    for status in ("diverged", "barrier_crossed"):
+        hit = np.nonzero(rows["status"].to_numpy() == status)[0]
+        if hit.size:
+            return int(hit[0])
     worst = np.fmax(rows[f"{metric}_1"].to_numpy(dtype=float), rows[f"{metric}_2"].to_numpy(dtype=float))
     worst = np.where(np.isnan(worst), -np.inf, worst)
     return int(np.argmax(worst))

@@ -87,6 +87,7 @@ SERIES = _series()
 LIMIT_LINES = "/input/limits"
 XI_LINES = (("/barrier/limits/minus_one", "xi = -1 [-]", RED, -1.0), ("/barrier/limits/plus_one", "xi = +1 [-]", RED, 1.0))
 
+MC_BANDS = "/mc_bands"
 META_OVERRIDES = "/meta/overrides"
 META_METRICS = "/meta/metrics"
 META_CONFIG = "/meta/config"
@@ -111,7 +112,7 @@ def input_range(low, high, margin: float = 0.1) -> tuple[float, float] | None:
     return lo - pad, hi + pad
 
 
-def blueprint(limits: tuple | None = None):
+def blueprint(limits: tuple | None = None, bands: bool = False):
     """Default blueprint: Figure 2 (a)-(d) beside adaptation and barrier; then signals and run tabs.
 
     ``limits`` = (low, high) [V] per channel fixes the y range of panel (d)
@@ -148,6 +149,17 @@ def blueprint(limits: tuple | None = None):
         rrb.TextDocumentView(origin=META_CONFIG, name="config"),
         name="run",
     )
+    tabs = [main, signals, meta]
+    if bands:
+        # Monte Carlo: percentile bands of x1, z1, u over the scenarios, the worst scenario on top
+        grid = rrb.Grid(*(view(f"{sig} {axis}: 5/50/95 % over scenarios and the worst case", f"{MC_BANDS}/{sig}/{axis}/**",
+                               worst) for sig, worst_root in (("x1", "/tracking"), ("z1", "/error"), ("u", "/input/u"))
+                          for axis, _, _, _ in AXES
+                          for worst in [f"{worst_root}/{axis}/output" if sig == "x1" else
+                                        f"{worst_root}/{axis}/z1" if sig == "z1" else
+                                        f"/input/u/{'V_p' if axis == 'pitch' else 'V_y'}"]),
+                        grid_columns=2, name="Monte Carlo bands")
+        tabs.insert(1, grid)
     # a finished run: the cursor at its end shows every sample; scrub back from there
     time_panel = rrb.TimePanel(timeline=TIMELINE, state="expanded", play_state="following")
-    return rrb.Blueprint(rrb.Tabs(main, signals, meta, active_tab=0), time_panel, collapse_panels=False)
+    return rrb.Blueprint(rrb.Tabs(*tabs, active_tab=0), time_panel, collapse_panels=False)

@@ -86,8 +86,24 @@ def send_metadata(rec, overrides: list[str], config_yaml: str, metrics: dict) ->
                                            status=str(metrics.get("status", "")), t_end=float(metrics.get("t_end", math.nan))))
 
 
+def send_bands(rec, bands: dict) -> None:
+    """Monte Carlo percentile bands under ``/mc_bands/<signal>/<axis>/p5|p50|p95``, one bulk call each."""
+    import rerun as rr
+
+    t = np.asarray(bands["t"], dtype=float)
+    time = [rr.TimeColumn(layout.TIMELINE, duration=t)]
+    shades = {"p5": (160, 160, 160), "p50": (60, 60, 60), "p95": (160, 160, 160)}
+    units = {"x1": "rad", "z1": "rad", "u": "V"}
+    for signal, unit in units.items():
+        for axis, i, _, _ in layout.AXES:
+            for q, color in shades.items():
+                path = f"{layout.MC_BANDS}/{signal}/{axis}/{q}"
+                rec.log(path, _line_style(rr, f"{signal} {axis} {q} over scenarios [{unit}]", color, 1.0), static=True)
+                rec.send_columns(path, indexes=time, columns=rr.Scalars.columns(scalars=np.ascontiguousarray(bands[signal][q][:, i])))
+
+
 def write_recording(target: str | Path, traj, *, overrides: list[str], config_yaml: str = "", metrics: dict | None = None,
-                    limits: tuple | None = None) -> Path:
+                    limits: tuple | None = None, bands: dict | None = None) -> Path:
     """Write ``target`` (an .rrd) with the run's series, metadata and default blueprint.
 
     ``limits`` = (low, high) per channel [V] draws the saturation limits of
@@ -101,10 +117,12 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
                              make_default=False, make_thread_default=False)
     with atomic_path(target) as tmp:
         try:
-            rec.save(tmp, default_blueprint=layout.blueprint(limits))
-            rec.send_recording_name(recording_name(overrides))
+            rec.save(tmp, default_blueprint=layout.blueprint(limits, bands=bands is not None))
+            rec.send_recording_name(recording_name(overrides) + (" (Monte Carlo: worst case and bands)" if bands else ""))
             send_metadata(rec, overrides, config_yaml, metrics or {})
             send_trajectory(rec, traj, limits)
+            if bands is not None:
+                send_bands(rec, bands)
             rec.flush()
         finally:
             rec.disconnect()  # closes the file and writes its footer before the rename
@@ -119,10 +137,14 @@ def saturation_limits(cfg) -> tuple | None:
     return [float(v) for v in sat.low], [float(v) for v in sat.high]
 
 
-def write_run_recording(cfg, run_dir: Path, traj, overrides: list[str], metrics: dict) -> Path:
-    """The job's hook: ``run_dir/recording.rrd`` from a finished run and its config."""
+def write_run_recording(cfg, run_dir: Path, traj, overrides: list[str], metrics: dict, bands: dict | None = None) -> Path:
+    """The job's hook: ``run_dir/recording.rrd`` from a finished run and its config.
+
+    For a Monte Carlo study ``traj`` is the worst scenario and ``bands`` the
+    percentile bands over all scenarios (not one line per scenario).
+    """
     from omegaconf import OmegaConf
 
     return write_recording(Path(run_dir) / RECORDING_FILE, traj, overrides=list(overrides),
                            config_yaml=OmegaConf.to_yaml(cfg, resolve=True), metrics=metrics,
-                           limits=saturation_limits(cfg))
+                           limits=saturation_limits(cfg), bands=bands)
