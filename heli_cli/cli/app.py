@@ -45,14 +45,11 @@ def run(ctx: typer.Context,
             args = resume_args(resume, [a for a in args if a not in ("-m", "--multirun")])
         except ResumeError as exc:
             fail(str(exc))
-    try:
-        check_overrides(args)
-    except ConfigError as exc:
-        fail(str(exc).removeprefix("override: "))
     from heli_cli.cli import sweep
 
     if sweep.is_multirun(args) and not _info_only(args):
         try:
+            check_overrides(args)  # every combination, before any job starts
             sweep.check_hydra(args)
         except ConfigError as exc:
             fail(str(exc).removeprefix("override: "))
@@ -71,7 +68,9 @@ def run(ctx: typer.Context,
 
     try:
         with _signals_interrupt():
-            code = sweep.call_hydra(args)
+            code = sweep.call_hydra(args, config_errors=True)  # a single run is checked inside, before it simulates
+    except ConfigError as exc:
+        fail(str(exc).removeprefix("override: "))
     except KeyboardInterrupt:
         fail("interrupted; the run folder holds metrics.json with status 'interrupted'", code=130)
     if code:

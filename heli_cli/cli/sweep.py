@@ -131,19 +131,41 @@ class SweepOutcome:
         return len(self.failures) + self.not_run
 
 
-def call_hydra(args: list[str]) -> int:
-    """Hand ``args`` to the ``@hydra.main`` entry; its exit code (Hydra exits 1 on an error)."""
+def call_hydra(args: list[str], config_errors: bool = False) -> int:
+    """Hand ``args`` to the ``@hydra.main`` entry; its exit code (Hydra exits 1 on an error).
+
+    ``config_errors`` (a single run, not checked before): Hydra raises composition
+    errors instead of printing them over several lines (HYDRA_FULL_ERROR), and they
+    come back as one ConfigError.
+    """
+    import os
+
     from heli_cli.cli import hydra_app
+    from heli_cli.config.build import ConfigError
+    from heli_cli.config.compose import one_line
 
     hydra_app.RESULTS.clear()
-    saved = sys.argv
+    hydra_app.CONFIG_ERRORS.clear()
+    saved, saved_env = sys.argv, os.environ.get("HYDRA_FULL_ERROR")
     sys.argv = ["heli", *args]
+    if config_errors:
+        os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
         hydra_app.hydra_task()
     except SystemExit as exc:
         return exc.code if isinstance(exc.code, int) else 1
+    except ConfigError:
+        raise
+    except Exception as exc:  # composition: unknown option, key, type (only raised with config_errors)
+        raise ConfigError("override", one_line(exc)) from exc
     finally:
         sys.argv = saved
+        if saved_env is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = saved_env
+    if hydra_app.CONFIG_ERRORS:
+        raise hydra_app.CONFIG_ERRORS[0]
     return 0
 
 
