@@ -141,8 +141,9 @@ def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -
     if payload["status"] == "error":
         Console(stderr=True).print(f"[red]error[/red] in run {run_dir}: {payload['error']}", markup=True, highlight=False)
         return
-    shown = [o.replace('"', "").replace("'", "") for o in overrides]
-    title = "heli run " + " ".join(shown) if shown else "heli run (defaults)"
+    from heli_cli.errors import overrides_label
+
+    title = "heli run " + overrides_label(overrides)
     if "mc" in payload:
         from heli_cli.sinks.mc_report import print_study
 

@@ -24,7 +24,9 @@ def _label(run_dir: Path) -> str:
         overrides = json.loads((run_dir / "metrics.json").read_text()).get("overrides", [])
     except (OSError, ValueError):
         return run_dir.name
-    return " ".join(o.replace('"', "").replace("'", "") for o in overrides) or "defaults"
+    from heli_cli.errors import overrides_label
+
+    return overrides_label(overrides)
 
 
 def _limits(run_dir: Path):

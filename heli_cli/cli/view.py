@@ -23,6 +23,8 @@ from pathlib import Path
 
 import typer
 
+from heli_cli.errors import overrides_label
+
 RECORDING_FILE = "recording.rrd"  # as written by heli_cli.sinks.rerun_sink
 LOOPBACK = "127.0.0.1"
 
@@ -37,10 +39,7 @@ class Recording:
     name: str
 
 
-def display_name(overrides: list[str]) -> str:
-    """``['case="2"', 'sim.T=10']`` -> ``case=2 sim.T=10``; no overrides -> ``defaults``."""
-    shown = [o.replace('"', "").replace("'", "") for o in overrides]
-    return " ".join(shown) if shown else "defaults"
+display_name = overrides_label
 
 
 def _overrides_of(run_dir: Path) -> list[str] | None:

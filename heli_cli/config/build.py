@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from heli_cli.errors import KeyedError
 from heli_cli.control.adaptive import VARIANTS, AdaptiveController, AdaptiveGains
 from heli_cli.control.baselines import ComputedTorquePD, ReferenceLQR
 from heli_cli.control.rbf import RBFNetwork
@@ -29,12 +30,8 @@ RK4_BACKENDS = ("numba", "numpy")
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 
 
-class ConfigError(ValueError):
+class ConfigError(KeyedError):
     """A config value out of its allowed range; ``key`` is its dotted path."""
-
-    def __init__(self, key: str, message: str):
-        super().__init__(f"{key}: {message}")
-        self.key = key
 
 
 def _pair(value, key: str) -> np.ndarray:

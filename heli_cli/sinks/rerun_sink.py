@@ -19,16 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_cli.errors import overrides_label
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.files import atomic_path
 
 RECORDING_FILE = "recording.rrd"
 
 
-def recording_name(overrides: list[str] | tuple[str, ...]) -> str:
-    """A recording's display name from its Hydra overrides: ``['case="2"']`` -> ``case=2``."""
-    shown = [o.replace('"', "").replace("'", "") for o in overrides]
-    return " ".join(shown) if shown else "defaults"
+recording_name = overrides_label  #: a recording's display name: ``['case="2"']`` -> ``case=2``
 
 
 def recording_id(overrides: list[str] | tuple[str, ...]) -> str:

@@ -27,6 +27,7 @@ from importlib import resources
 from pathlib import Path
 
 from heli_cli.sweeps.export import FORMATS
+from heli_cli.errors import KeyedError
 from heli_cli.sweeps.query import AGGREGATES
 
 LOCAL_DIR = Path("experiments")
@@ -35,12 +36,8 @@ STUDY_KEYS = ("description", "overrides", "tables", "post")
 TABLE_KEYS = ("name", "columns", "where", "group_by", "agg", "formats", "precision")
 
 
-class StudyError(ValueError):
+class StudyError(KeyedError):
     """A bad study file or name; ``key`` names the field."""
-
-    def __init__(self, key: str, message: str):
-        super().__init__(f"{key}: {message}")
-        self.key = key
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+from heli_cli.errors import overrides_label
 from heli_cli.sweeps.collect import SWEEP_MARKER, is_job, is_sweep, job_number
 
 #: (metric, header, format): the headline metrics of ``heli_cli.metrics.core.HEADLINE``, pitch/yaw.
@@ -42,7 +43,7 @@ class Entry:
             values = [self.metrics.get(f"{key}_{i}") for i in (1, 2)]
             pairs.append("" if all(v is None for v in values) else
                          "/".join("-" if v is None else fmt.format(v) for v in values))
-        shown = " ".join(o.replace('"', "").replace("'", "") for o in self.overrides)
+        shown = overrides_label(self.overrides) if self.overrides else ""
         return [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status, shown, *pairs, str(self.path)]
 
 

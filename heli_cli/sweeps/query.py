@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from heli_cli.errors import KeyedError
 from heli_cli.sweeps.collect import metric_columns
 
 OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
@@ -25,12 +26,8 @@ AGGREGATES = ("mean", "std", "min", "max", "median", "count")
 _CONDITION = re.compile(r"^\s*([^!<>=\s]+)\s*(!=|<=|>=|==|=|<|>)\s*(.*?)\s*$")
 
 
-class QueryError(ValueError):
+class QueryError(KeyedError):
     """A bad --where / --columns / --group-by / --agg; ``key`` names the option."""
-
-    def __init__(self, key: str, message: str):
-        super().__init__(f"{key}: {message}")
-        self.key = key
 
 
 @dataclass(frozen=True)
