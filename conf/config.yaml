@@ -9,6 +9,7 @@ defaults:
   - disturbance: paper
   - sim: rk4
   - case: "1"
+  - scenario: paper
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   - _self_

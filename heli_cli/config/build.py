@@ -126,7 +126,7 @@ def build_envelope(cfg, reference: Reference):
 
 
 def build_disturbance(cfg):
-    kind = _choice(cfg.kind, "disturbance.kind", ("sinusoid", "none", "pulse", "noise"))
+    kind = _choice(cfg.kind, "disturbance.kind", ("sinusoid", "none", "pulse", "noise", "sinusoid_plus_pulse"))
     scale = float(cfg.scale)
     if not math.isfinite(scale):
         raise ConfigError("disturbance.scale", f"must be finite, got {cfg.scale}")
@@ -134,6 +134,13 @@ def build_disturbance(cfg):
         return dist.ShapeDisturbance(_sinusoid(cfg, "disturbance"), scale)
     if kind == "none":
         return dist.ShapeDisturbance(Constant(np.zeros(2)), scale)
+    if kind == "sinusoid_plus_pulse":
+        t_on, t_off = float(cfg.t_on), float(cfg.t_off)
+        if not t_off > t_on:
+            raise ConfigError("disturbance.t_off", f"must be > disturbance.t_on ({t_on}), got {t_off}")
+        magnitude = _positive(cfg.pulse_magnitude, "disturbance.pulse_magnitude", allow_zero=True)
+        pulse = dist.Pulse(magnitude * _pair(cfg.pulse_direction, "disturbance.pulse_direction"), t_on, t_off)
+        return dist.Sum((dist.ShapeDisturbance(_sinusoid(cfg, "disturbance")), pulse), scale)
     if kind == "pulse":
         t_on, t_off = float(cfg.t_on), float(cfg.t_off)
         if not t_off > t_on:

@@ -231,6 +231,17 @@ class PulseDisturbanceConfig:
 
 
 @dataclass
+class SinusoidPlusPulseDisturbanceConfig(SinusoidDisturbanceConfig):
+    """The sinusoid plus ``pulse_magnitude`` * ``pulse_direction`` [rad/s^2] on [t_on, t_off) [s]."""
+
+    kind: str = "sinusoid_plus_pulse"
+    pulse_direction: list[float] = _pair(-1.0, 0.0)
+    pulse_magnitude: float = 0.0
+    t_on: float = 9.0
+    t_off: float = 10.0
+
+
+@dataclass
 class NoiseDisturbanceConfig:
     kind: str = "noise"
     scale: float = 1.0
@@ -287,7 +298,8 @@ _GROUP_SCHEMAS = {
                   "base_smooth_step": SmoothStepConfig, "base_multisine": MultisineConfig},
     "envelope": {"base_sinusoid": SinusoidBoundsConfig, "base_constant": ConstantBoundsConfig, "base_tube": TubeConfig},
     "disturbance": {"base_sinusoid": SinusoidDisturbanceConfig, "base_none": NoDisturbanceConfig,
-                    "base_pulse": PulseDisturbanceConfig, "base_noise": NoiseDisturbanceConfig},
+                    "base_pulse": PulseDisturbanceConfig, "base_noise": NoiseDisturbanceConfig,
+                    "base_sinusoid_plus_pulse": SinusoidPlusPulseDisturbanceConfig},
 }
 
 

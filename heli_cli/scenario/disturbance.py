@@ -39,6 +39,17 @@ class Pulse:
         return self.scale * np.where(active, self.amplitude, 0.0)
 
 
+@dataclass(frozen=True)
+class Sum:
+    """scale * (sum of the parts' values): e.g. the paper's sinusoid plus a pulse [rad/s^2]."""
+
+    parts: tuple
+    scale: float = 1.0
+
+    def evaluate(self, t) -> np.ndarray:
+        return self.scale * sum(part.evaluate(t) for part in self.parts)
+
+
 def band_limited_noise(std: np.ndarray, cutoff: float, components: int, seed: int, scale: float = 1.0) -> ShapeDisturbance:
     """Band-limited random noise as a sum of random-phase sinusoids.
 
