@@ -73,11 +73,13 @@ def case2_violations(c2) -> Claim:
     early = [e for e in episodes if e[0] < 18.0]
     lo, up = _margin(c2)
     ok = len(early) >= 2
+    after = c2.t >= 1.0
+    after = after if after.any() else np.ones_like(after)  # a run shorter than 1 s: all of it
     return Claim("case2_violations", "Case 2 violates the constraint several times early in the run (Fig. 3a, 3b); "
                  "read as: at least 2 excursions starting before t = 18 s.", ok,
                  f"{len(episodes)} excursions ({len(early)} before 18 s); time outside {sum(b - a for a, b in episodes):.2f} s; "
                  f"min margin to lower {lo:.4f} rad, to upper {up:.4f} rad",
-                 "" if ok else f"without the barrier the output still tracks within {np.max(np.abs(c2['z1'][c2.t >= 1.0])):.4f} rad "
+                 "" if ok else f"without the barrier the output still tracks within {np.max(np.abs(c2['z1'][after])):.4f} rad "
                  f"after 1 s, while the envelope leaves at least {min(np.min(c2['ka']), np.min(c2['kb'])):.2f} rad: "
                  "the printed gains and plant never push it to the bounds")
 

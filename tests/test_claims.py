@@ -69,3 +69,10 @@ def test_markdown_has_one_line_per_claim():
     text = claims_markdown(check_claims(quiet(), quiet(), quiet()), header="# Claims")
     rows = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line]
     assert len(rows) == 1 + 7 and text.startswith("# Claims")
+
+
+def test_claims_of_runs_shorter_than_a_second_are_still_reported():
+    t = np.arange(0, 0.5001, 0.01)
+    short = make(t, np.zeros((t.size, 2)), np.zeros((t.size, 2)))
+    claims = {c.key: c for c in check_claims(short, short, short)}
+    assert not claims["case2_violations"].reproduced and "tracks within 0.0000 rad" in claims["case2_violations"].reason
