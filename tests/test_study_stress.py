@@ -34,3 +34,94 @@ def test_bad_pulse_settings_name_the_key(experiment_for, override, key):
     with pytest.raises(ConfigError) as err:
         experiment_for("scenario=stress", override)
     assert err.value.key == key
+
+
+import pandas as pd
+
+from heli_cli.model.plant import PlantParams, drift, input_matrix
+from heli_cli.scenario.disturbance import ShapeDisturbance
+from heli_cli.scenario.reference import Reference
+from heli_cli.scenario.signals import Constant, Sinusoid
+from heli_cli.studies.stress import frontier, points, pulse_feasibility_bound, stress_claims, swept_keys
+
+
+def synthetic_table():
+    """full fails first at 27 (barrier crossed), no_blf at 16 (leaves, keeps running); known frontiers."""
+    rows = []
+    for s in (0, 8, 12, 16, 20, 24, 27, 30):
+        full_margin = 0.03 - s / 1000 if s < 27 else -1e-4
+        rows.append({"controller": "full", "disturbance.pulse_magnitude": s, "status": "ok" if s < 27 else "barrier_crossed",
+                     "time_outside": 0.0, "margin": full_margin})
+        weak = 0.03 - s * 0.002  # crosses 0 at 15
+        rows.append({"controller": "no_blf", "disturbance.pulse_magnitude": s, "status": "ok",
+                     "time_outside": 0.1 if weak <= 0 else 0.0, "margin": weak})
+    frame = pd.DataFrame(rows)
+    for col in ("min_margin_lower_1", "min_margin_upper_1", "min_margin_upper_2"):
+        frame[col] = 1.0
+    frame["min_margin_lower_2"] = frame["margin"]
+    frame["time_outside_1"], frame["time_outside_2"] = 0.0, frame["time_outside"]
+    return frame
+
+
+def test_frontier_of_a_synthetic_sweep():
+    fr = frontier(points(synthetic_table(), "disturbance.pulse_magnitude")).set_index("variant")
+    assert fr.loc["no_blf", "first_failure"] == 16 and fr.loc["no_blf", "last_inside"] == 12
+    assert fr.loc["no_blf", "estimate"] == pytest.approx(15.0)  # the margin is linear, zero at 15
+    assert fr.loc["full", "first_failure"] == 27 and fr.loc["full", "last_inside"] == 24
+    assert fr.loc["full", "failure_status"] == "barrier_crossed" and fr.loc["full", "monotone"]
+    text = stress_claims(fr.reset_index(), "disturbance.pulse_magnitude")
+    assert "| no_blf | (12, 16] |" in text and "| full | (24, 27] |" in text
+    assert text.count("**reproduced**") == 2
+
+
+def test_a_variant_that_never_fails_and_a_non_monotone_one():
+    table = synthetic_table()
+    table.loc[table["controller"] == "full", ["status", "margin", "min_margin_lower_2"]] = ["ok", 0.01, 0.01]
+    weak = (table["controller"] == "no_blf") & (table["disturbance.pulse_magnitude"] == 24)
+    table.loc[weak, ["margin", "min_margin_lower_2", "time_outside_2"]] = [0.01, 0.01, 0.0]
+    fr = frontier(points(table, "disturbance.pulse_magnitude")).set_index("variant")
+    assert math.isnan(fr.loc["full", "first_failure"]) and fr.loc["full", "last_inside"] == 30
+    assert not fr.loc["no_blf", "monotone"]
+    text = stress_claims(fr.reset_index(), "disturbance.pulse_magnitude")
+    assert "> 30 (never failed)" in text and "not monotone" in text and "**not reproduced**" in text
+
+
+def test_swept_keys_ignore_commas_inside_lists():
+    assert swept_keys(["scenario=stress", "controller=full,no_blf", "initial.x1=[0.1,0.2]",
+                       "+disturbance.pulse_magnitude=0,5", "envelope.lower_width=[0.7,0.7],[1,1]"]) == [
+        "controller", "disturbance.pulse_magnitude", "envelope.lower_width"]
+
+
+def test_feasibility_bound_matches_the_hand_formula_for_a_decoupled_plant():
+    # K_opy = K_oyp = 0: pitch needs M11 u1 = xd'' - N1 - d1 + A, so A_max = 24 M11 - xd''1 + N1 + d1
+    plant = PlantParams(K_opy=0.0, K_oyp=0.0)
+    reference = Reference(Sinusoid(np.zeros(2), np.array([1.4, 1.4]), np.array([0.5, 0.5]), np.array([0.0, np.pi / 2])))
+    base = ShapeDisturbance(Constant(np.array([1.5, 1.8])))
+    t = np.array([6.3])
+    xd, xd_dot, xd_ddot = reference.evaluate(t)
+    m11 = input_matrix(plant, xd)[0, 0, 0]
+    hand = 24.0 * m11 - xd_ddot[0, 0] + drift(plant, xd, xd_dot)[0, 0] + 1.5
+    bound, at = pulse_feasibility_bound(plant, reference, base, [-1.0, 0.0], t, np.array([-24.0, -24.0]), np.array([24.0, 24.0]))
+    assert bound == pytest.approx(hand, rel=1e-12) and at == 6.3
+    # a pulse pushing pitch up is limited by the lower limit instead
+    up, _ = pulse_feasibility_bound(plant, reference, base, [1.0, 0.0], t, np.array([-24.0, -24.0]), np.array([24.0, 24.0]))
+    assert up == pytest.approx(24.0 * m11 + xd_ddot[0, 0] - drift(plant, xd, xd_dot)[0, 0] - 1.5, rel=1e-12)
+
+
+def test_stress_step_on_a_tiny_sweep(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from heli_cli.cli.app import app
+
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(app, ["experiment", "stress", "sim.T=0.3", "disturbance.pulse_magnitude=0,30",
+                                      "disturbance.t_on=0.1", "disturbance.t_off=0.3", "rerun.enabled=false",
+                                      "output.summary=false"])
+    assert result.exit_code == 0, result.output
+    (sweep,) = list((tmp_path / "outputs" / "experiments" / "stress").glob("*/*"))
+    out = sweep / "tables"
+    assert (out / "margin_vs_severity.png").stat().st_size > 10_000 and (out / "margin_vs_severity.pdf").is_file()
+    fr = pd.read_csv(out / "frontier.csv")
+    assert sorted(fr["variant"]) == ["full", "no_blf"]
+    text = (out / "claims.md").read_text()
+    assert "| full |" in text and "| no_blf |" in text and "plant-and-limits bound" in text

@@ -15,7 +15,7 @@ envelope:
   tau: 1.0
 disturbance:
   pulse_direction: [-1.0, 0.0]
-  pulse_magnitude: 20.0
+  pulse_magnitude: 22.0
   t_on: 6.0
   t_off: 7.0
 sim:

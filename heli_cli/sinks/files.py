@@ -59,3 +59,9 @@ def read_json(path) -> dict:
 def write_parquet(target, frame) -> None:
     with atomic_path(target) as tmp:
         frame.to_parquet(tmp, index=False)
+
+
+def write_text(target, text: str) -> None:
+    """A text file (Markdown, LaTeX), written atomically."""
+    with atomic_path(target) as tmp:
+        tmp.write_text(text)

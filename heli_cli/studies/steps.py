@@ -16,6 +16,9 @@ from typing import Callable
 #: Step name -> "module:function".
 STEPS: dict[str, str] = {
     "print_table": "heli_cli.studies.steps:print_table",
+    "paper": "heli_cli.studies.paper:paper",
+    "stress": "heli_cli.studies.stress:stress",
+    "baselines": "heli_cli.studies.baselines:baselines",
 }
 
 

@@ -1,0 +1,59 @@
+"""The finished jobs of a study's sweep, read back for figures and claims."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from heli_cli.sim.trajectory import STATUSES
+
+
+@dataclass(frozen=True)
+class Job:
+    """One row of the sweep table with its recorded trajectory (``None`` when there is none)."""
+
+    row: object  # pandas Series
+    path: Path
+    trajectory: object | None
+
+
+def load_jobs(table) -> list[Job]:
+    """Every row of ``table`` (heli_cli.sweeps.collect), with its ``timeseries.parquet`` read back
+    and the run's own status and stopping time (the parquet file does not hold them)."""
+    import pandas as pd
+
+    from heli_cli.sim.trajectory import Trajectory
+
+    jobs = []
+    for _, row in table.iterrows():
+        path = Path(str(row["path"]))
+        series = path / "timeseries.parquet"
+        traj = None
+        if row.get("status") in STATUSES and series.is_file():
+            t_end = row.get("t_end")
+            t_end = float(t_end) if t_end is not None and math.isfinite(float(t_end)) else None
+            traj = Trajectory.from_pandas(pd.read_parquet(series), status=str(row["status"]), t_end=t_end)
+        jobs.append(Job(row, path, traj))
+    return jobs
+
+
+def saturation_limits(job_dir: Path):
+    """(low, high) [V] from the job's ``.hydra/config.yaml``, or None when saturation is off."""
+    from omegaconf import OmegaConf
+
+    try:
+        sat = OmegaConf.load(Path(job_dir) / ".hydra" / "config.yaml").saturation
+    except (OSError, ValueError, AttributeError):
+        return None
+    return ([float(v) for v in sat.low], [float(v) for v in sat.high]) if sat.enabled else None
+
+
+def choice(row, key: str) -> str:
+    """A config-group choice from a table row as the plain string Hydra uses (``1``, not ``"1"`` or 1.0)."""
+    value = row.get(key)
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return str(value).strip("'\"")

@@ -1,0 +1,201 @@
+"""Study step ``stress``: minimum envelope margin against a severity knob, and the frontier.
+
+The study (``experiments/stress.yaml``) sweeps controller variants against one
+severity knob (by default ``disturbance.pulse_magnitude`` of ``scenario=stress``).
+For each run the *minimum envelope margin* is
+
+    m = min over t and both axes of min(x1 - lower, upper - x1)   [rad],
+
+negative when the output left the envelope. A run *fails* when it left the
+envelope (m <= 0 or time outside > 0) or did not reach the horizon (a barrier
+controller stops with ``barrier_crossed`` at the crossing, where m ~ 0). The
+*frontier* of a variant is the smallest swept severity at which it fails,
+bracketed by the largest severity below it at which it did not.
+
+As an independent check, ``pulse_feasibility_bound`` computes from the plant model
+alone the largest pulse that any input within the limits could reject while the
+output stays on the reference; beyond it the constraint can be kept only with the
+envelope's slack.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
+VARIANT_KEY = "controller"
+DPI = 100
+
+
+def swept_keys(overrides) -> list[str]:
+    """Keys an override list sweeps (a value with a comma outside brackets), in order."""
+    keys = []
+    for text in overrides:
+        key, _, value = text.partition("=")
+        depth, commas = 0, 0
+        for ch in value:
+            if ch in "[(":
+                depth += 1
+            elif ch in "])":
+                depth -= 1
+            elif ch == "," and depth == 0:
+                commas += 1
+        if commas:
+            keys.append(key.lstrip("+~"))
+    return keys
+
+
+def points(table, severity_key: str, variant_key: str = VARIANT_KEY):
+    """One row per run: variant, severity, margin [rad], failed, status, time outside [s]."""
+    import pandas as pd
+
+    margin = table[list(MARGIN_COLUMNS)].astype(float).min(axis=1)
+    outside = table[["time_outside_1", "time_outside_2"]].astype(float).sum(axis=1)
+    status = table["status"].astype(str)
+    failed = (status != "ok") | (margin <= 0) | (outside > 0)
+    return pd.DataFrame({
+        "variant": table[variant_key].astype(str).str.strip("'\"").to_numpy(),
+        "severity": pd.to_numeric(table[severity_key]).astype(float).to_numpy(),
+        "margin": margin.to_numpy(), "failed": failed.to_numpy(), "status": status.to_numpy(),
+        "time_outside": outside.to_numpy(),
+    })
+
+
+def frontier(pts):
+    """Per variant: ``last_inside`` (largest severity below the first failure), ``first_failure``
+    (smallest failing severity, NaN if none), its status, ``estimate`` (severity where the margin
+    crosses 0, linear between the two) and ``monotone`` (no pass above the first failure)."""
+    import pandas as pd
+
+    rows = []
+    for variant, group in pts.groupby("variant", sort=False):
+        group = group.sort_values("severity")
+        fails = group[group["failed"]]
+        first = float(fails["severity"].iloc[0]) if len(fails) else math.nan
+        below = group[group["severity"] < first] if len(fails) else group
+        last = float(below["severity"].iloc[-1]) if len(below) else math.nan
+        estimate = math.nan
+        if len(fails) and len(below):
+            m0, m1 = float(below["margin"].iloc[-1]), float(fails["margin"].iloc[0])
+            estimate = last + (first - last) * (m0 / (m0 - m1) if m0 - m1 > 0 else 1.0)
+        above = group[group["severity"] > first] if len(fails) else group.iloc[:0]
+        rows.append({"variant": variant, "last_inside": last, "first_failure": first,
+                     "failure_status": str(fails["status"].iloc[0]) if len(fails) else "",
+                     "estimate": estimate, "monotone": bool(above["failed"].all()),
+                     "min_margin_at_last_inside": float(below["margin"].iloc[-1]) if len(below) else math.nan})
+    return pd.DataFrame(rows)
+
+
+def pulse_feasibility_bound(plant, reference, base_disturbance, direction, t, low, high) -> tuple[float, float]:
+    """(A_max [rad/s^2], time [s] where it is smallest): the largest pulse A * direction on x2'
+    for which an input within [low, high] [V] holds the plant on the reference at every t.
+
+    On the reference x1 = x_d, x2 = x_d', eqs. (3)-(4) ask M(x_d) u = x_d'' - N(x_d, x_d') - d(t) - A e,
+    so u(A) = u_base - A M^-1 e is linear in A; A_max(t) is where the first channel meets
+    its limit. Controller-free: a plant-and-limits bound.
+    """
+    from heli_cli.model.plant import drift, input_matrix
+
+    t = np.asarray(t, dtype=float)
+    xd, xd_dot, xd_ddot = reference.evaluate(t)
+    M = input_matrix(plant, xd)
+    u_base = np.linalg.solve(M, (xd_ddot - drift(plant, xd, xd_dot) - base_disturbance.evaluate(t))[..., None])[..., 0]
+    v = -np.linalg.solve(M, np.broadcast_to(np.asarray(direction, float), xd.shape)[..., None])[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(v > 0, (np.asarray(high) - u_base) / v, np.where(v < 0, (np.asarray(low) - u_base) / v, np.inf))
+    per_time = np.min(room, axis=-1)
+    k = int(np.argmin(per_time))
+    return float(per_time[k]), float(t[k])
+
+
+def _bound_from_job(job_dir: Path):
+    """The feasibility bound of the job's scenario, if it is a sinusoid-plus-pulse disturbance."""
+    from omegaconf import OmegaConf
+
+    from heli_cli.config.build import build_experiment
+    from heli_cli.scenario.disturbance import Pulse, Sum
+
+    try:
+        exp = build_experiment(OmegaConf.load(Path(job_dir) / ".hydra" / "config.yaml"))
+    except Exception:  # a missing or changed config: the bound is a check, not the result
+        return None
+    loop = exp.loop
+    dist = loop.disturbance
+    if not isinstance(dist, Sum) or loop.saturation is None:
+        return None
+    pulses = [p for p in dist.parts if isinstance(p, Pulse)]
+    base = [p for p in dist.parts if not isinstance(p, Pulse)]
+    if len(pulses) != 1 or len(base) != 1 or not np.any(pulses[0].amplitude):
+        return None
+    pulse = pulses[0]
+    direction = pulse.amplitude / np.max(np.abs(pulse.amplitude))
+    t = np.arange(pulse.t_on, min(pulse.t_off, exp.solver.horizon), 1e-3)
+    return pulse_feasibility_bound(loop.plant, loop.reference, base[0], direction, t,
+                                   loop.saturation.low, loop.saturation.high) + (direction.tolist(),)
+
+
+def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak: str = "no_blf") -> str:
+    """claims.md of the stress study: the frontier of every variant and the two claims of the study."""
+    lines = ["# Envelope stress study: frontier and claims", "",
+             f"Severity: `{severity_key}`. A run fails when it leaves the envelope or does not reach the horizon "
+             "(a barrier controller stops with barrier_crossed); the frontier is the smallest failing severity.", "",
+             "| variant | frontier | last inside | first failure | status there | margin-zero estimate |",
+             "|---|---|---|---|---|---|"]
+    for _, r in fr.iterrows():
+        span = (f"({r.last_inside:g}, {r.first_failure:g}]" if math.isfinite(r.first_failure)
+                else f"> {r.last_inside:g} (never failed)")
+        note = "" if r.monotone else " (not monotone: passes again above it)"
+        lines.append(f"| {r.variant} | {span}{note} | {r.last_inside:g} | {r.first_failure:g} | {r.failure_status or '--'} | "
+                     f"{r.estimate:.3g} |")
+    by = {r.variant: r for _, r in fr.iterrows()}
+    lines += ["", "| claim | verdict | evidence | why not |", "|---|---|---|---|"]
+    if strong in by and weak in by:
+        s, w = by[strong], by[weak]
+        ok = math.isfinite(w.first_failure) and (not math.isfinite(s.first_failure) or w.first_failure < s.first_failure)
+        lines.append(f"| {weak} leaves the envelope at a severity where {strong} stays inside | "
+                     f"**{'reproduced' if ok else 'not reproduced'}** | {weak} fails at {w.first_failure:g}, "
+                     f"{strong} is inside up to {s.last_inside:g} | "
+                     f"{'' if ok else 'both fail at the same swept severity: the barrier gains nothing here'} |")
+        ok = math.isfinite(s.first_failure)
+        evidence = (f"{strong} fails in ({s.last_inside:g}, {s.first_failure:g}] with status {s.failure_status}"
+                    if ok else f"{strong} inside up to {s.last_inside:g}")
+        if bound is not None:
+            evidence += (f"; plant-and-limits bound for holding the reference: {bound[0]:.2f} at t = {bound[1]:.2f} s "
+                         f"(pulse direction {bound[2]})")
+        lines.append(f"| at high severity {strong} fails too (the constraint becomes infeasible under saturation) | "
+                     f"**{'reproduced' if ok else 'not reproduced'}** | {evidence} | "
+                     f"{'' if ok else 'the sweep does not reach a severity that the limits cannot reject'} |")
+    return "\n".join(lines) + "\n"
+
+
+def stress(context) -> None:
+    """Write ``margin_vs_severity`` (PNG, PDF), ``frontier.{csv,md}`` and ``claims.md``."""
+    import typer
+
+    from heli_cli.plots.paper import margin_figure
+    from heli_cli.sinks.figures import save_figure
+    from heli_cli.sinks.files import write_text
+    from heli_cli.sweeps import export
+    from heli_cli.sweeps.export import to_markdown
+
+    keys = [k for k in swept_keys(context.study.overrides) if k != VARIANT_KEY]
+    if len(keys) != 1:
+        typer.echo(f"stress: needs exactly one swept severity key besides {VARIANT_KEY}, got {keys}; no frontier")
+        return
+    table = context.table
+    table = table[table["status"].isin(("ok", "diverged", "barrier_crossed", "solver_failed"))]
+    pts = points(table, keys[0])
+    fr = frontier(pts)
+    out = context.out_dir
+    written = save_figure(margin_figure(pts, keys[0] + " [rad/s^2]" if keys[0].endswith("pulse_magnitude") else keys[0], fr),
+                          out / "margin_vs_severity", ("png", "pdf"), dpi=DPI)
+    for fmt in ("md", "csv"):
+        export.write(fr, out / f"frontier.{fmt}", fmt, 4)
+    bound = next((b for p in table["path"] if (b := _bound_from_job(Path(str(p)))) is not None), None)
+    write_text(out / "claims.md", stress_claims(fr, keys[0], bound))
+    for path in [*written, out / "frontier.md", out / "frontier.csv", out / "claims.md"]:
+        typer.echo(f"wrote {path}")
+    typer.echo("\n" + to_markdown(fr, 4))
