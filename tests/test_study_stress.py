@@ -125,3 +125,15 @@ def test_stress_step_on_a_tiny_sweep(tmp_path, monkeypatch):
     assert sorted(fr["variant"]) == ["full", "no_blf"]
     text = (out / "claims.md").read_text()
     assert "| full |" in text and "| no_blf |" in text and "plant-and-limits bound" in text
+
+
+def test_saturated_before_end_counts_the_last_window():
+    from heli_cli.sim.trajectory import AXIS_SIGNALS, Trajectory
+
+    t = np.arange(0, 1.0001, 0.01)
+    sig = {n: np.zeros((t.size, 2)) for n in AXIS_SIGNALS} | {n: np.zeros(t.size) for n in ("W_norm", "Dhat", "V2")}
+    sig["u0"][t > 0.9, 0] = 30.0
+    sig["u"] = np.clip(sig["u0"], -24, 24)
+    from heli_cli.studies.stress import saturated_before_end
+
+    assert saturated_before_end(Trajectory(t, sig, "barrier_crossed", 1.0)) == pytest.approx(10 / 21)

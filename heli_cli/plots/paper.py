@@ -72,7 +72,9 @@ def margin_figure(points, severity_label: str, frontiers=None):
                 ax.axvline(row["first_failure"].iloc[0], color=colour, ls="--", lw=0.8)
     ax.axhline(0.0, color="tab:red", lw=0.9, label="envelope bound")
     ax.set_xlabel(severity_label)
-    ax.set_ylabel("minimum envelope margin [rad]")
+    # a variant that left keeps running and falls far below 0: symlog keeps the margins near 0 readable
+    ax.set_yscale("symlog", linthresh=0.01)
+    ax.set_ylabel("minimum envelope margin [rad] (linear within +-0.01)")
     ax.set_title("Envelope stress: min over t and axes of (x1 - lower, upper - x1)")
     ax.grid(True, lw=0.3)
     ax.legend(fontsize=8)

@@ -137,7 +137,14 @@ def _bound_from_job(job_dir: Path):
                                    loop.saturation.low, loop.saturation.high) + (direction.tolist(),)
 
 
-def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak: str = "no_blf") -> str:
+def saturated_before_end(traj, window: float = 0.2) -> float:
+    """Fraction of the last ``window`` [s] of a run in which some channel was saturated (u != u0) [-]."""
+    late = traj.t >= traj.t[-1] - window
+    return float(np.mean(np.any(np.abs(traj["u"][late] - traj["u0"][late]) > 1e-9, axis=1)))
+
+
+def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak: str = "no_blf",
+                  saturated_at_failure: float | None = None) -> str:
     """claims.md of the stress study: the frontier of every variant and the two claims of the study."""
     lines = ["# Envelope stress study: frontier and claims", "",
              f"Severity: `{severity_key}`. A run fails when it leaves the envelope or does not reach the horizon "
@@ -159,16 +166,34 @@ def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak:
                      f"**{'reproduced' if ok else 'not reproduced'}** | {weak} fails at {w.first_failure:g}, "
                      f"{strong} is inside up to {s.last_inside:g} | "
                      f"{'' if ok else 'both fail at the same swept severity: the barrier gains nothing here'} |")
-        ok = math.isfinite(s.first_failure)
+        ok = math.isfinite(s.first_failure) and (saturated_at_failure is None or saturated_at_failure > 0)
         evidence = (f"{strong} fails in ({s.last_inside:g}, {s.first_failure:g}] with status {s.failure_status}"
-                    if ok else f"{strong} inside up to {s.last_inside:g}")
+                    if math.isfinite(s.first_failure) else f"{strong} inside up to {s.last_inside:g}")
+        if saturated_at_failure is not None:
+            evidence += f"; input saturated {100 * saturated_at_failure:.0f} % of the last 0.2 s before it stopped"
         if bound is not None:
             evidence += (f"; plant-and-limits bound for holding the reference: {bound[0]:.2f} at t = {bound[1]:.2f} s "
                          f"(pulse direction {bound[2]})")
-        lines.append(f"| at high severity {strong} fails too (the constraint becomes infeasible under saturation) | "
+            if math.isfinite(s.first_failure) and s.first_failure < bound[0]:
+                evidence += (f": the failure lies below it ({100 * s.first_failure / bound[0]:.0f} %), so an admissible input "
+                             "that holds the reference exists there; the controller fails under saturation before the "
+                             "constraint itself becomes infeasible")
+        lines.append(f"| at high severity {strong} fails too, with its input saturated (the issue: the constraint becomes infeasible under saturation) | "
                      f"**{'reproduced' if ok else 'not reproduced'}** | {evidence} | "
                      f"{'' if ok else 'the sweep does not reach a severity that the limits cannot reject'} |")
     return "\n".join(lines) + "\n"
+
+
+def _saturation_at_failure(table, pts, fr, strong: str = "full"):
+    """saturated_before_end of the strong variant's first failing run, or None."""
+    from heli_cli.studies.runs import load_jobs
+
+    row = fr[fr["variant"] == strong]
+    if not len(row) or not math.isfinite(row["first_failure"].iloc[0]):
+        return None
+    hit = ((pts["variant"] == strong) & (pts["severity"] == row["first_failure"].iloc[0])).to_numpy()
+    jobs = load_jobs(table[hit].iloc[:1])
+    return saturated_before_end(jobs[0].trajectory) if jobs and jobs[0].trajectory is not None else None
 
 
 def stress(context) -> None:
@@ -195,7 +220,7 @@ def stress(context) -> None:
     for fmt in ("md", "csv"):
         export.write(fr, out / f"frontier.{fmt}", fmt, 4)
     bound = next((b for p in table["path"] if (b := _bound_from_job(Path(str(p)))) is not None), None)
-    write_text(out / "claims.md", stress_claims(fr, keys[0], bound))
+    write_text(out / "claims.md", stress_claims(fr, keys[0], bound, saturated_at_failure=_saturation_at_failure(table, pts, fr)))
     for path in [*written, out / "frontier.md", out / "frontier.csv", out / "claims.md"]:
         typer.echo(f"wrote {path}")
     typer.echo("\n" + to_markdown(fr, 4))
