@@ -10,6 +10,7 @@ defaults:
   - sim: rk4
   - case: "1"
   - mc: none
+  - scenario: paper
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   - _self_
