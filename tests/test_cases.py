@@ -49,5 +49,5 @@ def test_case3_applies_its_overshoot(runs):
 
 
 def test_tracking_converges_in_every_case(runs):
-    for traj, m in runs.values():
+    for _, m in runs.values():
         assert m["max_abs_z1_late_1"] < 0.01 and m["max_abs_z1_late_2"] < 0.01

@@ -1,7 +1,6 @@
 """The claims report is computed from trajectories: scenarios built to make each claim true or false."""
 
 import numpy as np
-import pytest
 
 from heli_cli.claims import check_claims, claims_markdown
 from heli_cli.sim.trajectory import AXIS_SIGNALS, Trajectory

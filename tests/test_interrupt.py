@@ -1,7 +1,6 @@
 """A sweep stopped by SIGINT or SIGTERM keeps its finished jobs; resume completes the same table."""
 
 import json
-import os
 import signal
 import subprocess
 import sys

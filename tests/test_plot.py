@@ -1,6 +1,5 @@
 """Static figures: the Figure 2 panels for a run and a sweep overlay, written as PNG and PDF."""
 
-import json
 
 import numpy as np
 import pytest

@@ -82,7 +82,7 @@ def simulate_rk4(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings, pro
     states = np.empty((grid.size, s0.size))
     states[0] = s0
     s, status, t_end = s0.copy(), "ok", grid[-1]
-    times, rows = [grid[0]], 1
+    rows = 1
     reason = stop_reason(loop, 0.0, s, settings.divergence_threshold)
     if reason is not None:
         return record(loop, grid[:1], states[:1], reason, 0.0)
