@@ -138,8 +138,8 @@ def _exp_nonpositive(x, bits, twok, m):
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _control(s, pa, dd, p, flags, ct, phi, bits, twok):
-    """Controller at state s, path row pa, disturbance row dd: (33)/(52) and what (34)-(35) need.
+def _control(s, path, dist, row, p, flags, ct, phi, bits, twok):
+    """Controller at state s, path and disturbance row ``row``: (33)/(52) and what (34)-(35) need.
 
     Fills phi with the RBF activations (31). Returns (z1, z2, alpha, ka, kb, u0,
     u, Dhat') per axis, plus the true plant's x2' of (1)-(4).
@@ -147,8 +147,12 @@ def _control(s, pa, dd, p, flags, ct, phi, bits, twok):
     m = ct.shape[1]
     x11, x12, x21, x22 = s[0], s[1], s[2], s[3]
     Dhat = s[4 + 2 * m]
-    xd1, xd2, xdd1, xdd2, xddd1, xddd2 = pa[0], pa[1], pa[2], pa[3], pa[4], pa[5]
-    lo1, lo2, up1, up2, lod1, lod2, upd1, upd2 = pa[6], pa[7], pa[8], pa[9], pa[10], pa[11], pa[12], pa[13]
+    # scalar reads of the tables, not row views: a view increfs the table, an atomic write that two
+    # threads sharing one table would fight over on every stage
+    xd1, xd2, xdd1, xdd2, xddd1, xddd2 = (path[row, 0], path[row, 1], path[row, 2], path[row, 3],
+                                          path[row, 4], path[row, 5])
+    lo1, lo2, up1, up2 = path[row, 6], path[row, 7], path[row, 8], path[row, 9]
+    lod1, lod2, upd1, upd2 = path[row, 10], path[row, 11], path[row, 12], path[row, 13]
     z11, z12 = x11 - xd1, x12 - xd2
     ka1, ka2, kb1, kb2 = xd1 - lo1, xd2 - lo2, up1 - xd1, up2 - xd2
     if flags[0]:
@@ -220,26 +224,26 @@ def _control(s, pa, dd, p, flags, ct, phi, bits, twok):
     jy = p[o + 1] + ml2 * c**2
     n1 = (-p[o + 2] * p[o + 10] * p[o + 5] * c - p[o + 3] * x21 - ml2 * x22**2 * sc) / jp
     n2 = (-p[o + 4] * x22 + 2.0 * ml2 * x22 * x21 * sc) / jy
-    acc1 = n1 + (p[o + 6] / jp * u1 + p[o + 7] / jp * u2) + dd[0]
-    acc2 = n2 + (p[o + 8] / jy * u1 + p[o + 9] / jy * u2) + dd[1]
+    acc1 = n1 + (p[o + 6] / jp * u1 + p[o + 7] / jp * u2) + dist[row, 0]
+    acc2 = n2 + (p[o + 8] / jy * u1 + p[o + 9] / jy * u2) + dist[row, 1]
     return (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, Dhat_dot, acc1, acc2)
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _rhs(s, pa, dd, p, flags, ct, phi, bits, twok, out):
-    """ds/dt of the closed loop (ClosedLoop.rhs) into out."""
+def _rhs(s, path, dist, row, p, flags, ct, phi, bits, twok, K, j):
+    """ds/dt of the closed loop (ClosedLoop.rhs) into K[j]."""
     m = ct.shape[1]
-    terms = _control(s, pa, dd, p, flags, ct, phi, bits, twok)
+    terms = _control(s, path, dist, row, p, flags, ct, phi, bits, twok)
     z21, z22, Dhat_dot, acc1, acc2 = terms[2], terms[3], terms[14], terms[15], terms[16]
-    out[0] = s[2]
-    out[1] = s[3]
-    out[2] = acc1
-    out[3] = acc2
+    K[j, 0] = s[2]
+    K[j, 1] = s[3]
+    K[j, 2] = acc1
+    K[j, 3] = acc2
     G1, e1 = p[_GAMMA1], p[_ETA1]
     for k in range(m):
-        out[4 + 2 * k] = G1 * (phi[k] * z21 - e1 * s[4 + 2 * k])
-        out[5 + 2 * k] = G1 * (phi[k] * z22 - e1 * s[5 + 2 * k])
-    out[4 + 2 * m] = Dhat_dot
+        K[j, 4 + 2 * k] = G1 * (phi[k] * z21 - e1 * s[4 + 2 * k])
+        K[j, 5 + 2 * k] = G1 * (phi[k] * z22 - e1 * s[5 + 2 * k])
+    K[j, 4 + 2 * m] = Dhat_dot
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
@@ -250,30 +254,31 @@ def _xi(z1, ka, kb):
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
-def _write_signals(s, pa, dd, p, flags, ct, phi, bits, twok, row):
-    """One row of SIGNAL_COLUMNS at state s (integrate.record)."""
+def _write_signals(s, path, dist, r, p, flags, ct, phi, bits, twok, sig, row):
+    """Row ``row`` of sig (columns SIGNAL_COLUMNS) at state s and table row r (integrate.record)."""
     m = ct.shape[1]
     (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, _, _, _) = \
-        _control(s, pa, dd, p, flags, ct, phi, bits, twok)
+        _control(s, path, dist, r, p, flags, ct, phi, bits, twok)
+    pa, dd = path[r], dist[r]
     xi1, xi2 = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
     vals = (s[0], s[1], s[2], s[3], pa[0], pa[1], pa[2], pa[3], pa[6], pa[7], pa[8], pa[9],
             ka1, ka2, kb1, kb2, z11, z12, z21, z22, xi1, xi2, a1, a2, u01, u02, u1, u2, dd[0], dd[1])
     for i in range(30):
-        row[i] = vals[i]
+        sig[row, i] = vals[i]
     w = 0.0
     for k in range(2 * m):
         w += s[4 + k] ** 2
-    row[30] = np.sqrt(w)
-    row[31] = s[4 + 2 * m]
+    sig[row, 30] = np.sqrt(w)
+    sig[row, 31] = s[4 + 2 * m]
     if flags[0]:
         v1 = 0.5 * np.log(1.0 / (1.0 - xi1**2)) + 0.5 * np.log(1.0 / (1.0 - xi2**2))
     else:
         v1 = 0.5 * (z11**2 + z12**2)
-    row[32] = v1 + 0.5 * (z21**2 + z22**2)
+    sig[row, 32] = v1 + 0.5 * (z21**2 + z22**2)
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
-def _stop_code(s, pa, p, flags):
+def _stop_code(s, path, r, p, flags):
     """0 to go on, 1 diverged, 2 barrier crossed (integrate.stop_reason)."""
     big = 0.0
     for i in range(s.size):
@@ -286,7 +291,8 @@ def _stop_code(s, pa, p, flags):
         return 1
     if flags[0]:
         for i in range(2):
-            if abs(_xi(s[i] - pa[i], pa[i] - pa[6 + i], pa[8 + i] - pa[i])) >= 1.0:
+            xd = path[r, i]
+            if abs(_xi(s[i] - xd, xd - path[r, 6 + i], path[r, 8 + i] - xd)) >= 1.0:
                 return 2
     return 0
 
@@ -311,7 +317,7 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, ct, sig, l
     sixth = dt / 6.0
     rows = 0
     if log_first:
-        _write_signals(s, path[index[0, 0]], dist[index[0, 0]], p, flags, ct, phi, bits, twok, sig[0])
+        _write_signals(s, path, dist, index[0, 0], p, flags, ct, phi, bits, twok, sig, 0)
         rows = 1
     for k in range(n_steps):
         # one call site for the four stages keeps the compiled code (and compile time) small
@@ -324,21 +330,21 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, ct, sig, l
                 for i in range(n):
                     tmp[i] = s[i] + c * K[j - 1, i]
             row = index[k, 0] if j == 0 else (index[k, 2] if j == 3 else index[k, 1])
-            _rhs(tmp, path[row], dist[row], p, flags, ct, phi, bits, twok, K[j])
+            _rhs(tmp, path, dist, row, p, flags, ct, phi, bits, twok, K, j)
         for i in range(n):
             s[i] = s[i] + sixth * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
         rc = index[k, 2]
-        code = _stop_code(s, path[rc], p, flags)
+        code = _stop_code(s, path, rc, p, flags)
         if code != 0:
             finite = True
             for i in range(n):
                 finite = finite and np.isfinite(s[i])
             if finite:
-                _write_signals(s, path[rc], dist[rc], p, flags, ct, phi, bits, twok, sig[rows])
+                _write_signals(s, path, dist, rc, p, flags, ct, phi, bits, twok, sig, rows)
                 rows += 1
             return code, k + 1, rows
         if (k + 1) % log_every == 0:
-            _write_signals(s, path[rc], dist[rc], p, flags, ct, phi, bits, twok, sig[rows])
+            _write_signals(s, path, dist, rc, p, flags, ct, phi, bits, twok, sig, rows)
             rows += 1
     return 0, n_steps, rows
 
