@@ -80,3 +80,22 @@ def test_backend_dispatch(experiment_for):
     fast = simulate(e.loop, e.initial_state, replace(e.solver, backend="numba"))
     assert_same(fast, ref)
     assert experiment_for('case="1"').solver.backend == "numba"
+
+
+def test_overflow_to_non_finite_is_diverged_at_the_same_step(experiment_for):
+    # without a threshold, a huge yaw rate overflows x22^2 in (1) at once: the kernel's
+    # branch-free finiteness test must stop where the numpy path stops
+    e = experiment_for('case="1"', "sim.T=0.2", "sim.log_every=1")
+    solver = replace(e.solver, divergence_threshold=np.inf)
+    s0 = e.initial_state.copy()
+    s0[3] = 1e200
+    with np.errstate(all="ignore"):
+        a = simulate_compiled(e.loop, s0, solver)
+        b = simulate_rk4(e.loop, s0, solver)
+    assert a.status == b.status == "diverged"
+    assert 0.0 < a.t_end < 0.2
+    assert a.t_end == pytest.approx(b.t_end, abs=1e-12)
+    assert a.t.shape == b.t.shape
+    # the recorded values reach 1e300 and inf: same states up to a relative 1e-9
+    np.testing.assert_allclose(a["x1"], b["x1"], rtol=1e-9)
+    np.testing.assert_allclose(a["x2"], b["x2"], rtol=1e-9)

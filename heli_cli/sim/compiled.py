@@ -19,6 +19,14 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
 - The RBF activations use ``_exp_nonpositive``, a branch-free exp that the
   compiler vectorises (libm's exp is a call per node and was half the run
   time); its error is within 2 ulp of exp.
+- Arithmetic is rearranged where only rounding changes (measured against the
+  numpy path: at most ~1e-12 on a 40 s Case 1 run): the weights are held as
+  two contiguous columns (``kernel_state``); |Z - c|^2 of (31) is expanded so
+  that its time-only part (x_d', x_d'') and kbar of (27) are computed once
+  per table row and reused by the stages at that time; the constants of
+  (1)-(7) are precomputed and u0 is solved by Cramer's rule; each stage adds
+  its rate into the next state directly (no stored stage rates); the stop
+  test is one branch-free pass.
 
 numba is imported only here, and this module only when the compiled path runs,
 so ``heli --help`` does not pay for it. The first call in a fresh install
@@ -42,7 +50,12 @@ SIGNAL_COLUMNS = tuple(f"{n}_{i}" for n in AXIS_SIGNALS for i in (1, 2)) + SCALA
 #: Layout of the float parameter vector of ``pack_loop``.
 _PLANT, _NOMINAL = 0, 11
 (_C1, _C2, _GAMMA, _GAMMA1, _ETA1, _GAMMA2, _ETA2, _D0, _J, _WIDTH,
- _SAT_LOW, _SAT_HIGH, _THRESHOLD, N_PARAMS) = (22, 24, 26, 28, 29, 30, 31, 32, 33, 34, 35, 37, 39, 40)
+ _SAT_LOW, _SAT_HIGH, _THRESHOLD) = (22, 24, 26, 28, 29, 30, 31, 32, 33, 34, 35, 37, 39)
+#: Derived constants: 1/d0, -1/(2 b^2), then per model (plant, nominal) ml^2, 1/J_p, M g l, K_pp/J_p,
+#: K_py/J_p, 2 ml^2, J_yy, with J_p = J_opp + ml^2 (the pitch inertia of (1)).
+_INV_D0, _SCALE, _PLANT_K, _NOMINAL_K, N_PARAMS = 40, 41, 42, 49, 56
+#: Rows of the network table of ``pack_loop``.
+NET_ROWS = 11
 #: Kernel status codes, in order.
 STATUS_NAMES = ("ok", "diverged", "barrier_crossed")
 #: Steps per chunk: bounds the scenario tables (about 2.3 rows of 16 floats per step).
@@ -56,7 +69,12 @@ _LN2_LO = 1.90821492927058770002e-10
 
 
 def pack_loop(loop: ClosedLoop, threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(float parameters, int flags, RBF centres transposed to (10, m)) for the kernel."""
+    """(float parameters, int flags, network table) for the kernel.
+
+    The network table (NET_ROWS, m) holds the RBF centres regrouped by what
+    their inputs depend on: rows 0-5 the state-dependent inputs (x1, x2,
+    alpha), rows 6-9 the time-only inputs (x_d', x_d''), row 10 |c_k|^2.
+    """
     c = loop.controller
     g = c.gains
     p = np.zeros(N_PARAMS)
@@ -68,8 +86,29 @@ def pack_loop(loop: ClosedLoop, threshold: float) -> tuple[np.ndarray, np.ndarra
     if loop.saturation is not None:
         p[_SAT_LOW:_SAT_LOW + 2], p[_SAT_HIGH:_SAT_HIGH + 2] = loop.saturation.low, loop.saturation.high
     p[_THRESHOLD] = threshold
+    # constants of (1)-(7) per model, so the kernel multiplies instead of dividing on every stage
+    p[_INV_D0] = 1.0 / g.d0
+    p[_SCALE] = -1.0 / (2.0 * c.network.width**2)
+    for base, params in ((_PLANT_K, loop.plant), (_NOMINAL_K, c.nominal)):
+        ml2 = params.M_o * params.l_o**2
+        inv_jp = 1.0 / (params.J_opp + ml2)
+        p[base:base + 7] = (ml2, inv_jp, params.M_o * params.g_o * params.l_o, params.K_opp * inv_jp,
+                            params.K_opy * inv_jp, 2.0 * ml2, params.J_oyy)
+    ct = np.asarray(c.network.centres, dtype=float).T
+    net = np.empty((NET_ROWS, ct.shape[1]))
+    net[0:6] = ct[[0, 1, 2, 3, 8, 9]]
+    net[6:10] = ct[4:8]
+    net[10] = np.sum(ct**2, axis=0)
     flags = np.array([c.uses_barrier, c.compensates_saturation, loop.saturation is not None], dtype=np.int64)
-    return p, flags, np.ascontiguousarray(c.network.centres.T, dtype=float)
+    return p, flags, net
+
+
+def kernel_state(s: np.ndarray, m: int) -> np.ndarray:
+    """The closed-loop state in the kernel's order: x1, x2, W[:, 0], W[:, 1], Dhat.
+
+    Each weight column is contiguous so the per-node loops read it with unit stride.
+    """
+    return np.concatenate([s[:4], s[4:4 + 2 * m:2], s[5:4 + 2 * m:2], s[4 + 2 * m:]])
 
 
 def stage_times(dt: float, k0: int, k1: int) -> tuple[np.ndarray, np.ndarray]:
@@ -138,56 +177,75 @@ def _exp_nonpositive(x, bits, twok, m):
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _control(s, path, dist, row, p, flags, ct, phi, bits, twok):
-    """Controller at state s, path and disturbance row ``row``: (33)/(52) and what (34)-(35) need.
+def _row_terms(path, row, p, flags, net, cache):
+    """The time-only terms of table row ``row`` into cache (once per row, reused by the stages at that time).
+
+    cache[k] = s (|c_k|^2 + |z_t|^2 - 2 z_t . c_t,k) with z_t = (x_d', x_d'')
+    and s = -1/(2 b^2): the part of the exponent of (31) that does not depend
+    on the state. cache[m] = row, cache[m + 1 : m + 3] = kbar of (27).
+    """
+    m = net.shape[1]
+    scale = p[_SCALE]
+    t0, t1, t2, t3 = path[row, 2], path[row, 3], path[row, 4], path[row, 5]
+    q = t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3
+    for k in range(m):
+        cache[k] = scale * (net[10, k] + q - 2.0 * (t0 * net[6, k] + t1 * net[7, k] + t2 * net[8, k] + t3 * net[9, k]))
+    cache[m] = row
+    if flags[0]:
+        for i in range(2):
+            xd, xdd = path[row, i], path[row, 2 + i]
+            ka, kb = xd - path[row, 6 + i], path[row, 8 + i] - xd
+            cache[m + 1 + i] = np.sqrt(p[_GAMMA + i] + ((path[row, 12 + i] - xdd) / kb) ** 2
+                                       + ((xdd - path[row, 10 + i]) / ka) ** 2)
+
+
+@njit(cache=True, nogil=True, fastmath=_FM, inline="always")
+def _control(s, path, dist, row, p, flags, net, cache, phi, bits, twok):
+    """Controller at state s (kernel order) and table row ``row``: (33)/(52) and what (34)-(35) need.
 
     Fills phi with the RBF activations (31). Returns (z1, z2, alpha, ka, kb, u0,
     u, Dhat') per axis, plus the true plant's x2' of (1)-(4).
     """
-    m = ct.shape[1]
+    m = net.shape[1]
+    if cache[m] != row:
+        _row_terms(path, row, p, flags, net, cache)
     x11, x12, x21, x22 = s[0], s[1], s[2], s[3]
     Dhat = s[4 + 2 * m]
     # scalar reads of the tables, not row views: a view increfs the table, an atomic write that two
     # threads sharing one table would fight over on every stage
-    xd1, xd2, xdd1, xdd2, xddd1, xddd2 = (path[row, 0], path[row, 1], path[row, 2], path[row, 3],
-                                          path[row, 4], path[row, 5])
+    xd1, xd2, xdd1, xdd2 = path[row, 0], path[row, 1], path[row, 2], path[row, 3]
     lo1, lo2, up1, up2 = path[row, 6], path[row, 7], path[row, 8], path[row, 9]
-    lod1, lod2, upd1, upd2 = path[row, 10], path[row, 11], path[row, 12], path[row, 13]
     z11, z12 = x11 - xd1, x12 - xd2
     ka1, ka2, kb1, kb2 = xd1 - lo1, xd2 - lo2, up1 - xd1, up2 - xd2
     if flags[0]:
-        kbar1 = np.sqrt(p[_GAMMA] + ((upd1 - xdd1) / kb1) ** 2 + ((xdd1 - lod1) / ka1) ** 2)
-        kbar2 = np.sqrt(p[_GAMMA + 1] + ((upd2 - xdd2) / kb2) ** 2 + ((xdd2 - lod2) / ka2) ** 2)
-        a1 = xdd1 - (p[_C1] + kbar1) * z11
-        a2 = xdd2 - (p[_C1 + 1] + kbar2) * z12
-        h1 = 1.0 if z11 > 0 else 0.0
-        h2 = 1.0 if z12 > 0 else 0.0
-        cp1 = (h1 / (kb1**2 - z11**2) + (1.0 - h1) / (ka1**2 - z11**2)) * z11
-        cp2 = (h2 / (kb2**2 - z12**2) + (1.0 - h2) / (ka2**2 - z12**2)) * z12
+        a1 = xdd1 - (p[_C1] + cache[m + 1]) * z11
+        a2 = xdd2 - (p[_C1 + 1] + cache[m + 2]) * z12
+        # (29): select the active side (as barrier.coupling_gain); the other one may be 0/0
+        cp1 = z11 / ((kb1 * kb1 if z11 > 0 else ka1 * ka1) - z11 * z11)
+        cp2 = z12 / ((kb2 * kb2 if z12 > 0 else ka2 * ka2) - z12 * z12)
     else:
         a1 = xdd1 - p[_C1] * z11
         a2 = xdd2 - p[_C1 + 1] * z12
         cp1, cp2 = z11, z12
     z21, z22 = x21 - a1, x22 - a2
-    scale = -1.0 / (2.0 * p[_WIDTH] ** 2)
-    z = (x11, x12, x21, x22, xdd1, xdd2, xddd1, xddd2, a1, a2)
+    # |Z - c_k|^2 = |c_k|^2 + |z_t|^2 - 2 z_t.c_t + |z_s|^2 - 2 z_s.c_s: the time-only part comes from
+    # the row cache, so a stage costs 6 multiply-adds per node instead of 10 differences and squares
+    scale = p[_SCALE]
+    base = scale * (x11 * x11 + x12 * x12 + x21 * x21 + x22 * x22 + a1 * a1 + a2 * a2)
+    w0, w1, w2, w3, w4, w5 = (-2.0 * scale * x11, -2.0 * scale * x12, -2.0 * scale * x21,
+                              -2.0 * scale * x22, -2.0 * scale * a1, -2.0 * scale * a2)
     for k in range(m):
-        phi[k] = (z[0] - ct[0, k]) ** 2
-    for d in range(1, 10):
-        zd = z[d]
-        for k in range(m):
-            phi[k] += (zd - ct[d, k]) ** 2
-    for k in range(m):
-        phi[k] *= scale
+        phi[k] = (cache[k] + base) + (w0 * net[0, k] + w1 * net[1, k] + w2 * net[2, k]
+                                      + w3 * net[3, k] + w4 * net[4, k] + w5 * net[5, k])
     _exp_nonpositive(phi, bits, twok, m)
     l1 = 0.0
     l2 = 0.0
     for k in range(m):
-        l1 += s[4 + 2 * k] * phi[k]
-        l2 += s[5 + 2 * k] * phi[k]
+        l1 += s[4 + k] * phi[k]
+        l2 += s[4 + m + k] * phi[k]
     if flags[1]:
-        sq1 = np.tanh(z21 / p[_D0])
-        sq2 = np.tanh(z22 / p[_D0])
+        sq1 = np.tanh(z21 * p[_INV_D0])
+        sq2 = np.tanh(z22 * p[_INV_D0])
         r1, r2 = Dhat * sq1, Dhat * sq2
         Dhat_dot = p[_GAMMA2] * ((z21 * sq1 + z22 * sq2) - p[_ETA2] * Dhat)
     else:
@@ -196,73 +254,82 @@ def _control(s, path, dist, row, p, flags, ct, phi, bits, twok):
     c = np.cos(x11)
     sc = np.sin(x11) * c
     # nominal model (6)-(7) with the controller's parameters
-    o = _NOMINAL
-    ml2 = p[o + 2] * p[o + 5] ** 2
-    jp = p[o] + ml2
-    jy = p[o + 1] + ml2 * c**2
-    n1 = (-p[o + 2] * p[o + 10] * p[o + 5] * c - p[o + 3] * x21 - ml2 * x22**2 * sc) / jp
-    n2 = (-p[o + 4] * x22 + 2.0 * ml2 * x22 * x21 * sc) / jy
+    o, q = _NOMINAL, _NOMINAL_K
+    ml2 = p[q]
+    inv_jy = 1.0 / (p[q + 6] + ml2 * c * c)
+    n1 = (-p[q + 2] * c - p[o + 3] * x21 - ml2 * x22 * x22 * sc) * p[q + 1]
+    n2 = (-p[o + 4] * x22 + p[q + 5] * x22 * x21 * sc) * inv_jy
     dm1 = n1 + l1 + r1 + cp1 + p[_C2] * z21
     dm2 = n2 + l2 + r2 + cp2 + p[_C2 + 1] * z22
-    # u0 = -M^-1 demand, Gaussian elimination with partial pivoting as LAPACK's gesv
-    a, b, cc, d = p[o + 6] / jp, p[o + 7] / jp, p[o + 8] / jy, p[o + 9] / jy
-    if abs(cc) > abs(a):
-        a, b, cc, d = cc, d, a, b
-        dm1, dm2 = dm2, dm1
-    f = cc / a
-    u02 = -((dm2 - f * dm1) / (d - f * b))
-    u01 = -((dm1 + b * u02) / a)
+    # u0 = -M^-1 demand by Cramer's rule: M is 2 x 2 and far from singular (det M ~ 1 (rad/s^2/V)^2
+    # in Table 1, bounded by plant.input_matrix_determinant_bound), so one reciprocal is enough
+    a, b, cc, d = p[q + 3], p[q + 4], p[o + 8] * inv_jy, p[o + 9] * inv_jy
+    inv_det = 1.0 / (a * d - b * cc)
+    u01 = -(d * dm1 - b * dm2) * inv_det
+    u02 = -(a * dm2 - cc * dm1) * inv_det
     if flags[2]:
         u1 = min(max(u01, p[_SAT_LOW]), p[_SAT_HIGH])
         u2 = min(max(u02, p[_SAT_LOW + 1]), p[_SAT_HIGH + 1])
     else:
         u1, u2 = u01, u02
     # the true plant (1)-(4)
-    o = _PLANT
-    ml2 = p[o + 2] * p[o + 5] ** 2
-    jp = p[o] + ml2
-    jy = p[o + 1] + ml2 * c**2
-    n1 = (-p[o + 2] * p[o + 10] * p[o + 5] * c - p[o + 3] * x21 - ml2 * x22**2 * sc) / jp
-    n2 = (-p[o + 4] * x22 + 2.0 * ml2 * x22 * x21 * sc) / jy
-    acc1 = n1 + (p[o + 6] / jp * u1 + p[o + 7] / jp * u2) + dist[row, 0]
-    acc2 = n2 + (p[o + 8] / jy * u1 + p[o + 9] / jy * u2) + dist[row, 1]
+    o, q = _PLANT, _PLANT_K
+    ml2 = p[q]
+    inv_jy = 1.0 / (p[q + 6] + ml2 * c * c)
+    n1 = (-p[q + 2] * c - p[o + 3] * x21 - ml2 * x22 * x22 * sc) * p[q + 1]
+    n2 = (-p[o + 4] * x22 + p[q + 5] * x22 * x21 * sc) * inv_jy
+    acc1 = n1 + (p[q + 3] * u1 + p[q + 4] * u2) + dist[row, 0]
+    acc2 = n2 + (p[o + 8] * inv_jy * u1 + p[o + 9] * inv_jy * u2) + dist[row, 1]
     return (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, Dhat_dot, acc1, acc2)
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _rhs(s, path, dist, row, p, flags, ct, phi, bits, twok, K, j):
-    """ds/dt of the closed loop (ClosedLoop.rhs) into K[j]."""
-    m = ct.shape[1]
-    terms = _control(s, path, dist, row, p, flags, ct, phi, bits, twok)
-    z21, z22, Dhat_dot, acc1, acc2 = terms[2], terms[3], terms[14], terms[15], terms[16]
-    K[j, 0] = s[2]
-    K[j, 1] = s[3]
-    K[j, 2] = acc1
-    K[j, 3] = acc2
+def _stage(s, tmp, acc, w, c, path, dist, row, p, flags, net, cache, phi, bits, twok):
+    """One RK4 stage: f = ds/dt at tmp (ClosedLoop.rhs, kernel order); acc += w f, tmp <- s + c f.
+
+    Fused so that a stage makes one pass over the state and no stage rates are stored.
+    """
+    m = net.shape[1]
+    terms = _control(tmp, path, dist, row, p, flags, net, cache, phi, bits, twok)
+    z21, z22 = terms[2], terms[3]
+    f0, f1, f2, f3, fD = tmp[2], tmp[3], terms[15], terms[16], terms[14]
+    acc[0] += w * f0
+    acc[1] += w * f1
+    acc[2] += w * f2
+    acc[3] += w * f3
+    acc[4 + 2 * m] += w * fD
+    tmp[0] = s[0] + c * f0
+    tmp[1] = s[1] + c * f1
+    tmp[2] = s[2] + c * f2
+    tmp[3] = s[3] + c * f3
+    tmp[4 + 2 * m] = s[4 + 2 * m] + c * fD
     G1, e1 = p[_GAMMA1], p[_ETA1]
     for k in range(m):
-        K[j, 4 + 2 * k] = G1 * (phi[k] * z21 - e1 * s[4 + 2 * k])
-        K[j, 5 + 2 * k] = G1 * (phi[k] * z22 - e1 * s[5 + 2 * k])
-    K[j, 4 + 2 * m] = Dhat_dot
+        f = G1 * (phi[k] * z21 - e1 * tmp[4 + k])
+        acc[4 + k] += w * f
+        tmp[4 + k] = s[4 + k] + c * f
+    for k in range(m):
+        f = G1 * (phi[k] * z22 - e1 * tmp[4 + m + k])
+        acc[4 + m + k] += w * f
+        tmp[4 + m + k] = s[4 + m + k] + c * f
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
 def _xi(z1, ka, kb):
-    """xi of (23)."""
-    h = 1.0 if z1 > 0 else 0.0
-    return h * z1 / kb + (1.0 - h) * z1 / ka
+    """xi of (23), the active side selected (as barrier.normalised_error)."""
+    return z1 / kb if z1 > 0 else z1 / ka
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
-def _write_signals(s, path, dist, r, p, flags, ct, phi, bits, twok, sig, row):
+def _write_signals(s, path, dist, r, p, flags, net, cache, phi, bits, twok, sig, row):
     """Row ``row`` of sig (columns SIGNAL_COLUMNS) at state s and table row r (integrate.record)."""
-    m = ct.shape[1]
+    m = net.shape[1]
     (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, _, _, _) = \
-        _control(s, path, dist, r, p, flags, ct, phi, bits, twok)
-    pa, dd = path[r], dist[r]
+        _control(s, path, dist, r, p, flags, net, cache, phi, bits, twok)
     xi1, xi2 = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
-    vals = (s[0], s[1], s[2], s[3], pa[0], pa[1], pa[2], pa[3], pa[6], pa[7], pa[8], pa[9],
-            ka1, ka2, kb1, kb2, z11, z12, z21, z22, xi1, xi2, a1, a2, u01, u02, u1, u2, dd[0], dd[1])
+    vals = (s[0], s[1], s[2], s[3], path[r, 0], path[r, 1], path[r, 2], path[r, 3], path[r, 6], path[r, 7],
+            path[r, 8], path[r, 9], ka1, ka2, kb1, kb2, z11, z12, z21, z22, xi1, xi2, a1, a2, u01, u02, u1, u2,
+            dist[r, 0], dist[r, 1])
     for i in range(30):
         sig[row, i] = vals[i]
     w = 0.0
@@ -278,28 +345,18 @@ def _write_signals(s, path, dist, r, p, flags, ct, phi, bits, twok, sig, row):
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
-def _stop_code(s, path, r, p, flags):
-    """0 to go on, 1 diverged, 2 barrier crossed (integrate.stop_reason)."""
-    big = 0.0
-    for i in range(s.size):
-        v = abs(s[i])
-        if not np.isfinite(v):
-            return 1
-        if v > big:
-            big = v
-    if big > p[_THRESHOLD]:
-        return 1
-    if flags[0]:
-        for i in range(2):
-            xd = path[r, i]
-            if abs(_xi(s[i] - xd, xd - path[r, 6 + i], path[r, 8 + i] - xd)) >= 1.0:
-                return 2
-    return 0
+def _barrier_crossed(s, path, r):
+    """|xi| >= 1 on an axis at state s and table row r (integrate.stop_reason, barrier part)."""
+    for i in range(2):
+        xd = path[r, i]
+        if abs(_xi(s[i] - xd, xd - path[r, 6 + i], path[r, 8 + i] - xd)) >= 1.0:
+            return True
+    return False
 
 
 @njit(cache=True, nogil=True, fastmath=_FM)
-def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, ct, sig, log_first):
-    """Advance s in place by up to n_steps RK4 steps on a chunk's tables.
+def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, log_first):
+    """Advance s (kernel order, see kernel_state) in place by up to n_steps RK4 steps on a chunk's tables.
 
     Step k's stages (times k dt, k dt + dt/2, k dt + dt) read rows
     ``index[k]`` of ``path`` and ``dist``. Writes a row of ``sig`` for the initial state if ``log_first``,
@@ -307,44 +364,45 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, ct, sig, l
     Returns (status code, steps taken, rows written).
     """
     n = s.size
-    m = ct.shape[1]
+    m = net.shape[1]
     phi = np.empty(m)
     bits = np.empty(m, dtype=np.int64)
     twok = bits.view(np.float64)
-    K = np.empty((4, n))
-    tmp = np.empty(n)
-    half = 0.5 * dt
-    sixth = dt / 6.0
+    cache = np.empty(m + 3)
+    cache[m] = -1.0  # no row yet
+    tmp = s.copy()
+    acc = s.copy()
+    threshold = p[_THRESHOLD]
     rows = 0
     if log_first:
-        _write_signals(s, path, dist, index[0, 0], p, flags, ct, phi, bits, twok, sig, 0)
+        _write_signals(s, path, dist, index[0, 0], p, flags, net, cache, phi, bits, twok, sig, 0)
         rows = 1
     for k in range(n_steps):
         # one call site for the four stages keeps the compiled code (and compile time) small
         for j in range(4):
-            if j == 0:
-                for i in range(n):
-                    tmp[i] = s[i]
-            else:
-                c = dt if j == 3 else half
-                for i in range(n):
-                    tmp[i] = s[i] + c * K[j - 1, i]
+            w = dt / 6.0 if j == 0 or j == 3 else dt / 3.0
+            c = 0.5 * dt if j < 2 else dt
             row = index[k, 0] if j == 0 else (index[k, 2] if j == 3 else index[k, 1])
-            _rhs(tmp, path, dist, row, p, flags, ct, phi, bits, twok, K, j)
+            _stage(s, tmp, acc, w, c, path, dist, row, p, flags, net, cache, phi, bits, twok)
+        # acc is the new state; one pass copies it and checks it (branch-free, so it vectorises):
+        # v * 0 is NaN exactly when v is inf or NaN
+        bad = 0.0
+        over = 0.0
         for i in range(n):
-            s[i] = s[i] + sixth * (K[0, i] + 2.0 * K[1, i] + 2.0 * K[2, i] + K[3, i])
+            v = acc[i]
+            s[i] = v
+            tmp[i] = v
+            bad += v * 0.0
+            over += 1.0 if abs(v) > threshold else 0.0
         rc = index[k, 2]
-        code = _stop_code(s, path, rc, p, flags)
+        code = 1 if (bad != 0.0 or over > 0.0) else (2 if flags[0] and _barrier_crossed(s, path, rc) else 0)
         if code != 0:
-            finite = True
-            for i in range(n):
-                finite = finite and np.isfinite(s[i])
-            if finite:
-                _write_signals(s, path, dist, rc, p, flags, ct, phi, bits, twok, sig, rows)
+            if bad == 0.0:
+                _write_signals(s, path, dist, rc, p, flags, net, cache, phi, bits, twok, sig, rows)
                 rows += 1
             return code, k + 1, rows
         if (k + 1) % log_every == 0:
-            _write_signals(s, path, dist, rc, p, flags, ct, phi, bits, twok, sig, rows)
+            _write_signals(s, path, dist, rc, p, flags, net, cache, phi, bits, twok, sig, rows)
             rows += 1
     return 0, n_steps, rows
 
@@ -380,9 +438,9 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
     reason = stop_reason(loop, 0.0, s0, threshold)
     if reason is not None:
         return record(loop, grid[:1], s0[None, :], reason, 0.0)
-    p, flags, ct = pack_loop(loop, threshold)
+    p, flags, net = pack_loop(loop, threshold)
     rows = np.empty((grid.size + 1, len(SIGNAL_COLUMNS)))
-    s = np.array(s0, dtype=float)
+    s = kernel_state(np.asarray(s0, dtype=float), loop.nodes)
     if shared is not None:
         times, index, path = shared
         dist = disturbance_table(loop, times)
@@ -409,7 +467,7 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
                     upcoming = (helper.submit(_tables, loop, dt, *bounds[c + 1]) if helper is not None
                                 else _tables(loop, dt, *bounds[c + 1]))
             with np.errstate(all="ignore"):
-                code, taken, written = rk4_chunk(s, k1 - k0, dt, log_every, pa, dd, ix, p, flags, ct, rows[row:], k0 == 0)
+                code, taken, written = rk4_chunk(s, k1 - k0, dt, log_every, pa, dd, ix, p, flags, net, rows[row:], k0 == 0)
             row += written
             if code != 0:
                 status, t_end = STATUS_NAMES[code], (k0 + taken) * dt
