@@ -44,3 +44,20 @@ def test_iter_batch_streams_reduced_results_by_index(experiment_for):
     got = dict(iter_batch(ms, e.solver, threads=2, reduce=lambda i, tr: (i, tr.t_end)))
     assert sorted(got) == list(range(len(ms)))
     assert all(v == (i, 0.2) for i, v in got.items())
+
+
+def test_tables_are_shared_only_between_members_that_share_the_objects(experiment_for):
+    from heli_cli.sim.batch import _shared_tables
+    from heli_cli.sim.compiled import disturbance_table, path_table
+
+    e = experiment_for('case="1"', "sim.T=0.1")
+    ms = members(e)  # 0-2 share the reference, envelope and disturbance; 3 and 4 have their own disturbance
+    shared = _shared_tables(ms, e.solver)
+    times, index, path, dist = shared[0]
+    assert index.shape == (100, 3) and times[index[-1, 2]] == 0.1
+    assert all(shared[i][2] is path for i in range(5))
+    assert shared[1][3] is dist and shared[2][3] is dist
+    assert shared[3][3] is None and shared[4][3] is None
+    np.testing.assert_array_equal(path, path_table(ms[4][0], times))
+    np.testing.assert_array_equal(dist, disturbance_table(ms[1][0], times))
+    assert not np.array_equal(dist, disturbance_table(ms[3][0], times))

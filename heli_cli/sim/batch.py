@@ -4,8 +4,9 @@ Each member is its own ``ClosedLoop`` (plant parameters, controller gains and
 network, reference, envelope, disturbance with its seed) and initial state; all
 share the solver settings. Members run on a pool of threads over the compiled
 kernel, which releases the GIL (``nogil=True``), so ``threads`` cores work at
-once. A reference and envelope shared by several members (the same objects)
-are tabulated once for the whole horizon when that table is small.
+once. A reference and envelope, or a disturbance, shared by several members
+(the same objects) are tabulated once for the whole horizon when that table
+is small.
 
 Results stream: ``iter_batch`` yields ``(index, reduce(index, trajectory))`` as
 members finish, with at most ``2 * threads`` members in flight, so memory is
@@ -38,24 +39,43 @@ def default_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _shared_paths(members: Sequence[Member], settings: SolverSettings) -> dict[tuple[int, int], tuple]:
-    """(times, index, path table) of the whole horizon for every (reference, envelope) pair used by two or more members."""
-    from heli_cli.sim.compiled import path_table, stage_times
+def _shared_tables(members: Sequence[Member], settings: SolverSettings) -> list:
+    """Per member, the whole-horizon tables it shares with another member, or None.
+
+    ``(times, index, path, dist)`` as ``simulate_compiled(shared=...)`` takes
+    them: the path table of a (reference, envelope) pair used by two or more
+    members, and the disturbance table of a disturbance object likewise
+    (``dist`` is None when the member's own disturbance is used by it alone).
+    Tabulating once per batch keeps numpy work (which holds the GIL between
+    its calls) out of the threads.
+    """
+    from heli_cli.sim.compiled import disturbance_table, path_table, stage_times
 
     n_steps = (settings.grid().size - 1) * settings.log_every
     if n_steps * 3 * 16 * 8 > SHARED_PATH_LIMIT:
-        return {}
-    counts: dict[tuple[int, int], list[ClosedLoop]] = {}
-    for loop, _ in members:
-        counts.setdefault((id(loop.reference), id(loop.envelope)), []).append(loop)
+        return [None] * len(members)
+    paths: dict[tuple[int, int], list[int]] = {}
+    dists: dict[int, list[int]] = {}
+    for i, (loop, _) in enumerate(members):
+        paths.setdefault((id(loop.reference), id(loop.envelope)), []).append(i)
+        dists.setdefault(id(loop.disturbance), []).append(i)
+    out: list = [None] * len(members)
     times = index = None
-    tables = {}
-    for key, loops in counts.items():
-        if len(loops) > 1:
+    path_of, dist_of = {}, {}
+    for users in paths.values():
+        if len(users) > 1:
             if times is None:
                 times, index = stage_times(settings.dt, 0, n_steps)
-            tables[key] = (times, index, path_table(loops[0], times))
-    return tables
+            table = path_table(members[users[0]][0], times)
+            path_of.update(dict.fromkeys(users, table))
+    if times is not None:
+        for users in dists.values():
+            if len(users) > 1:
+                table = disturbance_table(members[users[0]][0], times)
+                dist_of.update(dict.fromkeys(users, table))
+    for i, table in path_of.items():
+        out[i] = (times, index, table, dist_of.get(i))
+    return out
 
 
 def iter_batch(members: Sequence[Member], settings: SolverSettings, threads: int | None = None,
@@ -68,12 +88,11 @@ def iter_batch(members: Sequence[Member], settings: SolverSettings, threads: int
     from heli_cli.sim.compiled import simulate_compiled
 
     threads = default_threads() if threads is None else max(1, int(threads))
-    paths = _shared_paths(members, settings)
+    shared = _shared_tables(members, settings)
 
     def work(i: int):
         loop, s0 = members[i]
-        traj = simulate_compiled(loop, s0, settings, shared=paths.get((id(loop.reference), id(loop.envelope))),
-                                 overlap=False)
+        traj = simulate_compiled(loop, s0, settings, shared=shared[i], overlap=False)
         return i, traj if reduce is None else reduce(i, traj)
 
     if threads == 1:

@@ -424,9 +424,11 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
                       chunk_steps: int = DEFAULT_CHUNK_STEPS, shared=None, overlap: bool = True) -> Trajectory:
     """Fixed-step RK4 with the compiled kernel: the Trajectory of ``simulate_rk4``.
 
-    ``shared = (times, index, path)`` for the whole horizon (``stage_times(dt,
-    0, n_steps)`` and its ``path_table``) is computed once and reused by a
-    batch of runs with the same reference and envelope. Otherwise the tables
+    ``shared = (times, index, path, dist)`` for the whole horizon
+    (``stage_times(dt, 0, n_steps)``, its ``path_table`` and
+    ``disturbance_table`` or None to tabulate this loop's disturbance) is
+    computed once and reused by a batch of runs with the same reference and
+    envelope (and disturbance). Otherwise the tables
     are made chunk by chunk; with ``overlap`` the next chunk's tables are
     computed on a helper thread while the kernel (which releases the GIL)
     integrates the current one.
@@ -442,8 +444,9 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
     rows = np.empty((grid.size + 1, len(SIGNAL_COLUMNS)))
     s = kernel_state(np.asarray(s0, dtype=float), loop.nodes)
     if shared is not None:
-        times, index, path = shared
-        dist = disturbance_table(loop, times)
+        times, index, path, dist = shared
+        if dist is None:
+            dist = disturbance_table(loop, times)
         chunk_steps = n_steps  # everything is tabulated already
     else:
         if overlap:
