@@ -177,6 +177,69 @@ def batch(quick: bool) -> None:
     say()
 
 
+def profile(quick: bool) -> None:
+    """Where a batch member's time goes, and whether two threads run the kernel at once."""
+    import threading
+
+    from heli_cli.metrics.core import compute_metrics
+    from heli_cli.montecarlo.runner import StudySettings, scenarios
+    from heli_cli.sim import compiled
+    from heli_cli.sim.batch import _shared_tables
+
+    e = experiment()
+    members, _ = scenarios(e, StudySettings(n=4, seed=0, plant_spread=0.2))
+    st = e.solver
+    loop, s0 = members[0]
+    shared = _shared_tables(members, st)[0]
+    times, index, path, dist = shared
+    p, flags, net = compiled.pack_loop(loop, st.divergence_threshold)
+    grid = st.grid()
+    n_steps = (grid.size - 1) * st.log_every
+
+    def kernel():
+        rows = np.empty((grid.size + 1, len(compiled.SIGNAL_COLUMNS)))
+        s = compiled.kernel_state(s0, loop.nodes)
+        return compiled.rk4_chunk(s, n_steps, st.dt, st.log_every, path, dist, index, p, flags, net, rows, True)
+
+    kernel()
+    traj = compiled.simulate_compiled(loop, s0, st, shared=shared, overlap=False)
+    reps = 3 if quick else 7
+    parts = [
+        ("kernel (rk4_chunk, GIL released)", kernel),
+        ("simulate_compiled on shared tables (kernel + packing + Trajectory)",
+         lambda: compiled.simulate_compiled(loop, s0, st, shared=shared, overlap=False)),
+        ("disturbance table of one member (numpy; only when its disturbance is not shared)",
+         lambda: compiled.disturbance_table(loop, times)),
+        ("compute_metrics (numpy, holds the GIL between calls)", lambda: compute_metrics(traj)),
+        ("shared tables of a batch (stage times, path, disturbance; once per batch)",
+         lambda: _shared_tables(members, st)),
+    ]
+    say("## Where a batch member's time goes (one 40 s Case 1 member, dt 1 ms)")
+    say()
+    say("| part | wall [ms] | load |")
+    say("|---|---:|---|")
+    walls = {}
+    for name, fn in parts:
+        wall, _, load, fl = measure(fn, reps)
+        walls[name] = wall
+        say(f"| {name} | {wall * 1e3:.1f} | {load_note(load, fl)} |")
+    say()
+
+    def both(fn):
+        ts = [threading.Thread(target=fn) for _ in range(2)]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+
+    one, _, load1, fl1 = measure(kernel, reps)
+    two, _, load2, fl2 = measure(lambda: both(kernel), reps)
+    say(f"- the kernel alone on two threads at once: {two * 1e3:.1f} ms for two runs vs {one * 1e3:.1f} ms for one "
+        f"(throughput {2 * one / two:.2f}x; {load_note(max(load1, load2), fl1 + fl2)}). Both threads read the same "
+        "shared tables; a value near 2 means the GIL is released and nothing else is shared.")
+    say()
+
+
 PHASES = r"""
 import time, json, sys
 t0 = time.perf_counter()
@@ -266,7 +329,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="also write the report (Markdown) to this file")
     parser.add_argument("--quick", action="store_true", help="fewer repetitions and no B = 1024")
-    parser.add_argument("--only", nargs="*", default=["single", "batch", "process", "hour"])
+    parser.add_argument("--only", nargs="*", default=["single", "profile", "batch", "process", "hour"])
     args = parser.parse_args()
     say("# heli benchmarks")
     say()
@@ -277,6 +340,8 @@ def main() -> None:
     say()
     if "single" in args.only:
         single_run(args.quick)
+    if "profile" in args.only:
+        profile(args.quick)
     if "batch" in args.only:
         batch(args.quick)
     if "process" in args.only:

@@ -211,8 +211,8 @@ def _control(s, path, dist, row, p, flags, net, cache, phi, bits, twok):
         _row_terms(path, row, p, flags, net, cache)
     x11, x12, x21, x22 = s[0], s[1], s[2], s[3]
     Dhat = s[4 + 2 * m]
-    # scalar reads of the tables, not row views: a view increfs the table, an atomic write that two
-    # threads sharing one table would fight over on every stage
+    # scalar reads of the tables, not row views: a view may incref the table, an atomic write to
+    # memory all batch threads share (no measurable effect at 2 threads, see benchmarks/RESULTS.md)
     xd1, xd2, xdd1, xdd2 = path[row, 0], path[row, 1], path[row, 2], path[row, 3]
     lo1, lo2, up1, up2 = path[row, 6], path[row, 7], path[row, 8], path[row, 9]
     z11, z12 = x11 - xd1, x12 - xd2
