@@ -127,19 +127,16 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
 
 
 def _run_single(cfg, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
-    """One simulation: timeseries.parquet, then recording.rrd; the payload gets status and metrics."""
+    """One simulation: recording.rrd, then timeseries.parquet; the payload gets status and metrics."""
     _, traj, metrics = simulate_config(cfg, progress)
     status, message = traj.status, traj.message
-    frame = traj.to_pandas() if cfg.output.timeseries else None
-    if frame is not None:
-        del traj  # a long run's signals then exist once while the Parquet file is written
-        write_parquet(run_dir / "timeseries.parquet", frame)
     payload.update(status=status, message=message, metrics=metrics)
     if cfg.rerun.enabled:
-        from heli_cli.sim.trajectory import Trajectory
-
-        record = Trajectory.from_pandas(frame, status, metrics["t_end"]) if frame is not None else traj
-        _record(cfg, run_dir, record, overrides, metrics, payload)
+        _record(cfg, run_dir, traj, overrides, metrics, payload)
+    if cfg.output.timeseries:
+        frame = traj.to_pandas()
+        del traj  # a long run's signals then exist once while the Parquet file is written
+        write_parquet(run_dir / "timeseries.parquet", frame)
 
 
 def _run_study(cfg, run_dir: Path, payload: dict) -> None:

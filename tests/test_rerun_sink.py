@@ -208,3 +208,14 @@ def test_a_failing_recording_is_a_warning_not_a_failed_run(tmp_path, monkeypatch
     assert payload["status"] == "ok"
     assert payload["warnings"] == ["rerun recording not written: OSError: no space left"]
     assert json.loads((tmp_path / "metrics.json").read_text())["warnings"] == payload["warnings"]
+
+
+def test_long_runs_are_decimated_in_the_recording_only():
+    from heli_cli.sinks.rerun_sink import decimate
+
+    traj = synthetic_trajectory(n=1001)
+    short = decimate(traj, 300)
+    assert short.t.size <= 300 + 1 and short.t[0] == traj.t[0] and short.t[-1] == traj.t[-1]
+    step = int(round((short.t[1] - short.t[0]) / (traj.t[1] - traj.t[0])))
+    np.testing.assert_array_equal(short["u"][:-1], traj["u"][:-1:step][: short.t.size - 1])
+    assert decimate(traj, 5000) is traj

@@ -135,6 +135,18 @@ def saturation_limits(cfg) -> tuple | None:
     return [float(v) for v in sat.low], [float(v) for v in sat.high]
 
 
+def decimate(traj, max_points: int):
+    """Every k-th sample (and the last), k = ceil(n / max_points): views, no copy of the full record."""
+    from heli_cli.sim.trajectory import Trajectory
+
+    n = traj.t.size
+    if n <= max_points:
+        return traj
+    step = -(-n // max_points)
+    keep = np.r_[np.arange(0, n - 1, step), n - 1]
+    return Trajectory(traj.t[keep], {k: v[keep] for k, v in traj.signals.items()}, traj.status, traj.t_end, traj.message)
+
+
 def write_run_recording(cfg, run_dir: Path, traj, overrides: list[str], metrics: dict, bands: dict | None = None) -> Path:
     """The job's hook: ``run_dir/recording.rrd`` from a finished run and its config.
 
@@ -143,6 +155,7 @@ def write_run_recording(cfg, run_dir: Path, traj, overrides: list[str], metrics:
     """
     from omegaconf import OmegaConf
 
+    traj = decimate(traj, max(int(cfg.rerun.get("max_points", 20_000)), 2))
     return write_recording(Path(run_dir) / RECORDING_FILE, traj, overrides=list(overrides),
                            config_yaml=OmegaConf.to_yaml(cfg, resolve=True), metrics=metrics,
                            limits=saturation_limits(cfg), bands=bands)
