@@ -283,7 +283,9 @@ def _control(s, path, dist, row, p, flags, net, cache, phi, bits, twok):
     return (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, Dhat_dot, acc1, acc2)
 
 
-@njit(cache=True, nogil=True, fastmath=_FM, inline="always")
+# not inlined into the four stage calls: inlining it there made the first (compiling) run
+# 14 s instead of 9 s for an 8 % faster kernel (62 vs 67 ms per 40 s run)
+@njit(cache=True, nogil=True, fastmath=_FM)
 def _stage(s, tmp, acc, w, c, path, dist, row, p, flags, net, cache, phi, bits, twok):
     """One RK4 stage: f = ds/dt at tmp (ClosedLoop.rhs, kernel order); acc += w f, tmp <- s + c f.
 
