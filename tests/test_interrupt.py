@@ -5,14 +5,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-# numpy RK4 over 3 s takes about 2 s per job: long enough to be interrupted mid-sweep
+# the numpy RK4 over 3 s takes about 2 s per job: long enough to be interrupted mid-sweep
 ARGS = ["-m", "case=1,2,3", "sim.T=3", "output.summary=false", "rerun.enabled=false"]
-SLOW = ["sim.backend=numpy"] if "backend" in (Path(__file__).parents[1] / "conf" / "sim" / "rk4.yaml").read_text() else []
+SLOW = ["sim.backend=numpy"]
 
 
 def heli(cwd, *args, timeout=240):
