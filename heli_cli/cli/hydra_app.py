@@ -139,7 +139,7 @@ def _report(payload: dict, overrides: list[str], run_dir: Path, print_summary) -
 
     console = Console()
     if payload["status"] == "error":
-        Console(stderr=True).print(f"[red]error[/red] in run {run_dir}: {payload['error']}", markup=True, highlight=False)
+        Console(stderr=True).print(f"[red]error[/red] in run {escape(str(run_dir))}: {escape(str(payload['error']))}", markup=True, highlight=False)
         return
     from heli_cli.errors import overrides_label
 
