@@ -99,3 +99,11 @@ def test_overflow_to_non_finite_is_diverged_at_the_same_step(experiment_for):
     # the recorded values reach 1e300 and inf: same states up to a relative 1e-9
     np.testing.assert_allclose(a["x1"], b["x1"], rtol=1e-9)
     np.testing.assert_allclose(a["x2"], b["x2"], rtol=1e-9)
+
+
+def test_kernel_cache_state_is_known_after_a_run(experiment_for):
+    from heli_cli.sim.compiled import kernel_is_cached, simulate_compiled
+
+    exp = experiment_for('case="1"', "sim.T=0.01")
+    simulate_compiled(exp.loop, exp.initial_state, exp.solver)
+    assert kernel_is_cached() is True  # cache=True wrote (or had) the index file

@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import sys
 from contextlib import nullcontext
 from pathlib import Path
 
@@ -109,6 +110,12 @@ def hydra_task(cfg) -> None:
         return
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
     in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith("BasicLauncher")
+    if in_process and sys.stderr.isatty() and cfg.sim.integrator == "rk4" and cfg.sim.backend == "numba":
+        from heli_cli.sim.compiled import kernel_is_cached
+        from heli_cli.sinks.terminal import note_compiling
+
+        if kernel_is_cached() is False:
+            note_compiling()
     with progress_bar(float(cfg.sim.T), "simulating") if in_process else nullcontext() as progress:
         payload = execute(cfg, run_dir, overrides, progress)
     payload["run_dir"] = str(run_dir)

@@ -36,6 +36,8 @@ processes load it from disk.
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 from numba import njit
 
@@ -420,6 +422,17 @@ def trajectory_from_rows(t: np.ndarray, rows: np.ndarray, status: str, t_end: fl
 def _tables(loop: ClosedLoop, dt: float, k0: int, k1: int):
     times, index = stage_times(dt, k0, k1)
     return path_table(loop, times), disturbance_table(loop, times), index
+
+
+def kernel_is_cached() -> bool | None:
+    """Whether numba's on-disk cache holds the kernel (None if numba's layout is unknown).
+
+    False means the next call compiles it (about 10 s, once per install).
+    """
+    try:
+        return os.path.exists(rk4_chunk._cache._cache_file._index_path)
+    except AttributeError:  # numba internals moved; then we cannot tell
+        return None
 
 
 def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings, progress=None,

@@ -42,6 +42,12 @@ def print_summary(metrics: dict, title: str, run_dir: str, console: Console | No
     console.print(table)
 
 
+def note_compiling() -> None:
+    """On a terminal: say why the first run after an install pauses."""
+    if sys.stderr.isatty():
+        Console(stderr=True).print("compiling the simulation kernel (first run after installing; cached afterwards, ~10 s)")
+
+
 @contextmanager
 def progress_bar(total: float, description: str):
     """Yield ``update(t)`` that advances a bar to simulated time t [s]; silent off a terminal."""
