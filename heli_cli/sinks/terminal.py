@@ -45,7 +45,7 @@ def print_summary(metrics: dict, title: str, run_dir: str, console: Console | No
 def note_compiling() -> None:
     """On a terminal: say why the first run after an install pauses."""
     if sys.stderr.isatty():
-        Console(stderr=True).print("compiling the simulation kernel (first run after installing; cached afterwards, ~10 s)")
+        Console(stderr=True, highlight=False).print("compiling the simulation kernel (first run after installing; cached afterwards, ~10 s)")
 
 
 @contextmanager
