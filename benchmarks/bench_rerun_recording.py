@@ -22,7 +22,7 @@ def compose(*overrides):
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from heli_cli.cli import hydra_app  # noqa: F401
+    from heli_cli.launch import task as hydra_app  # noqa: F401
     from heli_cli.config.schema import register
 
     register()
@@ -32,7 +32,7 @@ def compose(*overrides):
 
 
 def main(T: float = 40.0) -> None:
-    from heli_cli.job import simulate_config
+    from heli_cli.launch.job import simulate_config
     from heli_cli.sinks.files import write_parquet
 
     out = subprocess.run([sys.executable, "-c", "import time; t=time.perf_counter(); import rerun, rerun.blueprint; "

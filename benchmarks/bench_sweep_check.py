@@ -28,7 +28,7 @@ def main() -> None:
 
     from heli_cli.config.build import build_experiment
     from heli_cli.config.compose import check_overrides
-    from heli_cli.config.overrides import split_jobs
+    from heli_cli.overrides import split_jobs
     from heli_cli.config.schema import register
 
     seeds = max(args.jobs // 20, 1)

@@ -112,7 +112,7 @@ def experiment(*overrides):
 
 
 def single_run(quick: bool) -> None:
-    from heli_cli.sim.integrate import simulate
+    from heli_cli.sim.simulate import simulate
 
     e = experiment()
     grid = e.solver.grid()
@@ -243,7 +243,7 @@ def profile(quick: bool) -> None:
 PHASES = r"""
 import time, json, sys
 t0 = time.perf_counter()
-import heli_cli.cli.app, heli_cli.cli.hydra_app, heli_cli.job, heli_cli.sim.compiled, pandas, pyarrow
+import heli_cli.cli.app, heli_cli.launch.task, heli_cli.launch.job, heli_cli.sim.compiled, pandas, pyarrow
 t1 = time.perf_counter()
 from hydra import compose, initialize_config_module
 from heli_cli.config.compose import check_overrides
@@ -253,7 +253,7 @@ with initialize_config_module(config_module="heli_cli.conf", version_base="1.3")
     cfg = compose("config", ['case="1"'])
 e = build_experiment(cfg)
 t2 = time.perf_counter()
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 from heli_cli.metrics.core import compute_metrics
 traj = simulate(e.loop, e.initial_state, e.solver)
 m = compute_metrics(traj)
@@ -261,7 +261,7 @@ t3 = time.perf_counter()
 from pathlib import Path
 from heli_cli.sinks.files import write_json, write_parquet
 write_parquet(Path(sys.argv[1]) / "timeseries.parquet", traj.to_pandas())
-write_json(Path(sys.argv[1]) / "metrics.json", {"metrics": m, "provenance": heli_cli.job.provenance(cfg)})
+write_json(Path(sys.argv[1]) / "metrics.json", {"metrics": m, "provenance": heli_cli.launch.job.provenance(cfg)})
 t4 = time.perf_counter()
 print(json.dumps({"import": t1 - t0, "config": t2 - t1, "simulate": t3 - t2, "write": t4 - t3}))
 """

@@ -4,7 +4,7 @@
 
 Runs ``heli run -m controller.rbf.seed=0,...,11 sim.T=T`` as a subprocess in a
 temporary folder for each launcher and reads the jobs' own ``wall_time_s``
-(simulation + metrics + writing, measured inside ``heli_cli.job.execute``) from
+(simulation + metrics + writing, measured inside ``heli_cli.launch.job.execute``) from
 the sweep table. Overhead per job = (sweep wall time x cores used - jobs x
 t_job) / jobs, with t_job the mean job time under the basic launcher (one job at
 a time, so not inflated by jobs competing for cores): process start, imports,

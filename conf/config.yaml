@@ -29,7 +29,7 @@ hydra:
   # writes <sweep>/metrics.{parquet,csv} when a sweep ends (heli run -m also writes them itself)
   callbacks:
     sweep_table:
-      _target_: heli_cli.sweeps.callback.SweepTable
+      _target_: heli_cli.launch.callbacks.SweepTable
     # frees the configs Hydra keeps per finished job: a sweep's memory stays flat in its length
     release_job_configs:
-      _target_: heli_cli.cli.hydra_app.ReleaseJobConfigs
+      _target_: heli_cli.launch.callbacks.ReleaseJobConfigs

@@ -5,7 +5,7 @@ import pytest
 
 from heli_cli.control.baselines import linearise
 from heli_cli.model.plant import PlantParams, input_matrix
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 
 NOMINAL = ["disturbance=none", "reference=constant", "reference.value=[0.3,0.5]", "sim.T=6"]
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from heli_cli.metrics.core import compute_metrics
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 
 
 @pytest.fixture(scope="module")

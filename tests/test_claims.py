@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from heli_cli.claims import check_claims, claims_markdown
+from heli_cli.studies.claims import check_claims, claims_markdown
 from heli_cli.sim.trajectory import AXIS_SIGNALS, Trajectory
 
 

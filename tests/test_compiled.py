@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from heli_cli.sim.compiled import simulate_compiled
-from heli_cli.sim.integrate import simulate, simulate_rk4
+from heli_cli.sim.integrate import simulate_rk4
+from heli_cli.sim.simulate import simulate
 
 TOL = 1e-9
 

@@ -113,16 +113,16 @@ def test_bad_studies_are_one_line_exit_2(in_tmp):
 
 
 def test_experiment_resume_finishes_a_failed_job_and_writes_the_tables(in_tmp, monkeypatch):
-    import heli_cli.job as job
+    import heli_cli.launch.job as job
 
-    real = job.simulate_config
+    real = job.simulate_plan
 
-    def flaky(cfg, progress=None):
-        if cfg.controller.variant == "no_sat_comp":  # case 3
+    def flaky(plan, progress=None):
+        if plan.experiment.loop.controller.variant == "no_sat_comp":  # case 3
             raise RuntimeError("planned failure (test hook)")
-        return real(cfg, progress)
+        return real(plan, progress)
 
-    monkeypatch.setattr(job, "simulate_config", flaky)
+    monkeypatch.setattr(job, "simulate_plan", flaky)
     result = heli("experiment", "paper_cases", "sim.T=0.2")
     assert result.exit_code == 1 and "1 of 3 job(s) failed" in result.stderr
     sweep = only_sweep(in_tmp / "outputs")

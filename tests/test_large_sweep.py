@@ -5,7 +5,7 @@ import time
 
 import numpy as np
 
-from heli_cli.sweeps.collect import collect
+from heli_cli.tables.collect import collect
 from test_readers_hostile import write_multirun
 from test_table import make_job
 

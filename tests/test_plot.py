@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
 from heli_cli.plots.figures import figure2, panel_titles
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 
 
 def test_figure_has_the_four_panels_per_axis(experiment_for):

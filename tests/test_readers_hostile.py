@@ -26,11 +26,11 @@ from heli_cli.cli.app import app
 from heli_cli.errors import KeyedError
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS
 from heli_cli.sinks.files import atomic_path, output_target, read_payload, write_text
-from heli_cli.sweeps import export
-from heli_cli.sweeps.collect import FAILED, collect
-from heli_cli.sweeps.expected import HELI_SUBDIR, sweep_jobs
-from heli_cli.sweeps.query import group
-from heli_cli.sweeps.sweep_table import write_sweep_table
+from heli_cli.tables import export
+from heli_cli.tables.collect import FAILED, collect
+from heli_cli.tables.expected import HELI_SUBDIR, sweep_jobs
+from heli_cli.tables.query import group
+from heli_cli.tables.sweep_table import write_sweep_table
 from test_table import m, make_job
 
 BASIC = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
@@ -258,7 +258,7 @@ def test_heli_runs_lists_a_corrupt_single_run_and_counts_words(tmp_path):
 
 
 def test_finished_treats_a_corrupt_job_as_not_done(tmp_path, compose_cfg):
-    from heli_cli.job import config_hash, finished
+    from heli_cli.launch.job import config_hash, finished
 
     cfg = compose_cfg("sim.T=0.05")
     done = {"status": "ok", "metrics": {}, "provenance": {"config_hash": config_hash(cfg)}}

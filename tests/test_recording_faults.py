@@ -28,7 +28,7 @@ JOB_CHILD = r"""
 import json, resource, signal, sys
 from pathlib import Path
 from heli_cli.config.compose import compose_config
-from heli_cli.job import execute
+from heli_cli.launch.job import execute
 
 root, limit, overrides = Path(sys.argv[1]), int(sys.argv[2]), json.loads(sys.argv[3])
 execute(compose_config("sim.T=0.05", *overrides[1:]), root / "warmup", [])

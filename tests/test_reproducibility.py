@@ -8,7 +8,7 @@ import pandas as pd
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 
 
 def test_two_simulations_are_bit_identical(experiment_for):

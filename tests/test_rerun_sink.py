@@ -160,7 +160,7 @@ def compose(*overrides):
     from hydra.core.global_hydra import GlobalHydra
 
     from heli_cli.config.schema import register
-    from heli_cli.cli import hydra_app  # noqa: F401  (registers the heli_slug resolver)
+    from heli_cli.launch import task as hydra_app  # noqa: F401  (registers the heli_slug resolver)
 
     register()
     GlobalHydra.instance().clear()
@@ -172,7 +172,7 @@ def compose(*overrides):
 
 
 def test_job_writes_recording_with_paper_envelope(tmp_path):
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
 
     cfg = compose('case="1"', "sim.T=0.3")
     payload = execute(cfg, tmp_path, ['case="1"', "sim.T=0.3"])
@@ -189,7 +189,7 @@ def test_job_writes_recording_with_paper_envelope(tmp_path):
 
 
 def test_recording_can_be_switched_off(tmp_path):
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
 
     payload = execute(compose('case="1"', "sim.T=0.1", "rerun.enabled=false"), tmp_path, [])
     assert payload["status"] == "ok"
@@ -197,7 +197,7 @@ def test_recording_can_be_switched_off(tmp_path):
 
 
 def test_a_failing_recording_is_a_warning_not_a_failed_run(tmp_path, monkeypatch):
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
     from heli_cli.sinks import rerun_sink
 
     def broken(*args, **kwargs):

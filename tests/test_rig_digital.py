@@ -12,7 +12,7 @@ from heli_cli.config.build import ConfigError
 from heli_cli.model import quanser
 from heli_cli.model.plant import PlantParams, acceleration
 from heli_cli.sim.digital import plant_rates
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS
 
 

@@ -7,7 +7,8 @@ import pytest
 
 from heli_cli.model import quanser
 from heli_cli.model.plant import PlantParams, acceleration
-from heli_cli.sim.integrate import rk4_step, simulate
+from heli_cli.sim.integrate import rk4_step
+from heli_cli.sim.simulate import simulate
 
 #: Table 2 of the Quanser 2DOF Helicopter user manual (rounded as printed there): an independent check
 #: of the derivation from the setup script's primitive numbers.

@@ -8,7 +8,7 @@ import pytest
 
 from heli_cli.config.build import ConfigError
 from heli_cli.model.sensors import EncoderSensors, quantise, rate_filter
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 
 ENCODER = ("sim.T=0.3", "controller.sample_time=0.001", "sensors=encoder")
 

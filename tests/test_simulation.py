@@ -5,7 +5,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from heli_cli.sim.integrate import simulate, simulate_ivp, simulate_rk4
+from heli_cli.sim.integrate import simulate_ivp, simulate_rk4
+from heli_cli.sim.simulate import simulate
 
 CROSSING = ['case="1"', "reference=constant", "reference.value=[0,0]", "envelope=constant",
             "envelope.lower=[-0.2,-0.2]", "envelope.upper=[0.2,0.2]", "initial.x1=[0.1,0.1]",

@@ -8,7 +8,8 @@ import pytest
 from heli_cli.metrics.core import compute_metrics
 from heli_cli.metrics.steps import StepReducer
 from heli_cli.sim.compiled import simulate_compiled
-from heli_cli.sim.integrate import simulate, simulate_rk4
+from heli_cli.sim.integrate import simulate_rk4
+from heli_cli.sim.simulate import simulate
 
 
 def assert_same_metrics(a, b, tol):
@@ -99,7 +100,7 @@ def test_the_table_marks_a_crossed_run_as_truncated(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from heli_cli.cli.app import app
-    from heli_cli.sweeps.collect import collect
+    from heli_cli.tables.collect import collect
 
     monkeypatch.chdir(tmp_path)
     result = CliRunner().invoke(app, ["run", "-m", 'case="3"', "disturbance=pulse", "disturbance.amplitude=[0,0],[400,400]",

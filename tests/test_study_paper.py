@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 from heli_cli.cli.app import app
 from heli_cli.plots.figures import panel_titles
 from heli_cli.plots.paper import case_figure
-from heli_cli.sim.integrate import simulate
+from heli_cli.sim.simulate import simulate
 
 
 @pytest.mark.parametrize("case, rows", [("1", ["(a)", "(b)", "(c) controller output", "(d) applied input"]),
@@ -55,7 +55,7 @@ def test_claims_md_has_one_line_per_claim_with_a_verdict(paper_study):
     out, _ = paper_study
     text = (out / "claims.md").read_text()
     lines = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]
-    assert len(lines) == 7  # the claims of heli_cli.claims.check_claims
+    assert len(lines) == 7  # the claims of heli_cli.studies.claims.check_claims
     assert all(("**reproduced**" in line) != ("**not reproduced**" in line) for line in lines)
     # Case 3 runs without saturation: its early input is the unsaturated one, far beyond 24 V
     case3 = next(line for line in lines if line.startswith("| Case 3's input"))

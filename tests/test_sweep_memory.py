@@ -61,7 +61,7 @@ def test_comparison_recordings_release_their_streams(tmp_path):
 def test_jobs_in_one_process_do_not_accumulate_streams(tmp_path):
     """Whole jobs (simulation, recording, Parquet, metrics.json), as a sweep's basic launcher runs them."""
     from heli_cli.config.compose import compose_config
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
 
     def job(k: int) -> None:
         overrides = [f"controller.rbf.seed={k}", "sim.T=0.2"]
@@ -86,8 +86,8 @@ def test_a_sweep_in_one_process_keeps_nothing_per_job(tmp_path, monkeypatch):
     import gc
     import tracemalloc
 
-    import heli_cli.job as job
-    from heli_cli.cli.sweep import call_hydra
+    import heli_cli.launch.job as job
+    from heli_cli.launch.sweep import call_hydra
 
     traced = {}
     original = job.execute

@@ -77,7 +77,7 @@ def test_basic_launcher_sweep_writes_table_with_overrides_then_metrics(in_tmp):
 def test_metrics_json_carries_provenance_and_the_config_hash_of_the_saved_config(in_tmp):
     from omegaconf import OmegaConf
 
-    from heli_cli.job import config_hash
+    from heli_cli.launch.job import config_hash
 
     assert heli("run", "-m", "case=3", SHORT, "hydra.sweep.dir=sw").exit_code == 0
     job = jobs_of(in_tmp / "sw")[0]
@@ -143,16 +143,16 @@ def test_launcher_presets_compose():
 
 
 def _fail_case_2(monkeypatch):
-    import heli_cli.job as job
+    import heli_cli.launch.job as job
 
-    real = job.simulate_config
+    real = job.simulate_plan
 
-    def flaky(cfg, progress=None):
-        if cfg.controller.variant == "no_blf":  # case 2
+    def flaky(plan, progress=None):
+        if plan.experiment.loop.controller.variant == "no_blf":  # case 2
             raise RuntimeError("planned failure (test hook)")
-        return real(cfg, progress)
+        return real(plan, progress)
 
-    monkeypatch.setattr(job, "simulate_config", flaky)
+    monkeypatch.setattr(job, "simulate_plan", flaky)
 
 
 def test_a_failing_job_does_not_stop_the_sweep_and_resume_reruns_only_it(in_tmp, monkeypatch):
@@ -199,7 +199,7 @@ def test_resume_runs_a_job_that_never_finished(in_tmp):
 def test_finished_needs_a_result_and_the_same_config(tmp_path):
     from omegaconf import OmegaConf
 
-    from heli_cli.job import config_hash, finished
+    from heli_cli.launch.job import config_hash, finished
 
     cfg = OmegaConf.create({"a": 1})
     other = OmegaConf.create({"a": 2})
@@ -242,7 +242,7 @@ def test_the_hydra_callback_alone_writes_the_sweep_table(in_tmp, monkeypatch):
     """Without the CLI (hydra_task called directly), on_multirun_end writes the table."""
     import sys
 
-    from heli_cli.cli import hydra_app
+    from heli_cli.launch import task as hydra_app
 
     monkeypatch.setattr(sys, "argv", ["heli", "-m", 'case="1"', "sim.T=0.2", f"hydra.sweep.dir={in_tmp / 'sw'}"])
     hydra_app.hydra_task()

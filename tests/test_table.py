@@ -12,9 +12,9 @@ import yaml
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.sweeps import export
-from heli_cli.sweeps.collect import collect, metric_columns, override_columns
-from heli_cli.sweeps.query import QueryError, group, select, shape, where
+from heli_cli.tables import export
+from heli_cli.tables.collect import collect, metric_columns, override_columns
+from heli_cli.tables.query import QueryError, group, select, shape, where
 
 
 def heli(*args: str):
@@ -180,7 +180,7 @@ def test_cli_table_formats_out_file_and_bad_input(tmp_path, sweep, monkeypatch):
 
 
 def test_cli_save_rebuilds_a_deleted_sweep_table(tmp_path, sweep, monkeypatch):
-    from heli_cli.sweeps.sweep_table import write_sweep_table
+    from heli_cli.tables.sweep_table import write_sweep_table
 
     monkeypatch.chdir(tmp_path)
     original = write_sweep_table(sweep)
@@ -195,7 +195,7 @@ def test_cli_save_rebuilds_a_deleted_sweep_table(tmp_path, sweep, monkeypatch):
 
 def test_heli_runs_lists_newest_first_with_sweep_counts(tmp_path, sweep, monkeypatch):
     from heli_cli.metrics.core import HEADLINE
-    from heli_cli.sweeps.listing import HEADLINE as LISTED
+    from heli_cli.tables.listing import HEADLINE as LISTED
 
     assert tuple(k for k, _, _ in LISTED) == HEADLINE
     out = tmp_path / "outputs"

@@ -1,12 +1,23 @@
-"""The ``heli`` command line (typer). Heavy imports happen inside the commands."""
+"""The ``heli`` command line (typer): parse, hand over to ``heli_cli.launch`` or a reader, print.
+
+Every command module imports typer and ``cli.common`` only at its top; the heavy
+imports happen inside the commands, so ``heli --help`` stays fast.
+"""
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
 import typer
+
+from heli_cli.cli.common import HYDRA_ARGS, fail, signals_interrupt
+from heli_cli.cli.experiment import experiment
+from heli_cli.cli.plot import plot
+from heli_cli.cli.runs import runs
+from heli_cli.cli.table import table
+from heli_cli.cli.verify import verify
+from heli_cli.cli.view import view
 
 app = typer.Typer(
     help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
@@ -18,15 +29,6 @@ def _group() -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
 
 
-HYDRA_ARGS = {"allow_extra_args": True, "ignore_unknown_options": True}
-
-
-def fail(message: str, code: int = 2) -> None:
-    """One line on stderr, no traceback, non-zero exit."""
-    typer.echo(f"heli: error: {message}", err=True)
-    raise typer.Exit(code)
-
-
 @app.command(context_settings=HYDRA_ARGS)
 def run(ctx: typer.Context,
         resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
@@ -34,28 +36,17 @@ def run(ctx: typer.Context,
                                                    "skipping jobs that already have a result.")) -> None:
     """Run one simulation or a sweep (-m). Arguments are Hydra overrides, e.g.
     `heli run case=1 sim.T=10`, `heli run -m case=1,2,3 hydra/launcher=joblib`."""
-    from heli_cli.config.compose import check_overrides, quote_case
     from heli_cli.errors import KeyedError
+    from heli_cli.launch import run as launch_run
+    from heli_cli.launch import sweep
+    from heli_cli.launch.resume import ResumeError
 
-    args = quote_case(list(ctx.args))
-    if resume is not None:
-        from heli_cli.sweeps.resume import ResumeError, resume_args
-
-        try:
-            args = resume_args(resume, [a for a in args if a not in ("-m", "--multirun")])
-        except ResumeError as exc:
-            fail(str(exc))
-    from heli_cli.cli import sweep
-
-    if _info_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
-        try:
-            raise typer.Exit(sweep.call_hydra(args, config_errors=True))
-        except KeyedError as exc:
-            fail(str(exc).removeprefix("override: "))
     try:
-        check_overrides(args)  # every combination, before any folder is made or any job starts
-        sweep.check_hydra(args)
-    except KeyedError as exc:
+        args = launch_run.prepare(ctx.args, resume)
+        if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
+            launch_run.print_only(args)
+            return
+    except (KeyedError, ResumeError) as exc:
         fail(str(exc).removeprefix("override: "))
     if sweep.is_multirun(args):
         _run_sweep(args)
@@ -64,12 +55,12 @@ def run(ctx: typer.Context,
 
 
 def _run_sweep(args: list[str]) -> None:
-    from heli_cli.cli import sweep
     from heli_cli.errors import KeyedError
+    from heli_cli.launch import sweep
 
     args, sweep_dir = sweep.with_sweep_dir(args)
     try:
-        with _signals_interrupt():
+        with signals_interrupt():
             outcome = sweep.run_sweep(args)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
@@ -82,76 +73,28 @@ def _run_sweep(args: list[str]) -> None:
 
 
 def _run_single(args: list[str]) -> None:
-    """One run into a new (or empty) folder that this process holds while it writes."""
-    from heli_cli.cli import hydra_app, sweep
     from heli_cli.errors import KeyedError
-    from heli_cli.sinks.folders import claim
+    from heli_cli.launch.run import run_single
 
-    args, run_dir = sweep.with_run_dir(args)
     try:
-        folder = claim(run_dir, "hydra.run.dir")
+        with signals_interrupt():
+            outcome = run_single(args)
     except KeyedError as exc:
-        fail(str(exc))
-    with folder:  # removed again only if this process made it and nothing was written
-        try:
-            with _signals_interrupt():
-                code = sweep.call_hydra(args, config_errors=True)
-        except KeyedError as exc:
-            fail(str(exc).removeprefix("override: "))
-        except KeyboardInterrupt:
-            from heli_cli.job import mark_interrupted
-
-            mark_interrupted(run_dir)
-            fail("interrupted; the run folder holds metrics.json with status 'interrupted'", code=130)
-    if code:
-        raise typer.Exit(code)
-    failed = [r for r in hydra_app.RESULTS if r["status"] == "error"]
-    if failed:
-        fail(f"{len(failed)} of {len(hydra_app.RESULTS)} job(s) failed: {failed[0]['error']}", code=1)
-    if not hydra_app.RESULTS:
+        fail(str(exc).removeprefix("override: "))
+    except KeyboardInterrupt:
+        fail("interrupted; the run folder holds metrics.json with status 'interrupted'", code=130)
+    if outcome.result is None:
         fail("the run ended without a result (see the lines above)", code=1)
+    if outcome.result["status"] == "error":
+        fail(f"1 of 1 job(s) failed: {outcome.result['error']}", code=1)
 
-
-from heli_cli.cli.view import view  # noqa: E402  (light: rerun is imported by the viewer process only)
 
 app.command("view")(view)
-
-from heli_cli.cli.verify import verify  # noqa: E402
-
 app.command("verify")(verify)
-
-from heli_cli.cli.plot import plot  # noqa: E402
-
 app.command("plot")(plot)
-
-@contextmanager
-def _signals_interrupt():
-    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so a terminated run marks its job and keeps the rest."""
-    import signal
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-def _info_only(args: list[str]) -> bool:
-    from heli_cli.config.compose import split_args
-
-    return split_args(args)[2]
-
-
-from heli_cli.cli.experiment import experiment as _experiment  # noqa: E402  (commands import typer only)
-from heli_cli.cli.runs import runs as _runs  # noqa: E402
-from heli_cli.cli.table import table as _table  # noqa: E402
-
-app.command("table")(_table)
-app.command("runs")(_runs)
-app.command("experiment", context_settings=HYDRA_ARGS)(_experiment)
+app.command("table")(table)
+app.command("runs")(runs)
+app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 
 
 def main() -> None:

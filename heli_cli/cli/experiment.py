@@ -23,9 +23,9 @@ def merge_overrides(study: tuple[str, ...], extra: list[str]) -> list[str]:
 def write_tables(study, sweep_dir: Path):
     """Shape and write every table of the study into ``<sweep>/tables/``; returns the step context."""
     from heli_cli.studies.steps import StudyContext
-    from heli_cli.sweeps import export
-    from heli_cli.sweeps.collect import collect
-    from heli_cli.sweeps.query import shape
+    from heli_cli.tables import export
+    from heli_cli.tables.collect import collect
+    from heli_cli.tables.query import shape
 
     full = collect([sweep_dir])
     out_dir = sweep_dir / "tables"
@@ -46,7 +46,7 @@ def experiment(
 ) -> None:
     """Run a named study (a sweep) and write its tables into <sweep>/tables/. Extra arguments are
     Hydra overrides added to the study's, e.g. `heli experiment paper_cases hydra/launcher=local_parallel`."""
-    from heli_cli.cli.app import fail
+    from heli_cli.cli.common import fail
     from heli_cli.studies.spec import StudyError, available, load
 
     if name is None:
@@ -60,13 +60,13 @@ def experiment(
         study = load(name)
     except StudyError as exc:
         fail(str(exc))
-    from heli_cli.cli import sweep
+    from heli_cli.launch import sweep
     from heli_cli.config.compose import check_overrides, quote_case
     from heli_cli.errors import KeyedError
 
     extra = [a for a in ctx.args if a not in sweep.MULTIRUN_FLAGS]
     if resume is not None:
-        from heli_cli.sweeps.resume import ResumeError, resume_args
+        from heli_cli.launch.resume import ResumeError, resume_args
 
         try:
             args = resume_args(resume, quote_case(extra))
@@ -83,7 +83,7 @@ def experiment(
     problem = sweep.report(outcome)
     if outcome.table is not None and len(outcome.table):
         from heli_cli.studies.steps import resolve
-        from heli_cli.sweeps.query import QueryError
+        from heli_cli.tables.query import QueryError
 
         try:
             context = write_tables(study, outcome.sweep_dir)

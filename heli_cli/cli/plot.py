@@ -56,7 +56,7 @@ def plot(
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
 ) -> None:
     """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u."""
-    from heli_cli.cli.app import fail
+    from heli_cli.cli.common import fail
 
     allowed = {"png", "pdf", "svg"}
     chosen = [f.strip() for f in formats.split(",") if f.strip()]

@@ -16,8 +16,8 @@ def runs(
     """List runs and sweeps, newest first: time, status, overrides, headline metrics (pitch/yaw)."""
     import sys
 
-    from heli_cli.cli.app import fail
-    from heli_cli.sweeps.listing import HEADERS, list_entries
+    from heli_cli.cli.common import fail
+    from heli_cli.tables.listing import HEADERS, list_entries
 
     if not root.is_dir():
         fail(f"ROOT: no such folder: {root}")

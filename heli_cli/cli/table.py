@@ -9,7 +9,7 @@ import typer
 
 
 def _joined(values: Optional[List[str]]) -> list[str]:
-    from heli_cli.sweeps.query import split_list
+    from heli_cli.tables.query import split_list
 
     return [item for v in values or [] for item in split_list(v)]
 
@@ -27,9 +27,9 @@ def table(
     save: bool = typer.Option(False, "--save", help="Also rewrite metrics.parquet and metrics.csv in every sweep folder found."),
 ) -> None:
     """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw)."""
-    from heli_cli.cli.app import fail
-    from heli_cli.sweeps import export
-    from heli_cli.sweeps.query import QueryError, shape, split_list
+    from heli_cli.cli.common import fail
+    from heli_cli.tables import export
+    from heli_cli.tables.query import QueryError, shape, split_list
 
     fmt = export.format_for(out, fmt) or "md"
     if fmt not in export.FORMATS:
@@ -46,7 +46,7 @@ def table(
             output_target(out, "--out")
         except KeyedError as exc:
             fail(str(exc))
-    from heli_cli.sweeps.collect import find_jobs, frame, read_job
+    from heli_cli.tables.collect import find_jobs, frame, read_job
 
     roots = list(paths or [Path("outputs")])
     try:
@@ -56,7 +56,7 @@ def table(
     if not jobs:
         fail(f"PATH: no runs or sweeps under {', '.join(map(str, roots))}")
     if save:
-        from heli_cli.sweeps.sweep_table import write_sweep_table
+        from heli_cli.tables.sweep_table import write_sweep_table
 
         for sweep_dir in dict.fromkeys(j.sweep for j in jobs if j.sweep is not None):
             try:

@@ -16,8 +16,8 @@ def verify(run_dirs: list[Path] = typer.Argument(..., help="Run folders (with .h
     A folder that is not a readable run record (no or malformed metrics.json, a snapshot that does
     not load or resolve now) is refused before anything runs: one line, exit 2.
     """
-    from heli_cli.cli.app import fail
-    from heli_cli.reproduce import Unverifiable, compare, load_record, load_snapshot
+    from heli_cli.cli.common import fail
+    from heli_cli.launch.verify import Unverifiable, compare, load_record, load_snapshot
 
     prepared = []
     for run_dir in run_dirs:

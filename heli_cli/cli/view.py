@@ -260,7 +260,7 @@ def view(
     timeout: float = typer.Option(30.0, "--timeout", help="Seconds to wait for the web viewer to answer."),
 ) -> None:
     """Open recordings in one Rerun viewer, each named by its overrides (a sweep opens all its runs)."""
-    from heli_cli.cli.app import fail
+    from heli_cli.cli.common import fail
 
     try:
         port = check_port(port)

@@ -7,10 +7,10 @@ is allowed; the CLI prints it as one line and exits with code 2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from heli_cli.config.experiment import Experiment
 from heli_cli.errors import KeyedError
 from heli_cli.control.adaptive import VARIANTS, AdaptiveController, AdaptiveGains
 from heli_cli.control.baselines import ComputedTorquePD, ReferenceLQR
@@ -21,7 +21,7 @@ from heli_cli.scenario.envelope import Bounds, Tube
 from heli_cli.scenario.reference import Reference
 from heli_cli.scenario.signals import Constant, SmoothRamp, SmoothStep, Sinusoid, SumOfSinusoids, SumShape
 from heli_cli.sim.closed_loop import ClosedLoop, Saturation
-from heli_cli.sim.integrate import SolverSettings
+from heli_cli.sim.solver import SolverSettings
 
 INTEGRATORS = ("rk4", "solve_ivp")
 #: Fraction of the envelope width that "strictly inside" keeps from each bound.
@@ -378,17 +378,6 @@ def check_schema_keys(cfg, prefix: str = "") -> None:
 _ENVELOPES_CHECKED: set[str] = set()
 
 
-@dataclass(frozen=True)
-class Experiment:
-    """Everything one run needs: the closed loop, its initial state and the solver."""
-
-    loop: ClosedLoop
-    initial_state: np.ndarray
-    solver: SolverSettings
-    settle_window: float
-    settle_tol: float
-
-
 def build_experiment(cfg, check_keys: bool = True) -> Experiment:
     """Check every range and build the closed loop of one run.
 
@@ -436,10 +425,5 @@ def build_experiment(cfg, check_keys: bool = True) -> Experiment:
         _ENVELOPES_CHECKED.add(scenario)
     m = controller.nodes
     s0 = loop.pack(x1_0, _pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
-    experiment = Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
-                            _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))
-    if "mc" in cfg:
-        from heli_cli.montecarlo.settings import build_study
-
-        build_study(cfg.mc, experiment)  # checked here so that a bad mc.* value stops before any run
-    return experiment
+    return Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
+                      _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))

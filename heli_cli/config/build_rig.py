@@ -17,7 +17,7 @@ from heli_cli.config.build import ConfigError, _choice, _pair, _positive
 from heli_cli.control.digital import DigitalSettings
 from heli_cli.model.sensors import EncoderSensors, IdealSensors
 from heli_cli.sim.closed_loop import ClosedLoop
-from heli_cli.sim.integrate import SolverSettings
+from heli_cli.sim.solver import SolverSettings
 
 SENSOR_KINDS = ("ideal", "encoder")
 #: Relative tolerance of "sample_time is a whole multiple of sim.dt".

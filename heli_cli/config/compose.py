@@ -11,7 +11,7 @@ import re
 from pathlib import Path
 
 from heli_cli.config.build import ConfigError
-from heli_cli.config.overrides import is_hydra_key, key_of, split_jobs
+from heli_cli.overrides import is_hydra_key, key_of, split_jobs
 
 #: Hydra flags that take a value (the value is not an override).
 VALUE_FLAGS = {"--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn", "--cfg", "-c",
@@ -122,16 +122,16 @@ class _Composer:
         return self._compose(overrides)[0]
 
     def check(self, overrides: list[str]) -> None:
-        """Build the experiment of one job; raise ConfigError naming the key.
+        """Build the run plan of one job; raise ConfigError naming the key.
 
         Unknown keys can come only from the group options (checked once per set of
         choices) or from ``+``/``++`` overrides (checked in every job that has one).
         """
-        from heli_cli.config.build import build_experiment
+        from heli_cli.config.plan import check_plan
 
         cfg, choices, values = self._compose(overrides)
         appends = any(o.is_add() or o.is_force_add() for o in values)
-        build_experiment(cfg, check_keys=appends or choices not in self.keys_checked)
+        check_plan(cfg, check_keys=appends or choices not in self.keys_checked)
         self.keys_checked.add(choices)
 
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import re
 
-from heli_cli.config.overrides import is_hydra_key, key_of
+from heli_cli.overrides import is_hydra_key, key_of
 from heli_cli.errors import KeyedError
 
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
@@ -145,8 +145,8 @@ LAUNCHER_TARGETS = (
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher",
 )
 SWEEPER_TARGETS = ("hydra._internal.core_plugins.basic_sweeper.BasicSweeper",)
-CALLBACKS = {"sweep_table": "heli_cli.sweeps.callback.SweepTable",
-             "release_job_configs": "heli_cli.cli.hydra_app.ReleaseJobConfigs"}
+CALLBACKS = {"sweep_table": "heli_cli.launch.callbacks.SweepTable",
+             "release_job_configs": "heli_cli.launch.callbacks.ReleaseJobConfigs"}
 
 
 def _logging_code(node, path: str) -> str | None:

@@ -122,7 +122,6 @@ class SaturationConfig:
     """Input limits of eq. (9) [V]; ``enabled: false`` applies u = u0."""
 
     enabled: bool = True
-    max_points: int = 20_000  #: per series; longer runs are decimated in the recording (the Parquet keeps every sample)
     low: list[float] = _pair(-24.0, -24.0)
     high: list[float] = _pair(24.0, 24.0)
 
@@ -392,6 +391,7 @@ class RerunConfig:
     """The run's Rerun recording (``recording.rrd`` in the run folder)."""
 
     enabled: bool = True
+    max_points: int = 20_000  #: samples per series; longer runs are decimated in the recording (the Parquet keeps every one)
 
 
 @dataclass

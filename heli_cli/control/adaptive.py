@@ -82,6 +82,11 @@ class AdaptiveController:
         return self.variant in ("full", "no_sat_comp")
 
     @property
+    def compiled(self) -> bool:
+        """The compiled kernel (``sim/compiled.py``) implements this controller."""
+        return True
+
+    @property
     def compensates_saturation(self) -> bool:
         return self.variant in ("full", "no_blf")
 

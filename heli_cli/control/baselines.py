@@ -49,6 +49,7 @@ class ComputedTorquePD:
     variant: str = "pd"
     nodes: int = 0
     uses_barrier: bool = False
+    compiled: bool = False  #: runs on the numpy RK4 only
 
     def evaluate(self, x1, x2, W, Dhat, reference, envelope) -> ControlTerms:
         xd, xd_dot, xd_ddot = reference
@@ -86,6 +87,7 @@ class ReferenceLQR:
     variant: str = "lqr"
     nodes: int = 0
     uses_barrier: bool = False
+    compiled: bool = False  #: runs on the numpy RK4 only
 
     @classmethod
     def design(cls, nominal: PlantParams, q: np.ndarray, r: np.ndarray, trim_pitch: float) -> "ReferenceLQR":

@@ -20,5 +20,9 @@ class Controller(Protocol):
     def uses_barrier(self) -> bool:
         """Whether |xi| reaching 1 ends the run (the barrier is part of the design)."""
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled kernel implements this controller (else the numpy RK4 runs it)."""
+
     def evaluate(self, x1, x2, W, Dhat, reference, envelope) -> ControlTerms:
         """u0 [V], the error terms and the adaptation rates at one state (broadcasts over time)."""

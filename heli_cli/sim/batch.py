@@ -22,7 +22,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 import numpy as np
 
 from heli_cli.sim.closed_loop import ClosedLoop
-from heli_cli.sim.integrate import SolverSettings
+from heli_cli.sim.solver import SolverSettings
 from heli_cli.sim.trajectory import Trajectory
 
 #: Largest shared path table kept for a whole horizon [bytes]; longer horizons tabulate per chunk.

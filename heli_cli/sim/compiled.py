@@ -50,7 +50,7 @@ from numba import njit
 
 from heli_cli.metrics.steps import STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
-from heli_cli.sim.integrate import SolverSettings, record, stop_reason
+from heli_cli.sim.solver import SolverSettings, record, stop_reason
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
 
 #: Columns of the time-only path table (pairs pitch, yaw); the disturbance d is a table of its own.

@@ -30,7 +30,7 @@ import numpy as np
 from heli_cli.control.digital import slew_limit
 from heli_cli.model.plant import PlantParams, saturate
 from heli_cli.sim.closed_loop import ClosedLoop
-from heli_cli.sim.integrate import SolverSettings, record, stop_reason
+from heli_cli.sim.solver import SolverSettings, record, stop_reason
 from heli_cli.sim.trajectory import Trajectory
 
 #: Steps whose disturbance is tabulated at once.

@@ -1,4 +1,4 @@
-"""Integrators for the closed loop: fixed-step RK4 and scipy's solve_ivp.
+"""The numpy integrators of the closed loop: fixed-step RK4 (the reference) and scipy's solve_ivp.
 
 Both return a ``Trajectory`` on the uniform output grid ``t_k = k dt log_every``
 up to the end of the run. A run that diverges (non-finite state, or a state
@@ -9,61 +9,11 @@ the last row when it is finite, so the crossing itself is in the record.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from heli_cli.sim.closed_loop import ClosedLoop
+from heli_cli.sim.solver import SolverSettings, record, stop_reason
 from heli_cli.sim.trajectory import Trajectory
-
-
-@dataclass(frozen=True)
-class SolverSettings:
-    """Integration settings (``sim`` config). Times in s."""
-
-    horizon: float = 40.0
-    dt: float = 1e-3
-    log_every: int = 10
-    method: str = "rk4"  #: "rk4" or "solve_ivp"
-    backend: str = "numba"  #: rk4 only: "numba" (compiled.py) or "numpy" (simulate_rk4, the reference)
-    ivp_method: str = "RK45"
-    rtol: float = 1e-6
-    atol: float = 1e-8
-    divergence_threshold: float = 1e6
-
-    @property
-    def output_dt(self) -> float:
-        return self.dt * self.log_every
-
-    def grid(self) -> np.ndarray:
-        n = int(np.floor(self.horizon / self.output_dt + 1e-9))
-        return np.arange(n + 1) * self.output_dt
-
-
-def stop_reason(loop: ClosedLoop, t: float, s: np.ndarray, threshold: float) -> str | None:
-    """The status that ends the run at (t, s), or None to go on."""
-    if not np.all(np.isfinite(s)) or np.max(np.abs(s)) > threshold:
-        return "diverged"
-    if loop.controller.uses_barrier and np.max(np.abs(loop.barrier_index(t, s))) >= 1.0:
-        return "barrier_crossed"
-    return None
-
-
-def record(loop: ClosedLoop, t: np.ndarray, states: np.ndarray, status: str, t_end: float, message: str = "") -> Trajectory:
-    """Evaluate every recorded signal on the given states (vectorised over time)."""
-    terms, u, d = loop.evaluate(t, states)
-    x1, x2, W, Dhat = loop.unpack(states)
-    xd, xd_dot, _ = loop.reference.evaluate(t)
-    lower, upper, _, _ = loop.envelope.evaluate(t)
-    with np.errstate(invalid="ignore"):
-        V2 = terms.V1 + 0.5 * np.sum(terms.z2**2, axis=-1)
-    signals = {
-        "x1": x1, "x2": x2, "xd": xd, "xd_dot": xd_dot, "lower": lower, "upper": upper,
-        "ka": terms.ka, "kb": terms.kb, "z1": terms.z1, "z2": terms.z2, "xi": terms.xi,
-        "alpha": terms.alpha, "u0": terms.u0, "u": u, "d": d,
-        "W_norm": np.sqrt(np.sum(W**2, axis=(-2, -1))), "Dhat": Dhat, "V2": V2,
-    }
-    return Trajectory(t, signals, status, t_end, message)
 
 
 def rk4_step(f, t: float, s: np.ndarray, dt: float) -> np.ndarray:
@@ -175,25 +125,3 @@ def simulate_ivp(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings) -> 
         keep = np.all(np.isfinite(s_out), axis=1)
         return record(loop, t_out[keep], s_out[keep], status, float(t_out[-1]) if t_out.size else 0.0, sol.message)
     return record(loop, t_out, s_out, "ok", float(grid[-1]))
-
-
-def simulate(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings, progress=None) -> Trajectory:
-    """Simulate the closed loop with the configured integrator.
-
-    The compiled kernel implements the adaptive controller; the baselines
-    (PD, LQR) always take the numpy RK4.
-    """
-    from heli_cli.control.adaptive import AdaptiveController
-
-    if loop.digital is not None:  # sampled controller: its own loop, numpy only (heli_cli/sim/digital.py)
-        from heli_cli.sim.digital import simulate_digital
-
-        return simulate_digital(loop, s0, settings, progress)
-    compiled = isinstance(loop.controller, AdaptiveController)
-    if settings.method == "rk4" and settings.backend == "numba" and compiled:
-        from heli_cli.sim.compiled import simulate_compiled  # imports numba: only when used
-
-        return simulate_compiled(loop, s0, settings, progress)
-    if settings.method == "rk4":
-        return simulate_rk4(loop, s0, settings, progress)
-    return simulate_ivp(loop, s0, settings)

@@ -191,14 +191,6 @@ def release() -> None:
     bindings.flush_and_cleanup_orphaned_recordings()
 
 
-def saturation_limits(cfg) -> tuple | None:
-    """(low, high) [V] from the ``saturation`` config node, or None when saturation is off."""
-    sat = cfg.saturation
-    if not sat.enabled:
-        return None
-    return [float(v) for v in sat.low], [float(v) for v in sat.high]
-
-
 def decimate(traj, max_points: int):
     """Every k-th sample (and the last), k = ceil(n / max_points): views, no copy of the full record."""
     from heli_cli.sim.trajectory import Trajectory
@@ -211,15 +203,15 @@ def decimate(traj, max_points: int):
     return Trajectory(traj.t[keep], {k: v[keep] for k, v in traj.signals.items()}, traj.status, traj.t_end, traj.message)
 
 
-def write_run_recording(cfg, run_dir: Path, traj, overrides: list[str], metrics: dict, bands: dict | None = None) -> Path:
-    """The job's hook: ``run_dir/recording.rrd`` from a finished run and its config.
+def write_run_recording(settings, saturation, run_dir: Path, traj, overrides: list[str], metrics: dict,
+                        bands: dict | None = None) -> Path:
+    """The job's hook: ``run_dir/recording.rrd`` from a finished run.
 
-    For a Monte Carlo study ``traj`` is the worst scenario and ``bands`` the
-    percentile bands over all scenarios (not one line per scenario).
+    ``settings`` is the plan's ``RecordingSettings`` (``max_points``, the config
+    text), ``saturation`` the loop's input limits (None: off). For a Monte Carlo
+    study ``traj`` is the worst scenario and ``bands`` the percentile bands over
+    all scenarios (not one line per scenario).
     """
-    from omegaconf import OmegaConf
-
-    traj = decimate(traj, max(int(cfg.rerun.get("max_points", 20_000)), 2))
-    return write_recording(Path(run_dir) / RECORDING_FILE, traj, overrides=list(overrides),
-                           config_yaml=OmegaConf.to_yaml(cfg, resolve=True), metrics=metrics,
-                           limits=saturation_limits(cfg), bands=bands)
+    limits = None if saturation is None else ([float(v) for v in saturation.low], [float(v) for v in saturation.high])
+    return write_recording(Path(run_dir) / RECORDING_FILE, decimate(traj, settings.max_points), overrides=list(overrides),
+                           config_yaml=settings.config_yaml, metrics=metrics, limits=limits, bands=bands)

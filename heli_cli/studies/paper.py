@@ -2,7 +2,7 @@
 
 Writes into the study's ``tables/`` folder: ``figure2``, ``figure3``, ``figure4`` (PNG
 and PDF, one per case found in the sweep) and ``claims.md`` (one line per claim of
-``heli_cli.claims``, with verdict, evidence and reason). The comparison table of the
+``heli_cli.studies.claims``, with verdict, evidence and reason). The comparison table of the
 three cases is the study's own table (``experiments/paper.yaml``). Everything is
 computed from the recorded runs.
 """
@@ -30,7 +30,7 @@ def cases(jobs) -> dict:
 
 def claims_report(by_case: dict, sweep_dir) -> str:
     """``claims.md``: one table row per claim, or the reason it cannot be checked."""
-    from heli_cli.claims import check_claims, claims_markdown
+    from heli_cli.studies.claims import check_claims, claims_markdown
 
     header = ["# Claims of Section 4, checked against the simulated runs", "",
               f"Computed by `heli experiment paper` (step `paper`) from the sweep `{'/'.join(Path(sweep_dir).parts[-2:])}`; "

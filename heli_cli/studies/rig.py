@@ -104,7 +104,7 @@ def rig(context) -> None:
     from heli_cli.plots.rig import margin_vs_sample_time
     from heli_cli.sinks.figures import save_figure
     from heli_cli.sinks.files import write_text
-    from heli_cli.sweeps import export
+    from heli_cli.tables import export
 
     table = context.table
     table = table[table["status"].isin(("ok", "diverged", "barrier_crossed", "solver_failed"))]

@@ -41,7 +41,7 @@ def gain_keys(overrides) -> list[str]:
 def gain_rows(table, keys):
     """One row per run with a result: controller, sample_time [s], the gain columns, margin [rad],
     failed, status, rmse [rad] (mean of the two axes' RMS tracking error)."""
-    from heli_cli.sweeps.collect import FAILED
+    from heli_cli.tables.collect import FAILED
 
     table = table[~table["status"].astype(str).isin(FAILED)].reset_index(drop=True)
     pts = points(table, SAMPLE_KEY).rename(columns={"variant": "controller", "severity": "sample_time"})
@@ -83,7 +83,7 @@ def rig_gains(context) -> None:
     import typer
 
     from heli_cli.sinks.files import write_text
-    from heli_cli.sweeps import export
+    from heli_cli.tables import export
 
     table = context.table
     if SAMPLE_KEY not in table.columns or not len(table):
@@ -214,7 +214,7 @@ def main(argv=None) -> int:
     from heli_cli.plots.rig import margin_printed_vs_tuned
     from heli_cli.sinks.figures import save_figure
     from heli_cli.sinks.files import write_text
-    from heli_cli.sweeps import export
+    from heli_cli.tables import export
 
     parser = argparse.ArgumentParser(prog="python -m heli_cli.studies.rig_gains", description=main.__doc__)
     parser.add_argument("--printed", nargs="+", required=True, type=Path)

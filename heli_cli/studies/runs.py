@@ -19,7 +19,7 @@ class Job:
 
 
 def load_jobs(table) -> list[Job]:
-    """Every row of ``table`` (heli_cli.sweeps.collect), with its ``timeseries.parquet`` read back
+    """Every row of ``table`` (heli_cli.tables.collect), with its ``timeseries.parquet`` read back
     and the run's own status and stopping time (the parquet file does not hold them).
 
     A job without a result, or whose file cannot be read (truncated, edited), has no trajectory."""

@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from heli_cli.sweeps.export import FORMATS
+from heli_cli.tables.export import FORMATS
 from heli_cli.errors import KeyedError
-from heli_cli.sweeps.query import AGGREGATES
+from heli_cli.tables.query import AGGREGATES
 
 LOCAL_DIR = Path("experiments")
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")

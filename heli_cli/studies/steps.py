@@ -30,7 +30,7 @@ class StudyContext:
 
     study: object  # heli_cli.studies.spec.Study
     sweep_dir: Path
-    table: object  # pandas.DataFrame, one row per job (heli_cli.sweeps.collect)
+    table: object  # pandas.DataFrame, one row per job (heli_cli.tables.collect)
     tables: dict = field(default_factory=dict)  # table name -> shaped DataFrame
     files: dict = field(default_factory=dict)  # table name -> [written paths]
     out_dir: Path | None = None  # <sweep>/tables: where steps put what they make
@@ -45,7 +45,7 @@ def print_table(context: StudyContext) -> None:
     """Print the study's first table as Markdown on stdout."""
     import typer
 
-    from heli_cli.sweeps.export import to_markdown
+    from heli_cli.tables.export import to_markdown
 
     if context.tables:
         name, table = next(iter(context.tables.items()))

@@ -74,7 +74,7 @@ def points(table, severity_key: str, variant_key: str = VARIANT_KEY):
     """
     import pandas as pd
 
-    from heli_cli.sweeps.collect import FAILED
+    from heli_cli.tables.collect import FAILED
 
     table = table[~table["status"].astype(str).isin(FAILED)]
     margin = table[list(MARGIN_COLUMNS)].astype(float).min(axis=1)
@@ -122,9 +122,9 @@ def failed_metrics(m: dict) -> bool:
 
 def run_fails(cfg) -> bool:
     """Simulate one config (as a job would) and apply the failure test."""
-    from heli_cli.job import simulate_config
+    from heli_cli.config.plan import build_plan
 
-    return failed_metrics(simulate_config(cfg)[2])
+    return failed_metrics(build_plan(cfg).experiment.run()[1])
 
 
 def bisect(cfg, key: str, low: float, high: float, tol: float = BISECTION_TOL, fails=run_fails,
@@ -300,8 +300,8 @@ def stress(context) -> None:
     from heli_cli.plots.paper import margin_figure
     from heli_cli.sinks.figures import save_figure
     from heli_cli.sinks.files import write_text
-    from heli_cli.sweeps import export
-    from heli_cli.sweeps.export import to_markdown
+    from heli_cli.tables import export
+    from heli_cli.tables.export import to_markdown
 
     keys = [k for k in swept_keys(context.study.overrides) if k != VARIANT_KEY]
     if len(keys) not in (1, 2):

@@ -91,7 +91,7 @@ def sweep_jobs(sweep_dir: str | Path) -> list[ExpectedJob] | None:
         params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
         task = [str(o) for o in (hydra.get("overrides") or {}).get("task") or []]
         overrides = [o for o in params + task if not _key(o).startswith(("hydra.", "hydra/")) and _key(o) != "hydra"]
-        from heli_cli.config.overrides import split_jobs
+        from heli_cli.overrides import split_jobs
 
         jobs = split_jobs(overrides)
         naming = ((hydra.get("job") or {}).get("config") or {}).get("override_dirname") or {}

@@ -5,7 +5,7 @@ variable ``HELI_RESUME=1`` set in every job (through ``hydra.job.env_set``, so
 it reaches joblib and Slurm workers and is not part of any job's overrides or
 config hash). A job whose ``metrics.json`` holds a simulation result (``ok``,
 ``diverged``, ``barrier_crossed``, ``solver_failed``) for the same resolved
-config is skipped (``heli_cli.job.finished``); ``error``, ``corrupt`` and unfinished jobs run
+config is skipped (``heli_cli.launch.job.finished``); ``error``, ``corrupt`` and unfinished jobs run
 again. The plain-Hydra equivalent is
 ``heli run -m <same overrides> hydra.sweep.dir=DIR ++hydra.job.env_set.HELI_RESUME=1``.
 """
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_cli.sweeps.collect import SWEEP_MARKER
+from heli_cli.tables.collect import SWEEP_MARKER
 
 ENV = "HELI_RESUME"
 RESUME_OVERRIDE = f"++hydra.job.env_set.{ENV}=1"

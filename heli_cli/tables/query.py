@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from heli_cli.errors import KeyedError
-from heli_cli.sweeps.collect import FAILED, metric_columns
+from heli_cli.tables.collect import FAILED, metric_columns
 
 OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
 AGGREGATES = ("mean", "std", "min", "max", "median", "count")

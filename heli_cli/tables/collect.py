@@ -7,7 +7,7 @@ running) becomes a row with status ``missing``, one whose ``metrics.json`` canno
 read or has not the shape heli writes a row with status ``corrupt``; the reason is
 in ``error`` (``heli_cli.sinks.files.read_payload``). A job of a sweep that has no
 folder at all (deleted, or never started) is a ``missing`` row too, with its job
-number, overrides and the path it would have (``heli_cli.sweeps.expected``).
+number, overrides and the path it would have (``heli_cli.tables.expected``).
 
 Columns, in order: ``sweep`` (the sweep folder, empty for a single run), ``job``
 (the sweep's job number), one column per overridden key (``case``,
@@ -67,7 +67,7 @@ def find_jobs(paths, expected: bool = True) -> list[JobFolder]:
     """Every job folder in or under ``paths``, sorted by (sweep or run folder, job number).
 
     ``expected``: also every job a sweep folder found here was launched with but
-    that has no job folder (``heli_cli.sweeps.expected``), as a ``JobFolder`` whose
+    that has no job folder (``heli_cli.tables.expected``), as a ``JobFolder`` whose
     ``path`` does not exist. Raises FileNotFoundError for a path that does not exist.
     """
     found: dict[Path, JobFolder] = {}
@@ -103,7 +103,7 @@ def _add(found: dict, folder: Path) -> None:
 
 def _add_expected(found: dict, sweeps: dict[Path, Path]) -> None:
     """A JobFolder for every job of ``sweeps`` whose number no job folder found has."""
-    from heli_cli.sweeps.expected import sweep_jobs
+    from heli_cli.tables.expected import sweep_jobs
 
     numbers: dict[Path, set] = {}
     for key, job in found.items():

@@ -192,7 +192,7 @@ def compare(run_dir: Path, recorded: dict, cfg) -> Comparison:
     """Execute ``cfg`` again into a temporary folder and compare it with ``run_dir`` (see the module)."""
     from omegaconf import OmegaConf
 
-    from heli_cli.job import config_hash, execute
+    from heli_cli.launch.job import config_hash, execute
 
     run_dir = Path(run_dir)
     provenance = recorded.get("provenance")

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from heli_cli.errors import overrides_label
 from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
-from heli_cli.sweeps.collect import SWEEP_MARKER, is_job, is_sweep, job_number, read_overrides
+from heli_cli.tables.collect import SWEEP_MARKER, is_job, is_sweep, job_number, read_overrides
 
 #: (metric, header, format): the headline metrics of ``heli_cli.metrics.core.HEADLINE``, pitch/yaw.
 HEADLINE = (
@@ -89,7 +89,7 @@ def status_counts(counts: dict[str, int]) -> str:
 def _sweep_entry(folder: Path) -> Entry:
     import yaml
 
-    from heli_cli.sweeps.expected import sweep_jobs
+    from heli_cli.tables.expected import sweep_jobs
 
     counts: dict[str, int] = {}
     numbers = set()

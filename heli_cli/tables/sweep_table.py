@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_cli.sweeps import export
-from heli_cli.sweeps.collect import TABLE_NAMES, collect
+from heli_cli.tables import export
+from heli_cli.tables.collect import TABLE_NAMES, collect
 
 
 def write_sweep_table(sweep_dir: str | Path):

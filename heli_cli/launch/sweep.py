@@ -39,7 +39,7 @@ def with_folder(args: list[str], key: str, root: Path) -> tuple[list[str], Path]
     process (joblib reuses its workers within one Python process, Slurm starts
     elsewhere) may not share the caller's working directory.
     """
-    from heli_cli.sweeps.resume import hydra_value
+    from heli_cli.launch.resume import hydra_value
 
     rest, folder = [], None
     for arg in args:
@@ -113,7 +113,7 @@ def check_hydra(args: list[str]) -> None:
 def expected_jobs(args: list[str]) -> int | None:
     """How many jobs the basic sweeper makes of these overrides (None if it cannot tell)."""
     from heli_cli.config.compose import split_args
-    from heli_cli.config.overrides import is_hydra_key, key_of, split_jobs
+    from heli_cli.overrides import is_hydra_key, key_of, split_jobs
 
     try:
         return len(split_jobs([o for o in split_args(args)[0] if not is_hydra_key(key_of(o))]))
@@ -144,37 +144,25 @@ class SweepOutcome:
 
 
 def call_hydra(args: list[str], config_errors: bool = False) -> int:
-    """Hand ``args`` to the ``@hydra.main`` entry; its exit code (Hydra exits 1 on an error).
+    """Hand ``args`` to Hydra in this process (``task.launch``); 0, or 1 when Hydra itself failed.
 
-    ``config_errors``: Hydra raises composition errors instead of printing them over
-    several lines (HYDRA_FULL_ERROR), and they come back as one ConfigError (the
-    arguments were checked before, so this is a last line of defence).
+    ``config_errors``: a composition error comes back as one ConfigError (the
+    arguments were checked before, so this is a last line of defence); otherwise
+    it is printed as one line and the exit code is 1.
     """
-    import os
-
-    from heli_cli.cli import hydra_app
     from heli_cli.config.build import ConfigError
     from heli_cli.config.compose import one_line
+    from heli_cli.launch.task import launch
 
-    hydra_app.RESULTS.clear()
-    saved, saved_env = sys.argv, os.environ.get("HYDRA_FULL_ERROR")
-    sys.argv = ["heli", *args]
-    if config_errors:
-        os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
-        hydra_app.hydra_task()
-    except SystemExit as exc:
-        return exc.code if isinstance(exc.code, int) else 1
+        launch(args)
     except ConfigError:
         raise
-    except Exception as exc:  # composition: unknown option, key, type (only raised with config_errors)
-        raise ConfigError("override", one_line(exc)) from exc
-    finally:
-        sys.argv = saved
-        if saved_env is None:
-            os.environ.pop("HYDRA_FULL_ERROR", None)
-        else:
-            os.environ["HYDRA_FULL_ERROR"] = saved_env
+    except Exception as exc:  # composition (unknown option, key, type) or a launcher that failed
+        if config_errors:
+            raise ConfigError("override", one_line(exc)) from exc
+        print(f"heli: hydra: {one_line(exc)}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -186,9 +174,9 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     FolderError before anything runs otherwise.
     """
     from heli_cli.sinks.folders import claim
-    from heli_cli.sweeps.collect import FAILED, SWEEP_MARKER
-    from heli_cli.sweeps.resume import RESUME_OVERRIDE
-    from heli_cli.sweeps.sweep_table import write_sweep_table
+    from heli_cli.tables.collect import FAILED, SWEEP_MARKER
+    from heli_cli.launch.resume import RESUME_OVERRIDE
+    from heli_cli.tables.sweep_table import write_sweep_table
 
     args, sweep_dir = with_sweep_dir(args, root)
     outcome = SweepOutcome(sweep_dir=sweep_dir, expected=expected_jobs(args))
@@ -210,7 +198,7 @@ def report(outcome: SweepOutcome) -> str | None:
     """Print the sweep's one-line summary; return the failure message, if any."""
     import typer
 
-    from heli_cli.sweeps.collect import TABLE_NAMES
+    from heli_cli.tables.collect import TABLE_NAMES
 
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
     where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"

@@ -1,4 +1,4 @@
-"""One run: config -> experiment -> Trajectory -> metrics -> run folder.
+"""One job: config -> run plan -> Trajectory -> metrics -> run folder.
 
 ``execute`` is pure apart from the files it writes into ``run_dir`` (through
 ``sinks``); the Hydra entry point and the CLI are thin layers over it.
@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import platform
 import subprocess
 import sys
@@ -14,16 +13,9 @@ import time
 import traceback
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
 import heli_cli
+from heli_cli.config.plan import RunPlan, build_plan, config_hash
 from heli_cli.sinks.files import write_json, write_parquet
-
-
-def config_hash(cfg) -> str:
-    """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits."""
-    text = OmegaConf.to_yaml(cfg, resolve=True, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _git_commit() -> str | None:
@@ -45,40 +37,30 @@ def _git_dirty() -> bool | None:
         return None
 
 
-def provenance(cfg) -> dict:
+def provenance(plan: RunPlan) -> dict:
     import hydra
     import numpy
     import scipy
 
-    seeds = {"rbf": int(cfg.controller.rbf.seed)} if "rbf" in cfg.controller else {}
-    if "seed" in cfg.disturbance:
-        seeds["disturbance"] = int(cfg.disturbance.seed)
-    if cfg.get("sensors") is not None and cfg.sensors.kind != "ideal":
-        seeds["sensors"] = int(cfg.sensors.seed)
     return {
-        "config_hash": config_hash(cfg), "seeds": seeds, "heli_version": heli_cli.__version__,
+        "config_hash": plan.identity.config_hash, "seeds": dict(plan.identity.seeds), "heli_version": heli_cli.__version__,
         "git_commit": _git_commit(), "git_dirty": _git_dirty(), "python": platform.python_version(),
         "numpy": numpy.__version__, "scipy": scipy.__version__, "hydra": hydra.__version__,
     }
 
 
-def simulate_config(cfg, progress=None):
-    """Build and simulate one config; returns (experiment, trajectory, metrics)."""
-    from heli_cli.config.build import build_experiment
-    from heli_cli.metrics.core import compute_metrics
-    from heli_cli.sim.integrate import simulate
-
-    experiment = build_experiment(cfg)
-    traj = simulate(experiment.loop, experiment.initial_state, experiment.solver, progress)
-    return experiment, traj, compute_metrics(traj, experiment.settle_window, experiment.settle_tol)
+def simulate_plan(plan: RunPlan, progress=None):
+    """Simulate the plan's experiment; returns (trajectory, metrics)."""
+    return plan.experiment.run(progress)
 
 
-def _record(cfg, run_dir: Path, traj, overrides, metrics, payload, bands=None) -> None:
+def _record(plan: RunPlan, run_dir: Path, traj, overrides, metrics, payload, bands=None) -> None:
     """Write the Rerun recording; a failure is a warning in the payload, never a failed run."""
     try:
         from heli_cli.sinks.rerun_sink import write_run_recording
 
-        write_run_recording(cfg, run_dir, traj, overrides, metrics, bands=bands)
+        write_run_recording(plan.output.recording, plan.experiment.loop.saturation, run_dir, traj, overrides, metrics,
+                            bands=bands)
     except Exception as exc:  # the recording is a view of the run, not the run
         payload.setdefault("warnings", []).append(f"rerun recording not written: {type(exc).__name__}: {exc}")
 
@@ -105,22 +87,24 @@ def _cache_warnings() -> list[str]:
     return compiled.cache_warnings() if compiled is not None else []
 
 
-def execute(cfg, run_dir: Path, overrides: list[str], progress=None) -> dict:
+def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None) -> dict:
     """Run one job and write its folder; an exception becomes status ``error``.
 
-    ``metrics.json`` is written last, so its presence marks a finished job. A
-    KeyboardInterrupt (Ctrl-C, or SIGTERM turned into it by the CLI) marks the job
-    ``interrupted`` and is raised again.
+    The job's plan is built here from ``cfg`` (a bad value is the job's ``error``),
+    unless the caller built it already (``plan``). ``metrics.json`` is written last,
+    so its presence marks a finished job. A KeyboardInterrupt (Ctrl-C, or SIGTERM
+    turned into it by the CLI) marks the job ``interrupted`` and is raised again.
     """
     started = time.perf_counter()
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     notes_before = len(_cache_warnings())
     try:
-        payload["provenance"] = provenance(cfg)
-        if "mc" in cfg and int(cfg.mc.n) > 0:
-            _run_study(cfg, run_dir, payload)
+        plan = build_plan(cfg) if plan is None else plan
+        payload["provenance"] = provenance(plan)
+        if plan.study is not None:
+            _run_study(plan, run_dir, payload)
         else:
-            _run_single(cfg, run_dir, overrides, payload, progress)
+            _run_single(plan, run_dir, overrides, payload, progress)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         # whatever the simulation said, a run whose files could not all be written is not ok
         payload.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
@@ -150,47 +134,41 @@ def mark_interrupted(run_dir: Path) -> None:
                                               "error": "interrupted by a signal before the run started"})
 
 
-def _run_single(cfg, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
+def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
     """One simulation: recording.rrd, then timeseries.parquet; the payload gets status and metrics."""
-    _, traj, metrics = simulate_config(cfg, progress)
-    status, message = traj.status, traj.message
-    payload.update(status=status, message=message, metrics=metrics)
+    traj, metrics = simulate_plan(plan, progress)
+    payload.update(status=traj.status, message=traj.message, metrics=metrics)
     simulation = {k: v for k, v in traj.info.items() if k != "step_metrics"}  # step_metrics: read by compute_metrics
     if simulation:  # e.g. a digital controller: which loop and backend ran (heli_cli/sim/digital.py)
         payload["simulation"] = simulation
-    if cfg.rerun.enabled:
-        _record(cfg, run_dir, traj, overrides, metrics, payload)
-    if cfg.output.timeseries:
+    if plan.output.recording is not None:
+        _record(plan, run_dir, traj, overrides, metrics, payload)
+    if plan.output.timeseries:
         frame = traj.to_pandas()
         del traj  # a long run's signals then exist once while the Parquet file is written
         write_parquet(run_dir / "timeseries.parquet", frame)
 
 
-def _run_study(cfg, run_dir: Path, payload: dict) -> None:
+def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:
     """The Monte Carlo branch: mc_metrics.parquet, mc_summary.json; the payload gets the summary.
 
     ``metrics`` of metrics.json holds the summary flattened (``rmse_z1_1_median``,
     ``left_envelope_probability``, ...); ``mc`` holds it nested.
     """
-    from heli_cli.config.build import build_experiment
     from heli_cli.montecarlo import runner
-    from heli_cli.montecarlo.settings import build_study
     from heli_cli.sinks.mc_report import study_progress, write_study
 
-    experiment = build_experiment(cfg)
-    settings = build_study(cfg.mc, experiment)
+    experiment, settings = plan.experiment, plan.study
     with study_progress(settings.n) as progress:  # rows stream into the file: memory flat in mc.n
         result = runner.run_to_file(experiment, settings, Path(run_dir) / "mc_metrics.parquet", progress)
     write_study(run_dir, None, result.summary)
-    if cfg.output.timeseries:
+    if plan.output.timeseries:
         write_parquet(run_dir / "mc_worst_timeseries.parquet", result.worst_trajectory.to_pandas())
     flat = {"status": "ok", "t_end": float(experiment.solver.horizon)}
     for key, value in result.summary.items():
         if isinstance(value, dict) and key != "status_counts":
             flat.update({f"{key}_{k}": v for k, v in value.items() if not isinstance(v, (dict, list))})
     payload.update(status="ok", metrics=flat, mc=result.summary)
-    if cfg.rerun.enabled:
-        from heli_cli.montecarlo.runner import views
-
-        worst, bands = views(result)
-        _record(cfg, run_dir, worst, list(payload["overrides"]), flat, payload, bands=bands)
+    if plan.output.recording is not None:
+        worst, bands = runner.views(result)
+        _record(plan, run_dir, worst, list(payload["overrides"]), flat, payload, bands=bands)

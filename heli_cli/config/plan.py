@@ -1,0 +1,96 @@
+"""The run plan: the composed config turned, once, into the typed objects a run needs.
+
+The Hydra task builds one ``RunPlan`` per job (``build_plan``); the job, the
+Monte Carlo runner and the sinks take its parts and never read the config again:
+
+- ``experiment``: the closed loop, its initial state, the solver settings and the
+  settling criterion of the metrics (``config.build.Experiment``);
+- ``study``: the Monte Carlo settings, or None for a single run;
+- ``output``: what the run folder gets (time series, recording and its settings,
+  the terminal summary);
+- ``identity``: the config hash and the seeds, for provenance and resume.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+
+from omegaconf import OmegaConf
+
+from heli_cli.config.build import ConfigError, Experiment, build_experiment
+from heli_cli.montecarlo.settings import StudySettings, build_study
+
+
+@dataclass(frozen=True)
+class RecordingSettings:
+    """The Rerun recording of a run (``rerun`` config node)."""
+
+    max_points: int  #: samples per series at most; a longer run is decimated in the recording only
+    config_yaml: str  #: the resolved job config, shown beside the plots
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """What a run writes besides ``metrics.json`` (``output`` and ``rerun`` nodes)."""
+
+    timeseries: bool  #: ``timeseries.parquet`` (a study: ``mc_worst_timeseries.parquet``)
+    summary: bool  #: the summary table (a sweep: one line per job) on the terminal
+    recording: RecordingSettings | None  #: ``recording.rrd``, or None for no recording
+
+
+@dataclass(frozen=True)
+class RunIdentity:
+    config_hash: str  #: sha256 of the resolved job config without its ``hydra`` node, 16 hex digits
+    seeds: dict  #: the seeds of the run: ``rbf``, ``disturbance``, ``sensors`` where they apply
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    experiment: Experiment
+    study: StudySettings | None
+    output: OutputSettings
+    identity: RunIdentity
+
+
+def config_hash(cfg) -> str:
+    """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits."""
+    text = OmegaConf.to_yaml(cfg, resolve=True, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _seeds(cfg) -> dict:
+    seeds = {"rbf": int(cfg.controller.rbf.seed)} if "rbf" in cfg.controller else {}
+    if "seed" in cfg.disturbance:
+        seeds["disturbance"] = int(cfg.disturbance.seed)
+    if cfg.get("sensors") is not None and cfg.sensors.kind != "ideal":
+        seeds["sensors"] = int(cfg.sensors.seed)
+    return seeds
+
+
+def _max_points(cfg) -> int:
+    max_points = int(cfg.rerun.max_points)
+    if max_points < 2:
+        raise ConfigError("rerun.max_points", f"must be >= 2 (samples per series), got {max_points}")
+    return max_points
+
+
+def build_output(cfg) -> OutputSettings:
+    recording = RecordingSettings(_max_points(cfg), OmegaConf.to_yaml(cfg, resolve=True)) if cfg.rerun.enabled else None
+    return OutputSettings(timeseries=bool(cfg.output.timeseries), summary=bool(cfg.output.summary), recording=recording)
+
+
+def build_plan(cfg, check_keys: bool = True) -> RunPlan:
+    """Check and build everything a job needs from its composed config; raise ConfigError naming the key.
+
+    ``check_keys=False`` skips the schema-key walk (for a caller that knows no key was added).
+    """
+    experiment = build_experiment(cfg, check_keys=check_keys)
+    study = build_study(cfg.mc, experiment)
+    return RunPlan(experiment, study, build_output(cfg), RunIdentity(config_hash(cfg), _seeds(cfg)))
+
+
+def check_plan(cfg, check_keys: bool = True) -> None:
+    """``build_plan`` without what only a running job needs (the hash, the config text): the sweep check."""
+    build_study(cfg.mc, build_experiment(cfg, check_keys=check_keys))
+    _max_points(cfg)

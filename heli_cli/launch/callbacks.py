@@ -1,0 +1,41 @@
+"""heli's two Hydra callbacks, registered in ``conf/config.yaml`` under ``hydra.callbacks``.
+
+``config.guard`` allows these two and no others (``CALLBACKS``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+
+class SweepTable(Callback):
+    """Write the sweep table when a multirun ends.
+
+    Hydra skips ``on_multirun_end`` when a job raised, so ``heli run -m`` also writes
+    the table itself after the multirun returns; this callback covers sweeps started
+    some other way (``heli_cli.launch.task.hydra_task`` called from Python). Imports
+    pandas only when it fires.
+    """
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        from heli_cli.tables.sweep_table import write_sweep_table
+
+        write_sweep_table(str(config.hydra.sweep.dir))
+
+
+class ReleaseJobConfigs(Callback):
+    """Drop the two configs Hydra keeps in every finished job's ``JobReturn``.
+
+    The basic launcher returns all of a sweep's JobReturns at its end, each with a
+    deep copy of the job's config and of its Hydra config (~0.2 MB a job): in one
+    process a sweep's memory grew with its length. Nothing reads them after
+    ``on_job_end`` (the sweeper reads ``return_value``). Registered after
+    ``SweepTable``.
+    """
+
+    def on_job_end(self, config, job_return, **kwargs) -> None:
+        job_return.cfg = None
+        job_return.hydra_cfg = None

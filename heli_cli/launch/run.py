@@ -1,0 +1,82 @@
+"""``heli run`` below the command line: check the arguments, then one run or a sweep.
+
+Everything is checked before anything is made (``prepare``): every job of a
+sweep, the Hydra settings and the target folder. The command line (``cli/app.py``)
+only prints what comes back and picks the exit code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+
+def prepare(args: list[str], resume: Path | None = None) -> list[str]:
+    """The Hydra arguments of ``heli run ARGS`` (or of ``--resume SWEEP_DIR``), every job checked.
+
+    Raises KeyedError (bad value, bad Hydra setting) or ResumeError.
+    """
+    from heli_cli.config.compose import check_overrides, quote_case, split_args
+    from heli_cli.launch import sweep
+    from heli_cli.launch.resume import resume_args
+
+    args = quote_case(list(args))
+    if resume is not None:
+        args = resume_args(resume, [a for a in args if a not in sweep.MULTIRUN_FLAGS])
+    if not split_args(args)[2]:  # --cfg, --help, ...: Hydra prints and runs nothing, so nothing to check
+        check_overrides(args)  # every combination, before any folder is made or any job starts
+        sweep.check_hydra(args)
+    return args
+
+
+def prints_only(args: list[str]) -> bool:
+    """``--cfg``, ``--help``, ``--info``, ``-sc``: Hydra prints and runs no job."""
+    from heli_cli.config.compose import split_args
+
+    return split_args(args)[2]
+
+
+@dataclass
+class RunOutcome:
+    run_dir: Path
+    result: dict | None  #: ``task.run_job``'s ``{"status", "error", "run_dir"}``; None when no job ran
+
+
+def run_single(args: list[str]) -> RunOutcome:
+    """One run into a new (or empty) folder that this process holds while it writes.
+
+    Raises KeyedError for a folder heli may not use or a composition error; a
+    KeyboardInterrupt marks the job ``interrupted`` and is raised again.
+    """
+    from heli_cli.launch import sweep
+    from heli_cli.launch.job import mark_interrupted
+    from heli_cli.launch.task import launch
+    from heli_cli.sinks.folders import claim
+
+    args, run_dir = sweep.with_run_dir(args)
+    with claim(run_dir, "hydra.run.dir"):  # removed again only if this process made it and nothing was written
+        try:
+            result = _launch_one(launch, args)
+        except KeyboardInterrupt:
+            mark_interrupted(run_dir)
+            raise
+    return RunOutcome(run_dir, result)
+
+
+def _launch_one(launch, args: list[str]) -> dict | None:
+    from heli_cli.config.build import ConfigError
+    from heli_cli.config.compose import one_line
+
+    try:
+        return launch(args)
+    except ConfigError:
+        raise
+    except Exception as exc:  # composition: the arguments were checked, so a last line of defence
+        raise ConfigError("override", one_line(exc)) from exc
+
+
+def print_only(args: list[str]) -> None:
+    """Let Hydra print (``--cfg job``, ``--help``, ...); a composition error is one ConfigError."""
+    from heli_cli.launch.task import launch
+
+    _launch_one(launch, args)
