@@ -19,3 +19,7 @@ def overrides_label(overrides) -> str:
     """Overrides as a person reads them: ``['case="2"', 'sim.T=10']`` -> ``case=2 sim.T=10``."""
     shown = [str(o).replace('"', "").replace("'", "") for o in overrides]
     return " ".join(shown) if shown else "defaults"
+
+
+class ConfigError(KeyedError):
+    """A config value out of its allowed range; ``key`` is its dotted path."""

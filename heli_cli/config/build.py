@@ -11,7 +11,8 @@ import math
 import numpy as np
 
 from heli_cli.config.experiment import Experiment
-from heli_cli.errors import KeyedError
+from heli_cli.config.values import choice as _choice, finite as _finite, pair as _pair, positive as _positive, positive_pair as _positive_pair
+from heli_cli.errors import ConfigError
 from heli_cli.control.adaptive import VARIANTS, AdaptiveController, AdaptiveGains
 from heli_cli.control.baselines import ComputedTorquePD, ReferenceLQR
 from heli_cli.control.rbf import RBFNetwork
@@ -28,29 +29,6 @@ INTEGRATORS = ("rk4", "solve_ivp")
 INSIDE_TOLERANCE = 1e-9
 RK4_BACKENDS = ("numba", "numpy")
 IVP_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-
-
-class ConfigError(KeyedError):
-    """A config value out of its allowed range; ``key`` is its dotted path."""
-
-
-def _pair(value, key: str, allow_inf: bool = False) -> np.ndarray:
-    arr = np.asarray(list(value), dtype=float)
-    if arr.shape != (2,):
-        raise ConfigError(key, f"needs 2 values (pitch, yaw), got {len(arr)}")
-    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
-        raise ConfigError(key, f"must be finite, got {list(value)}")
-    return arr
-
-
-def _positive(value, key: str, allow_zero: bool = False, allow_inf: bool = False) -> float:
-    v = float(value)
-    ok = v >= 0 if allow_zero else v > 0
-    if not ok or math.isnan(v):
-        raise ConfigError(key, f"must be {'>= 0' if allow_zero else '> 0'}, got {value}")
-    if math.isinf(v) and not allow_inf:
-        raise ConfigError(key, f"must be finite, got {value}")
-    return v
 
 
 #: Keys (by their last name) where ``inf`` means something: a tube's time constants ``tau``,
@@ -80,19 +58,6 @@ def check_values(node, key: str = "") -> None:
         raise ConfigError(key, f"must be {allowed}, got {node}")
     elif leaf in SEED_KEYS and isinstance(node, int) and not 0 <= node <= SEED_MAX:
         raise ConfigError(key, f"must be a whole number in 0..2^63-1, got {node}")
-
-
-def _positive_pair(value, key: str, allow_zero: bool = False, allow_inf: bool = False) -> np.ndarray:
-    arr = _pair(value, key, allow_inf)
-    for v in arr:
-        _positive(v, key, allow_zero, allow_inf)
-    return arr
-
-
-def _choice(value, key: str, allowed) -> str:
-    if value not in allowed:
-        raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {value!r}")
-    return value
 
 
 def build_plant(cfg, key: str = "plant") -> PlantParams:
@@ -140,13 +105,6 @@ def _reference_terms(cfg) -> list:
         terms.append(SmoothRamp(_pair(c.rate, f"{key}.rate"), _finite(c.start, f"{key}.start"),
                                 _positive(c.duration, f"{key}.duration", allow_zero=True), _positive(c.rise, f"{key}.rise")))
     return terms
-
-
-def _finite(value, key: str) -> float:
-    v = float(value)
-    if not math.isfinite(v):
-        raise ConfigError(key, f"must be finite, got {value}")
-    return v
 
 
 def _option_reference(cfg) -> Reference:

@@ -13,7 +13,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from heli_cli.config.build import ConfigError, _choice, _pair, _positive
+from heli_cli.config.values import choice as _choice, pair as _pair, positive as _positive
+from heli_cli.errors import ConfigError
 from heli_cli.control.digital import DigitalSettings
 from heli_cli.model.sensors import EncoderSensors, IdealSensors
 from heli_cli.sim.closed_loop import ClosedLoop

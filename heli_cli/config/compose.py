@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from heli_cli.config.build import ConfigError
+from heli_cli.errors import ConfigError
 from heli_cli.overrides import is_hydra_key, key_of, split_jobs
 
 #: Hydra flags that take a value (the value is not an override).

@@ -64,7 +64,7 @@ def run_single(args: list[str]) -> RunOutcome:
 
 
 def _launch_one(launch, args: list[str]) -> dict | None:
-    from heli_cli.config.build import ConfigError
+    from heli_cli.errors import ConfigError
     from heli_cli.config.compose import one_line
 
     try:

@@ -83,7 +83,7 @@ def check_hydra(args: list[str]) -> None:
     from hydra import compose, initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from heli_cli.config.build import ConfigError
+    from heli_cli.errors import ConfigError
     from heli_cli.config.compose import _is_hydra, one_line, split_args
     from heli_cli.config.guard import GuardError, check_hydra_node
     from heli_cli.config.schema import register
@@ -150,7 +150,7 @@ def call_hydra(args: list[str], config_errors: bool = False) -> int:
     arguments were checked before, so this is a last line of defence); otherwise
     it is printed as one line and the exit code is 1.
     """
-    from heli_cli.config.build import ConfigError
+    from heli_cli.errors import ConfigError
     from heli_cli.config.compose import one_line
     from heli_cli.launch.task import launch
 

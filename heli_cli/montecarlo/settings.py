@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from heli_cli.config.build import ConfigError
+from heli_cli.errors import ConfigError
 from heli_cli.model.plant import PlantParams
 from heli_cli.montecarlo import sampling
 from heli_cli.montecarlo.runner import (BAND_POINTS, BAND_SCENARIOS, BAND_SIGNALS, CHUNK_SCENARIOS,
