@@ -6,6 +6,5 @@ defaults:
 controller:
   c1: [10.0, 18.0]
   c2: [20.0, 20.0]
-  j: 0.5
 saturation:
   enabled: false

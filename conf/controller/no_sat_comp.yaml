@@ -3,4 +3,3 @@ defaults:
   - full
   - _self_
 variant: no_sat_comp
-j: 0.5

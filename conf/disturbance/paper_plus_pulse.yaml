@@ -5,12 +5,5 @@
 defaults:
   - base_sinusoid_plus_pulse
   - _self_
-scale: 1.0
-offset: [1.5, 1.8]
-amplitude: [0.3, 0.9]
-omega: [1.0, 1.0]
-phase: [0.0, 1.5707963267948966]
-pulse_direction: [-1.0, 0.0]
-pulse_magnitude: 0.0
 t_on: 8.92477796076938     # 3 pi - 0.5
 t_off: 9.92477796076938    # 3 pi + 0.5

@@ -1,7 +1,5 @@
-# amplitude [rad/s^2] on [t_on, t_off) [s]; t_off: .inf makes it a step.
+# amplitude [rad/s^2] on [t_on, t_off) [s]; t_off: .inf makes it a step
+# (defaults: heli_cli/config/schema.py: PulseDisturbanceConfig).
 defaults:
   - base_pulse
   - _self_
-amplitude: [2.0, 2.0]
-t_on: 5.0
-t_off: 6.0

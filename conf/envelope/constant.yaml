@@ -1,6 +1,4 @@
-# Constant bounds [rad].
+# Constant bounds [rad], +-1.6 by default (heli_cli/config/schema.py: ConstantBoundsConfig).
 defaults:
   - base_constant
   - _self_
-lower: [-1.6, -1.6]
-upper: [1.6, 1.6]

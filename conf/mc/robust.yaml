@@ -5,7 +5,6 @@ defaults:
   - base_mc
   - _self_
 n: 1000
-seed: 0
 plant_spread: 0.2
 disturbance_amplitude_spread: 0.2
 disturbance_phase: true

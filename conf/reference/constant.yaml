@@ -1,5 +1,4 @@
-# A constant set point [rad].
+# A constant set point [rad], [0.3, 0.5] by default (heli_cli/config/schema.py: ConstantConfig).
 defaults:
   - base_constant
   - _self_
-value: [0.3, 0.5]

@@ -3,7 +3,6 @@
 defaults:
   - base_multisine
   - _self_
-offset: [0.0, 0.0]
 components:
   - {amplitude: [0.45, 0.45], omega: [0.5, 0.4], phase: [0.0, 1.5707963267948966]}
   - {amplitude: [0.15, 0.1], omega: [1.3, 1.1], phase: [0.5, 0.0]}

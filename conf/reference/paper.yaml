@@ -2,7 +2,6 @@
 defaults:
   - base_sinusoid
   - _self_
-offset: [0.0, 0.0]
 amplitude: [1.4, 1.4]
 omega: [0.5, 0.5]
 phase: [0.0, 1.5707963267948966]

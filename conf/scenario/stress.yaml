@@ -8,13 +8,10 @@ defaults:
   - override /envelope: tube
   - override /disturbance: paper_plus_pulse
 envelope:
-  lower_width: [1.0, 1.0]
-  upper_width: [1.0, 1.0]
   final_lower_width: [0.03, 0.03]
   final_upper_width: [0.03, 0.03]
   tau: 1.0
 disturbance:
-  pulse_direction: [-1.0, 0.0]
   pulse_magnitude: 22.0
   t_on: 6.0
   t_off: 7.0

@@ -2,4 +2,3 @@
 defaults:
   - base_sensors
   - _self_
-kind: ideal

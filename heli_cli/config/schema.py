@@ -8,64 +8,48 @@ composed. Range checks that a type cannot express live in ``build.py``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, make_dataclass
 from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
+
+from heli_cli.control.rbf import PAPER_BOX
+from heli_cli.model.plant import PlantParams
+from heli_cli.montecarlo.sampling import DEFAULT_PARAMETERS
+from heli_cli.sim.solver import SolverSettings
 
 
 def _pair(a: float, b: float):
     return field(default_factory=lambda: [a, b])
 
 
-@dataclass
-class PlantConfig:
-    """Table 1 parameters (see ``heli_cli.model.plant.PlantParams`` for units)."""
+#: Table 1 parameters; the values (and units) are ``heli_cli.model.plant.PlantParams``'s defaults.
+PlantConfig = make_dataclass("PlantConfig", [(f.name, float, f.default) for f in fields(PlantParams)])
 
-    J_opp: float = 0.0215
-    J_oyy: float = 0.0237
-    M_o: float = 1.0750
-    D_opp: float = 0.0071
-    D_oyy: float = 0.0220
-    l_o: float = 0.002
-    K_opp: float = 0.022
-    K_opy: float = 0.0221
-    K_oyp: float = -0.0227
-    K_oyy: float = 0.0022
-    g_o: float = 9.8
+#: The controller's own copy of the plant parameters; ``null`` = same as the plant (``nominal: same``).
+NominalConfig = make_dataclass("NominalConfig", [(f.name, Optional[float], None) for f in fields(PlantParams)])
 
-
-@dataclass
-class NominalConfig:
-    """The controller's own copy of the plant parameters; ``null`` = same as the plant."""
-
-    J_opp: Optional[float] = None
-    J_oyy: Optional[float] = None
-    M_o: Optional[float] = None
-    D_opp: Optional[float] = None
-    D_oyy: Optional[float] = None
-    l_o: Optional[float] = None
-    K_opp: Optional[float] = None
-    K_opy: Optional[float] = None
-    K_oyp: Optional[float] = None
-    K_oyy: Optional[float] = None
-    g_o: Optional[float] = None
+#: ``nominal: paper``: Table 1 whatever the simulated plant is (a model mismatch when the plant differs).
+PaperNominalConfig = make_dataclass("PaperNominalConfig", [(f.name, Optional[float], f.default) for f in fields(PlantParams)],
+                                    bases=(NominalConfig,))
 
 
 @dataclass
 class CentreBoxConfig:
-    """Half-widths of the box the RBF centres are drawn from."""
+    """Half-widths of the box the RBF centres are drawn from (``heli_cli.control.rbf.PAPER_BOX``)."""
 
-    x1: float = 1.5
-    x2: float = 1.0
-    xd_dot: float = 0.7
-    xd_ddot: float = 0.35
-    alpha: float = 1.0
+    x1: float = PAPER_BOX["x1"]
+    x2: float = PAPER_BOX["x2"]
+    xd_dot: float = PAPER_BOX["xd_dot"]
+    xd_ddot: float = PAPER_BOX["xd_ddot"]
+    alpha: float = PAPER_BOX["alpha"]
 
 
 @dataclass
 class RBFConfig:
+    """The RBF network of eq. (31): ``nodes`` Gaussian nodes of width b [-], centres from ``seed``."""
+
     nodes: int = 64
     width: float = 1.5
     seed: int = 0
@@ -74,18 +58,18 @@ class RBFConfig:
 
 @dataclass
 class ControllerConfig:
-    """Section 4 design parameters; ``variant`` in full | no_blf | no_sat_comp."""
+    """Section 4 design parameters (Case 1); ``variant`` in full | no_blf | no_sat_comp."""
 
     variant: str = "full"
-    c1: list[float] = _pair(10.0, 15.0)
-    c2: list[float] = _pair(15.0, 15.0)
-    gamma: list[float] = _pair(0.1, 0.1)
-    Gamma1: float = 64.0
-    eta1: float = 0.1
+    c1: list[float] = _pair(10.0, 15.0)  #: c_11, c_12 [1/s]
+    c2: list[float] = _pair(15.0, 15.0)  #: diag(c_2) [1/s]
+    gamma: list[float] = _pair(0.1, 0.1)  #: gamma_i of (27)
+    Gamma1: float = 64.0  #: Gamma_1 = 64 I
+    eta1: float = 0.1  #: printed sigma_1
     Gamma2: float = 1.0
-    eta2: float = 0.05
+    eta2: float = 0.05  #: printed sigma_2
     d0: float = 0.5
-    j: float = 0.5
+    j: float = 0.5  #: robust gain of (52), no_sat_comp only
     rbf: RBFConfig = field(default_factory=RBFConfig)
     nominal: NominalConfig = field(default_factory=NominalConfig)
     sample_time: float = 0.0  #: [s]; 0 = continuous; > 0: a digital controller (heli_cli/control/digital.py)
@@ -97,8 +81,8 @@ class PDConfig:
     """Computed-torque PD baseline: kp [1/s^2], kd [1/s] per axis."""
 
     variant: str = "pd"
-    kp: list[float] = _pair(25.0, 25.0)
-    kd: list[float] = _pair(10.0, 10.0)
+    kp: list[float] = _pair(25.0, 25.0)  #: natural frequency 5 rad/s
+    kd: list[float] = _pair(10.0, 10.0)  #: damping ratio 1
     nominal: NominalConfig = field(default_factory=NominalConfig)
     sample_time: float = 0.0  #: [s]; 0 = continuous; > 0: a digital controller (heli_cli/control/digital.py)
     delay_samples: int = 0  #: computation delay [samples] of the digital controller
@@ -109,9 +93,9 @@ class LQRConfig:
     """LQR baseline: diagonal weights q on [z1, x2 - x_d'] and r on u; trim pitch [rad]."""
 
     variant: str = "lqr"
-    q: list[float] = field(default_factory=lambda: [400.0, 400.0, 10.0, 10.0])
-    r: list[float] = _pair(1.0, 1.0)
-    trim_pitch: float = 0.0
+    q: list[float] = field(default_factory=lambda: [400.0, 400.0, 10.0, 10.0])  #: z1 (pitch, yaw) [1/rad^2], rate errors [s^2/rad^2]
+    r: list[float] = _pair(1.0, 1.0)  #: [1/V^2]
+    trim_pitch: float = 0.0  #: [rad]
     nominal: NominalConfig = field(default_factory=NominalConfig)
     sample_time: float = 0.0  #: [s]; 0 = continuous; > 0: a digital controller (heli_cli/control/digital.py)
     delay_samples: int = 0  #: computation delay [samples] of the digital controller
@@ -143,11 +127,11 @@ class SensorsConfig:
     """
 
     kind: str = "ideal"
-    counts: list[int] = field(default_factory=lambda: [4096, 8192])
+    counts: list[int] = field(default_factory=lambda: [4096, 8192])  #: setup_lab_heli_2d.m: K_EC = 2 pi/(4 x 1024), 2 pi/(8 x 1024)
     noise_std: list[float] = _pair(0.0, 0.0)
-    seed: int = 0
-    rate_cutoff: float = 20.0
-    rate_damping: float = 0.85
+    seed: int = 0  #: of the noise
+    rate_cutoff: float = 20.0  #: setup_lab_heli_2d.m: wcf = 2 pi 20 rad/s
+    rate_damping: float = 0.85  #: setup_lab_heli_2d.m: zetaf = 0.85
 
 
 @dataclass
@@ -162,17 +146,20 @@ class InitialConfig:
 
 @dataclass
 class SimConfig:
-    """Solver: horizon T and step dt [s], output every ``log_every`` steps."""
+    """Solver: horizon T and step dt [s], output every ``log_every`` steps.
 
-    integrator: str = "rk4"
-    backend: str = "numba"  #: rk4 only: numba (compiled) | numpy (reference)
-    T: float = 40.0
-    dt: float = 1e-3
-    log_every: int = 10
-    ivp_method: str = "RK45"
-    rtol: float = 1e-6
-    atol: float = 1e-8
-    divergence_threshold: float = 1e6
+    The defaults are ``heli_cli.sim.solver.SolverSettings``'s (``T`` is its horizon, ``integrator`` its method).
+    """
+
+    integrator: str = SolverSettings.method
+    backend: str = SolverSettings.backend  #: rk4 only: numba (compiled) | numpy (reference)
+    T: float = SolverSettings.horizon
+    dt: float = SolverSettings.dt
+    log_every: int = SolverSettings.log_every
+    ivp_method: str = SolverSettings.ivp_method
+    rtol: float = SolverSettings.rtol
+    atol: float = SolverSettings.atol
+    divergence_threshold: float = SolverSettings.divergence_threshold
 
 
 @dataclass
@@ -217,14 +204,14 @@ class SinusoidConfig:
 @dataclass
 class ConstantConfig:
     kind: str = "constant"
-    value: list[float] = _pair(0.0, 0.0)
+    value: list[float] = _pair(0.3, 0.5)
 
 
 @dataclass
 class SmoothStepConfig:
     kind: str = "smooth_step"
     start: list[float] = _pair(0.0, 0.0)
-    end: list[float] = _pair(0.5, 0.5)
+    end: list[float] = _pair(0.5, 0.8)
     t0: float = 1.0
     duration: float = 2.0
 
@@ -273,8 +260,8 @@ class SinusoidBoundsConfig:
 @dataclass
 class ConstantBoundsConfig:
     kind: str = "constant"
-    lower: list[float] = _pair(-1.0, -1.0)
-    upper: list[float] = _pair(1.0, 1.0)
+    lower: list[float] = _pair(-1.6, -1.6)
+    upper: list[float] = _pair(1.6, 1.6)
 
 
 @dataclass
@@ -282,8 +269,8 @@ class TubeConfig:
     """x_d - width_lower(t) < x1 < x_d + width_upper(t), widths from initial to final."""
 
     kind: str = "tube"
-    lower_width: list[float] = _pair(0.5, 0.5)
-    upper_width: list[float] = _pair(0.5, 0.5)
+    lower_width: list[float] = _pair(1.0, 1.0)
+    upper_width: list[float] = _pair(1.0, 1.0)
     final_lower_width: Optional[list[float]] = None
     final_upper_width: Optional[list[float]] = None
     tau: float = math.inf
@@ -331,6 +318,11 @@ class DisturbanceTerms:
 
 @dataclass
 class SinusoidDisturbanceConfig(DisturbanceTerms, SinusoidConfig):
+    """By default the paper's d = [1.5 + 0.3 sin t, 1.8 + 0.9 cos t] [rad/s^2] (Section 4), times scale."""
+
+    offset: list[float] = _pair(1.5, 1.8)
+    amplitude: list[float] = _pair(0.3, 0.9)
+    phase: list[float] = _pair(0.0, math.pi / 2)
     scale: float = 1.0
 
 
@@ -344,7 +336,7 @@ class NoDisturbanceConfig(DisturbanceTerms):
 class PulseDisturbanceConfig(DisturbanceTerms):
     kind: str = "pulse"
     scale: float = 1.0
-    amplitude: list[float] = _pair(1.0, 1.0)
+    amplitude: list[float] = _pair(2.0, 2.0)
     t_on: float = 5.0
     t_off: float = 6.0
 
@@ -405,8 +397,7 @@ class MCConfig:
     n: int = 0
     seed: int = 0
     plant_spread: float = 0.0
-    parameters: list[str] = field(default_factory=lambda: ["J_opp", "J_oyy", "M_o", "D_opp", "D_oyy", "l_o",
-                                                           "K_opp", "K_opy", "K_oyp", "K_oyy"])
+    parameters: list[str] = field(default_factory=lambda: list(DEFAULT_PARAMETERS))  #: Table 1 but g_o
     disturbance_amplitude_spread: float = 0.0
     disturbance_phase: bool = False
     threads: int = 0
@@ -434,7 +425,7 @@ class HeliConfig:
 _GROUP_SCHEMAS = {
     "plant": {"base_plant": PlantConfig},
     "controller": {"base_controller": ControllerConfig, "base_pd": PDConfig, "base_lqr": LQRConfig},
-    "controller/nominal": {"base_nominal": NominalConfig},
+    "controller/nominal": {"base_nominal": NominalConfig, "base_nominal_paper": PaperNominalConfig},
     "sim": {"base_sim": SimConfig},
     "mc": {"base_mc": MCConfig},
     "sensors": {"base_sensors": SensorsConfig},

@@ -1,0 +1,73 @@
+"""Defaults live in one place (issue 12, item 5) and every composed config stays as it was.
+
+``tests/data/composed_configs.json`` was written by ``tests/data/make_composed_snapshot.py``
+on the tree before the defaults were moved: every group option and every case with every
+other option, composed and resolved.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
+
+from heli_cli.config.schema import register
+
+SNAPSHOT = json.loads((Path(__file__).parent / "data" / "composed_configs.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def composer():
+    register()
+    GlobalHydra.instance().clear()
+    with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
+        yield lambda overrides: OmegaConf.to_yaml(compose(config_name="config", overrides=overrides), resolve=True)
+    GlobalHydra.instance().clear()
+
+
+def test_snapshot_covers_every_option():
+    conf = Path(__file__).resolve().parents[1] / "conf"
+    options = {f'{"/".join(p.relative_to(conf).parts[:-1])}="{p.stem}"' for p in conf.rglob("*.yaml")
+               if len(p.relative_to(conf).parts) > 1 and p.relative_to(conf).parts[0] != "hydra"}
+    assert options <= set(SNAPSHOT)
+
+
+def test_every_option_composes_as_before(composer):
+    changed = [key for key, before in SNAPSHOT.items() if composer(key.split(" ")) != before]
+    assert changed == []
+
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def _base(group: str, path: Path):
+    """The node an option file extends: its ``base_*`` schema, or the option it names, merged."""
+    from heli_cli.config.schema import _GROUP_SCHEMAS
+
+    first = OmegaConf.load(path).defaults[0]
+    if str(first).startswith("base_"):
+        return OmegaConf.structured(_GROUP_SCHEMAS[group][first])
+    parent = path.with_name(f"{first}.yaml")
+    return OmegaConf.merge(_base(group, parent), _own(parent))
+
+
+def _own(path: Path):
+    node = OmegaConf.load(path)
+    return OmegaConf.create({k: v for k, v in node.items() if k != "defaults"})
+
+
+def _group_options():
+    from heli_cli.config.schema import _GROUP_SCHEMAS
+
+    return [(group, path) for group in _GROUP_SCHEMAS for path in sorted((CONF / group).glob("*.yaml"))]
+
+
+@pytest.mark.parametrize("group,path", _group_options(), ids=lambda v: v if isinstance(v, str) else v.stem)
+def test_option_states_only_what_differs_from_its_base(group, path):
+    base, own = _base(group, path), _own(path)
+    same = [k for k in own if k in base and OmegaConf.to_container(base, resolve=True)[k] == OmegaConf.to_container(own, resolve=True)[k]]
+    assert same == [], f"{path.relative_to(CONF)} restates its base's {same}"
