@@ -16,7 +16,9 @@ from omegaconf import MISSING
 
 from heli_cli.control.rbf import PAPER_BOX
 from heli_cli.model.plant import PlantParams
-from heli_cli.montecarlo.sampling import DEFAULT_PARAMETERS
+from heli_cli.metrics.core import SETTLE_TOL, SETTLE_WINDOW
+from heli_cli.model.quanser import ENCODER_COUNTS, RATE_FILTER
+from heli_cli.montecarlo.runner import StudySettings
 from heli_cli.sim.solver import SolverSettings
 
 
@@ -127,11 +129,11 @@ class SensorsConfig:
     """
 
     kind: str = "ideal"
-    counts: list[int] = field(default_factory=lambda: [4096, 8192])  #: setup_lab_heli_2d.m: K_EC = 2 pi/(4 x 1024), 2 pi/(8 x 1024)
+    counts: list[int] = field(default_factory=lambda: list(ENCODER_COUNTS))  #: the rig's encoders (model/quanser.py)
     noise_std: list[float] = _pair(0.0, 0.0)
     seed: int = 0  #: of the noise
-    rate_cutoff: float = 20.0  #: setup_lab_heli_2d.m: wcf = 2 pi 20 rad/s
-    rate_damping: float = 0.85  #: setup_lab_heli_2d.m: zetaf = 0.85
+    rate_cutoff: float = RATE_FILTER[0]  #: the lab script's rate filter (model/quanser.py) [Hz]
+    rate_damping: float = RATE_FILTER[1]  #: [-]
 
 
 @dataclass
@@ -366,8 +368,8 @@ class NoiseDisturbanceConfig(DisturbanceTerms):
 class MetricsConfig:
     """Settling window [s] and tolerance on |z1| [rad] for the settling metrics."""
 
-    settle_window: float = 10.0
-    settle_tol: float = 0.05
+    settle_window: float = SETTLE_WINDOW
+    settle_tol: float = SETTLE_TOL
 
 
 @dataclass
@@ -395,13 +397,13 @@ class MCConfig:
     """
 
     n: int = 0
-    seed: int = 0
-    plant_spread: float = 0.0
-    parameters: list[str] = field(default_factory=lambda: list(DEFAULT_PARAMETERS))  #: Table 1 but g_o
-    disturbance_amplitude_spread: float = 0.0
-    disturbance_phase: bool = False
-    threads: int = 0
-    worst_by: str = "rmse_z1"
+    seed: int = StudySettings.seed
+    plant_spread: float = StudySettings.plant_spread
+    parameters: list[str] = field(default_factory=lambda: list(StudySettings.parameters))  #: Table 1 but g_o
+    disturbance_amplitude_spread: float = StudySettings.disturbance_amplitude_spread
+    disturbance_phase: bool = StudySettings.disturbance_phase
+    threads: int = 0  #: 0 = every core (StudySettings.threads = None)
+    worst_by: str = StudySettings.worst_by
 
 
 @dataclass

@@ -104,7 +104,12 @@ def grid_crossing(traj):
     return reducer.result().crossing
 
 
-def compute_metrics(traj: Trajectory, settle_window: float = 10.0, settle_tol: float = 0.05) -> dict:
+#: Default settling criterion: |z1| within SETTLE_TOL [rad] over the last SETTLE_WINDOW [s] (``metrics`` config).
+SETTLE_WINDOW = 10.0
+SETTLE_TOL = 0.05
+
+
+def compute_metrics(traj: Trajectory, settle_window: float = SETTLE_WINDOW, settle_tol: float = SETTLE_TOL) -> dict:
     """Every metric of a run as a flat dict of Python floats/ints/strings."""
     t = traj.t
     z1, x1, lower, upper = traj["z1"], traj["x1"], traj["lower"], traj["upper"]
