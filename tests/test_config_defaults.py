@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 import pytest
+import yaml
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
@@ -25,7 +26,7 @@ def composer():
     register()
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
-        yield lambda overrides: OmegaConf.to_yaml(compose(config_name="config", overrides=overrides), resolve=True)
+        yield lambda overrides: OmegaConf.to_container(compose(config_name="config", overrides=overrides), resolve=True)
     GlobalHydra.instance().clear()
 
 
@@ -37,7 +38,8 @@ def test_snapshot_covers_every_option():
 
 
 def test_every_option_composes_as_before(composer):
-    changed = [key for key, before in SNAPSHOT.items() if composer(key.split(" ")) != before]
+    """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first."""
+    changed = [key for key, before in SNAPSHOT.items() if composer(key.split(" ")) != yaml.safe_load(before)]
     assert changed == []
 
 

@@ -10,17 +10,15 @@ import math
 
 import numpy as np
 
+from heli_cli.config.build_rig import with_digital
+from heli_cli.config.controller import build_controller
+from heli_cli.config.disturbance import build_disturbance
+from heli_cli.config.envelope import build_envelope
 from heli_cli.config.experiment import Experiment
-from heli_cli.config.values import choice as _choice, finite as _finite, pair as _pair, positive as _positive, positive_pair as _positive_pair
+from heli_cli.config.plant import build_plant
+from heli_cli.config.reference import build_reference
+from heli_cli.config.values import choice, pair, positive
 from heli_cli.errors import ConfigError
-from heli_cli.control.adaptive import VARIANTS, AdaptiveController, AdaptiveGains
-from heli_cli.control.baselines import ComputedTorquePD, ReferenceLQR
-from heli_cli.control.rbf import RBFNetwork
-from heli_cli.model.plant import PlantParams, input_matrix_determinant_bound
-from heli_cli.scenario import disturbance as dist
-from heli_cli.scenario.envelope import Bounds, Tube
-from heli_cli.scenario.reference import Reference
-from heli_cli.scenario.signals import Constant, SmoothRamp, SmoothStep, Sinusoid, SumOfSinusoids, SumShape
 from heli_cli.sim.closed_loop import ClosedLoop, Saturation
 from heli_cli.sim.solver import SolverSettings
 
@@ -60,218 +58,22 @@ def check_values(node, key: str = "") -> None:
         raise ConfigError(key, f"must be a whole number in 0..2^63-1, got {node}")
 
 
-def build_plant(cfg, key: str = "plant") -> PlantParams:
-    """Table 1 parameters; inertias and mass must be positive, the rest finite."""
-    values = {name: float(cfg[name]) for name in PlantParams.names()}
-    for name in ("J_opp", "J_oyy", "M_o"):
-        _positive(values[name], f"{key}.{name}")
-    for name in ("D_opp", "D_oyy", "l_o", "g_o"):
-        _positive(values[name], f"{key}.{name}", allow_zero=True)
-    for name, v in values.items():
-        if not math.isfinite(v):
-            raise ConfigError(f"{key}.{name}", f"must be finite, got {v}")
-    return PlantParams(**values)
-
-
-def build_nominal(cfg, plant: PlantParams) -> PlantParams:
-    """The controller's model: the plant with the non-null ``controller.nominal`` fields."""
-    nominal = plant.with_overrides(**{n: cfg.get(n) for n in PlantParams.names()})
-    nominal = build_plant(vars(nominal), key="controller.nominal")
-    if input_matrix_determinant_bound(nominal) < 1e-12:
-        raise ConfigError("controller.nominal", "input matrix M(x) is singular: K_opp*K_oyy - K_opy*K_oyp must be non-zero")
-    return nominal
-
-
-def _sinusoid(cfg, key: str) -> Sinusoid:
-    return Sinusoid(_pair(cfg.offset, f"{key}.offset"), _pair(cfg.amplitude, f"{key}.amplitude"),
-                    _pair(cfg.omega, f"{key}.omega"), _pair(cfg.phase, f"{key}.phase"))
-
-
-def build_reference(cfg) -> Reference:
-    """The option's own shape plus its smooth ``steps`` and ``ramps`` (none: the shape itself)."""
-    reference = _option_reference(cfg)
-    terms = _reference_terms(cfg) if "steps" in cfg else []
-    return Reference(SumShape((reference.shape, *terms))) if terms else reference
-
-
-def _reference_terms(cfg) -> list:
-    terms = []
-    for i, c in enumerate(cfg.steps):
-        key = f"reference.steps[{i}]"
-        terms.append(SmoothStep(np.zeros(2), _pair(c.height, f"{key}.height"), _finite(c.start, f"{key}.start"),
-                                _positive(c.duration, f"{key}.duration")))
-    for i, c in enumerate(cfg.ramps):
-        key = f"reference.ramps[{i}]"
-        terms.append(SmoothRamp(_pair(c.rate, f"{key}.rate"), _finite(c.start, f"{key}.start"),
-                                _positive(c.duration, f"{key}.duration", allow_zero=True), _positive(c.rise, f"{key}.rise")))
-    return terms
-
-
-def _option_reference(cfg) -> Reference:
-    kind = _choice(cfg.kind, "reference.kind", ("sinusoid", "constant", "smooth_step", "multisine"))
-    if kind == "sinusoid":
-        return Reference(_sinusoid(cfg, "reference"))
-    if kind == "constant":
-        return Reference(Constant(_pair(cfg.value, "reference.value")))
-    if kind == "smooth_step":
-        return Reference(SmoothStep(_pair(cfg.start, "reference.start"), _pair(cfg.end, "reference.end"),
-                                    float(cfg.t0), _positive(cfg.duration, "reference.duration")))
-    if len(cfg.components) == 0:
-        raise ConfigError("reference.components", "needs at least one component")
-    parts = [(f"reference.components[{i}]", c) for i, c in enumerate(cfg.components)]
-    return Reference(SumOfSinusoids(
-        _pair(cfg.offset, "reference.offset"),
-        np.array([_pair(c.amplitude, f"{k}.amplitude") for k, c in parts]),
-        np.array([_pair(c.omega, f"{k}.omega") for k, c in parts]),
-        np.array([_pair(c.phase, f"{k}.phase") for k, c in parts])))
-
-
-def build_envelope(cfg, reference: Reference):
-    kind = _choice(cfg.kind, "envelope.kind", ("sinusoid", "constant", "tube"))
-    if kind == "sinusoid":
-        return Bounds(_sinusoid(cfg.lower, "envelope.lower"), _sinusoid(cfg.upper, "envelope.upper"))
-    if kind == "constant":
-        return Bounds(Constant(_pair(cfg.lower, "envelope.lower")), Constant(_pair(cfg.upper, "envelope.upper")))
-    lo = _positive_pair(cfg.lower_width, "envelope.lower_width")
-    up = _positive_pair(cfg.upper_width, "envelope.upper_width")
-    lo_f = lo if cfg.final_lower_width is None else _positive_pair(cfg.final_lower_width, "envelope.final_lower_width")
-    up_f = up if cfg.final_upper_width is None else _positive_pair(cfg.final_upper_width, "envelope.final_upper_width")
-    tau = _positive(cfg.tau, "envelope.tau", allow_inf=True)
-    tau_lo = np.full(2, tau) if cfg.get("tau_lower") is None else _positive_pair(cfg.tau_lower, "envelope.tau_lower", allow_inf=True)
-    tau_up = np.full(2, tau) if cfg.get("tau_upper") is None else _positive_pair(cfg.tau_upper, "envelope.tau_upper", allow_inf=True)
-    return Tube(reference, lo, up, lo_f, up_f, tau, tau_lo, tau_up)
-
-
-AXES = {"pitch": (1.0, 0.0), "yaw": (0.0, 1.0)}
-
-
-def _pulse_term(cfg, key: str) -> dist.Pulse:
-    """One ``disturbance.pulses[i]`` entry: amplitude [rad/s^2] along its axis or direction vector."""
-    if (cfg.axis is None) == (cfg.direction is None):
-        raise ConfigError(f"{key}.axis", "give exactly one of axis (pitch, yaw) or direction ([pitch, yaw])")
-    if cfg.axis is not None:
-        direction = np.array(AXES[_choice(cfg.axis, f"{key}.axis", tuple(AXES))])
-    else:
-        direction = _pair(cfg.direction, f"{key}.direction")
-    amplitude = float(cfg.amplitude)
-    start = float(cfg.start)
-    if not (math.isfinite(amplitude) and math.isfinite(start)):
-        raise ConfigError(f"{key}.amplitude", f"amplitude and start must be finite, got {cfg.amplitude}, {cfg.start}")
-    duration = _positive(cfg.duration, f"{key}.duration")
-    edge = _choice(cfg.edge, f"{key}.edge", dist.EDGES)
-    eps = _positive(cfg.eps, f"{key}.eps") if edge == "tanh" else 0.0
-    return dist.Pulse(amplitude * direction, start, start + duration, edge=edge, eps=eps)
-
-
-def _disturbance_terms(cfg) -> list:
-    """The terms every disturbance option may add: bias, pulses, noise (none by default)."""
-    terms = []
-    bias = _pair(cfg.bias, "disturbance.bias")
-    if np.any(bias != 0.0):
-        terms.append(dist.Bias(bias))
-    terms += [_pulse_term(p, f"disturbance.pulses[{i}]") for i, p in enumerate(cfg.pulses)]
-    noise = _positive_pair(cfg.noise.std, "disturbance.noise.std", allow_zero=True)
-    if np.any(noise > 0):
-        terms.append(_noise(cfg.noise, "disturbance.noise", 1.0))
-    return terms
-
-
-def _noise(cfg, key: str, scale: float):
-    components = int(cfg.components)
-    if components < 1:
-        raise ConfigError(f"{key}.components", f"must be >= 1, got {components}")
-    return dist.band_limited_noise(_positive_pair(cfg.std, f"{key}.std", allow_zero=True),
-                                   _positive(cfg.cutoff, f"{key}.cutoff"), components, int(cfg.seed), scale)
-
-
-def build_disturbance(cfg):
-    """scale * (the option's own shape + bias + pulses + noise) [rad/s^2].
-
-    Without extra terms the object is the option's own, so the presets give
-    the numbers they gave before terms existed, bit for bit.
-    """
-    scale = float(cfg.scale)
-    if not math.isfinite(scale):
-        raise ConfigError("disturbance.scale", f"must be finite, got {cfg.scale}")
-    terms = _disturbance_terms(cfg) if "pulses" in cfg else []
-    if not terms:
-        return _option_disturbance(cfg, scale)
-    return dist.Sum((_option_disturbance(cfg, 1.0), *terms), scale)
-
-
-def _option_disturbance(cfg, scale: float):
-    kind = _choice(cfg.kind, "disturbance.kind", ("sinusoid", "none", "pulse", "noise", "sinusoid_plus_pulse"))
-    if kind == "sinusoid":
-        return dist.ShapeDisturbance(_sinusoid(cfg, "disturbance"), scale)
-    if kind == "none":
-        return dist.ShapeDisturbance(Constant(np.zeros(2)), scale)
-    if kind == "sinusoid_plus_pulse":
-        t_on, t_off = float(cfg.t_on), float(cfg.t_off)
-        if not t_off > t_on:
-            raise ConfigError("disturbance.t_off", f"must be > disturbance.t_on ({t_on}), got {t_off}")
-        magnitude = _positive(cfg.pulse_magnitude, "disturbance.pulse_magnitude", allow_zero=True)
-        pulse = dist.Pulse(magnitude * _pair(cfg.pulse_direction, "disturbance.pulse_direction"), t_on, t_off)
-        return dist.Sum((dist.ShapeDisturbance(_sinusoid(cfg, "disturbance")), pulse), scale)
-    if kind == "pulse":
-        t_on, t_off = float(cfg.t_on), float(cfg.t_off)
-        if not t_off > t_on:
-            raise ConfigError("disturbance.t_off", f"must be > disturbance.t_on ({t_on}), got {t_off}")
-        return dist.Pulse(_pair(cfg.amplitude, "disturbance.amplitude"), t_on, t_off, scale)
-    return _noise(cfg, "disturbance", scale)
-
-
-BASELINES = ("pd", "lqr")
-
-
-def build_controller(cfg, plant: PlantParams):
-    variant = _choice(cfg.variant, "controller.variant", VARIANTS + BASELINES)
-    if variant == "pd":
-        return ComputedTorquePD(_positive_pair(cfg.kp, "controller.kp"), _positive_pair(cfg.kd, "controller.kd"),
-                                build_nominal(cfg.nominal, plant))
-    if variant == "lqr":
-        q = np.asarray(list(cfg.q), dtype=float)
-        if q.shape != (4,) or np.any(q < 0) or not np.all(np.isfinite(q)):
-            raise ConfigError("controller.q", f"needs 4 values >= 0 (z1 pitch, z1 yaw, rate pitch, rate yaw), got {list(cfg.q)}")
-        r = _positive_pair(cfg.r, "controller.r")
-        nominal = build_nominal(cfg.nominal, plant)
-        try:
-            return ReferenceLQR.design(nominal, q, r, float(cfg.trim_pitch))
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise ConfigError("controller.q", f"no stabilising LQR solution for these weights ({exc})") from exc
-    gains = AdaptiveGains(
-        c1=_positive_pair(cfg.c1, "controller.c1"), c2=_positive_pair(cfg.c2, "controller.c2"),
-        gamma=_positive_pair(cfg.gamma, "controller.gamma"),
-        Gamma1=_positive(cfg.Gamma1, "controller.Gamma1", allow_zero=True),
-        eta1=_positive(cfg.eta1, "controller.eta1", allow_zero=True),
-        Gamma2=_positive(cfg.Gamma2, "controller.Gamma2", allow_zero=True),
-        eta2=_positive(cfg.eta2, "controller.eta2", allow_zero=True),
-        d0=_positive(cfg.d0, "controller.d0"), j=_positive(cfg.j, "controller.j", allow_zero=True))
-    rbf = cfg.rbf
-    nodes = int(rbf.nodes)
-    if not 1 <= nodes <= 4096:
-        raise ConfigError("controller.rbf.nodes", f"must be in 1..4096, got {nodes}")
-    box = {k: _positive(rbf.box[k], f"controller.rbf.box.{k}", allow_zero=True)
-           for k in ("x1", "x2", "xd_dot", "xd_ddot", "alpha")}
-    network = RBFNetwork.uniform_in_box(nodes, _positive(rbf.width, "controller.rbf.width"), box, int(rbf.seed))
-    return AdaptiveController(variant, gains, network, build_nominal(cfg.nominal, plant))
-
-
 def build_saturation(cfg) -> Saturation | None:
     if not cfg.enabled:
         return None
-    low, high = _pair(cfg.low, "saturation.low"), _pair(cfg.high, "saturation.high")
+    low, high = pair(cfg.low, "saturation.low"), pair(cfg.high, "saturation.high")
     if np.any(low >= high):
         raise ConfigError("saturation.low", f"must be < saturation.high per channel, got low={low.tolist()} high={high.tolist()}")
     return Saturation(low, high)
 
 
 def build_solver(cfg) -> SolverSettings:
-    integrator = _choice(cfg.integrator, "sim.integrator", INTEGRATORS)
+    integrator = choice(cfg.integrator, "sim.integrator", INTEGRATORS)
     settings = SolverSettings(
-        horizon=_positive(cfg.T, "sim.T"), dt=_positive(cfg.dt, "sim.dt"), log_every=int(cfg.log_every),
-        method=integrator, backend=_choice(cfg.backend, "sim.backend", RK4_BACKENDS), ivp_method=_choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
-        rtol=_positive(cfg.rtol, "sim.rtol"), atol=_positive(cfg.atol, "sim.atol"),
-        divergence_threshold=_positive(cfg.divergence_threshold, "sim.divergence_threshold"))
+        horizon=positive(cfg.T, "sim.T"), dt=positive(cfg.dt, "sim.dt"), log_every=int(cfg.log_every),
+        method=integrator, backend=choice(cfg.backend, "sim.backend", RK4_BACKENDS), ivp_method=choice(cfg.ivp_method, "sim.ivp_method", IVP_METHODS),
+        rtol=positive(cfg.rtol, "sim.rtol"), atol=positive(cfg.atol, "sim.atol"),
+        divergence_threshold=positive(cfg.divergence_threshold, "sim.divergence_threshold"))
     if settings.log_every < 1:
         raise ConfigError("sim.log_every", f"must be >= 1, got {settings.log_every}")
     if settings.output_dt > settings.horizon:
@@ -370,10 +172,8 @@ def build_experiment(cfg, check_keys: bool = True) -> Experiment:
     controller = build_controller(cfg.controller, plant)
     loop = ClosedLoop(plant, controller, reference, envelope, build_disturbance(cfg.disturbance), build_saturation(cfg.saturation))
     solver = build_solver(cfg.sim)
-    from heli_cli.config.build_rig import with_digital  # the rig's keys (controller.sample_time, sensors, actuator)
-
     loop = with_digital(cfg, loop, solver)
-    x1_0 = _pair(cfg.initial.x1, "initial.x1")
+    x1_0 = pair(cfg.initial.x1, "initial.x1")
     scenario = repr((values["reference"], values["envelope"], values["sim"]["T"], values["sim"]["dt"],
                      values["initial"]["x1"], controller.uses_barrier))
     if scenario not in _ENVELOPES_CHECKED:  # a sweep over gains or seeds checks its envelope once
@@ -382,6 +182,6 @@ def build_experiment(cfg, check_keys: bool = True) -> Experiment:
             _ENVELOPES_CHECKED.clear()
         _ENVELOPES_CHECKED.add(scenario)
     m = controller.nodes
-    s0 = loop.pack(x1_0, _pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
-    return Experiment(loop, s0, solver, _positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
-                      _positive(cfg.metrics.settle_tol, "metrics.settle_tol"))
+    s0 = loop.pack(x1_0, pair(cfg.initial.x2, "initial.x2"), np.full((m, 2), float(cfg.initial.W)), float(cfg.initial.Dhat))
+    return Experiment(loop, s0, solver, positive(cfg.metrics.settle_window, "metrics.settle_window", allow_zero=True),
+                      positive(cfg.metrics.settle_tol, "metrics.settle_tol"))

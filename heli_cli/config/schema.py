@@ -2,105 +2,31 @@
 
 Each YAML option in ``conf/<group>/`` extends one ``base_*`` schema through its
 defaults list, so a misspelled key or a wrong type is refused when the config is
-composed. Range checks that a type cannot express live in ``build.py``.
+composed. The kinds of the controller, reference, envelope and disturbance groups
+live with their builders in ``config/<group>.py`` and register themselves
+(``config/kinds.py``); this module holds the rest and the whole config, ``HeliConfig``.
+Range checks that a type cannot express live in the builders.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields, make_dataclass
-from typing import Any, Optional
+from dataclasses import dataclass, field
+from typing import Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING
 
-from heli_cli.control.rbf import PAPER_BOX
-from heli_cli.model.plant import PlantParams
+from heli_cli.config.controller import ControllerOption, NominalConfig, PaperNominalConfig
+from heli_cli.config.disturbance import DisturbanceOption
+from heli_cli.config.envelope import EnvelopeOption
+from heli_cli.config.kinds import STORED
+from heli_cli.config.plant import PlantConfig
+from heli_cli.config.reference import ReferenceOption
+from heli_cli.config.shapes import two
 from heli_cli.metrics.core import SETTLE_TOL, SETTLE_WINDOW
 from heli_cli.model.quanser import ENCODER_COUNTS, RATE_FILTER
 from heli_cli.montecarlo.runner import StudySettings
 from heli_cli.sim.solver import SolverSettings
-
-
-def _pair(a: float, b: float):
-    return field(default_factory=lambda: [a, b])
-
-
-#: Table 1 parameters; the values (and units) are ``heli_cli.model.plant.PlantParams``'s defaults.
-PlantConfig = make_dataclass("PlantConfig", [(f.name, float, f.default) for f in fields(PlantParams)])
-
-#: The controller's own copy of the plant parameters; ``null`` = same as the plant (``nominal: same``).
-NominalConfig = make_dataclass("NominalConfig", [(f.name, Optional[float], None) for f in fields(PlantParams)])
-
-#: ``nominal: paper``: Table 1 whatever the simulated plant is (a model mismatch when the plant differs).
-PaperNominalConfig = make_dataclass("PaperNominalConfig", [(f.name, Optional[float], f.default) for f in fields(PlantParams)],
-                                    bases=(NominalConfig,))
-
-
-@dataclass
-class CentreBoxConfig:
-    """Half-widths of the box the RBF centres are drawn from (``heli_cli.control.rbf.PAPER_BOX``)."""
-
-    x1: float = PAPER_BOX["x1"]
-    x2: float = PAPER_BOX["x2"]
-    xd_dot: float = PAPER_BOX["xd_dot"]
-    xd_ddot: float = PAPER_BOX["xd_ddot"]
-    alpha: float = PAPER_BOX["alpha"]
-
-
-@dataclass
-class RBFConfig:
-    """The RBF network of eq. (31): ``nodes`` Gaussian nodes of width b [-], centres from ``seed``."""
-
-    nodes: int = 64
-    width: float = 1.5
-    seed: int = 0
-    box: CentreBoxConfig = field(default_factory=CentreBoxConfig)
-
-
-@dataclass
-class ControllerConfig:
-    """Section 4 design parameters (Case 1); ``variant`` in full | no_blf | no_sat_comp."""
-
-    variant: str = "full"
-    c1: list[float] = _pair(10.0, 15.0)  #: c_11, c_12 [1/s]
-    c2: list[float] = _pair(15.0, 15.0)  #: diag(c_2) [1/s]
-    gamma: list[float] = _pair(0.1, 0.1)  #: gamma_i of (27)
-    Gamma1: float = 64.0  #: Gamma_1 = 64 I
-    eta1: float = 0.1  #: printed sigma_1
-    Gamma2: float = 1.0
-    eta2: float = 0.05  #: printed sigma_2
-    d0: float = 0.5
-    j: float = 0.5  #: robust gain of (52), no_sat_comp only
-    rbf: RBFConfig = field(default_factory=RBFConfig)
-    nominal: NominalConfig = field(default_factory=NominalConfig)
-    sample_time: float = 0.0  #: [s]; 0 = continuous; > 0: a digital controller (heli_cli/control/digital.py)
-    delay_samples: int = 0  #: computation delay [samples] of the digital controller
-
-
-@dataclass
-class PDConfig:
-    """Computed-torque PD baseline: kp [1/s^2], kd [1/s] per axis."""
-
-    variant: str = "pd"
-    kp: list[float] = _pair(25.0, 25.0)  #: natural frequency 5 rad/s
-    kd: list[float] = _pair(10.0, 10.0)  #: damping ratio 1
-    nominal: NominalConfig = field(default_factory=NominalConfig)
-    sample_time: float = 0.0  #: [s]; 0 = continuous; > 0: a digital controller (heli_cli/control/digital.py)
-    delay_samples: int = 0  #: computation delay [samples] of the digital controller
-
-
-@dataclass
-class LQRConfig:
-    """LQR baseline: diagonal weights q on [z1, x2 - x_d'] and r on u; trim pitch [rad]."""
-
-    variant: str = "lqr"
-    q: list[float] = field(default_factory=lambda: [400.0, 400.0, 10.0, 10.0])  #: z1 (pitch, yaw) [1/rad^2], rate errors [s^2/rad^2]
-    r: list[float] = _pair(1.0, 1.0)  #: [1/V^2]
-    trim_pitch: float = 0.0  #: [rad]
-    nominal: NominalConfig = field(default_factory=NominalConfig)
-    sample_time: float = 0.0  #: [s]; 0 = continuous; > 0: a digital controller (heli_cli/control/digital.py)
-    delay_samples: int = 0  #: computation delay [samples] of the digital controller
 
 
 @dataclass
@@ -108,8 +34,8 @@ class SaturationConfig:
     """Input limits of eq. (9) [V]; ``enabled: false`` applies u = u0."""
 
     enabled: bool = True
-    low: list[float] = _pair(-24.0, -24.0)
-    high: list[float] = _pair(24.0, 24.0)
+    low: list[float] = two(-24.0, -24.0)
+    high: list[float] = two(24.0, 24.0)
 
 
 @dataclass
@@ -130,7 +56,7 @@ class SensorsConfig:
 
     kind: str = "ideal"
     counts: list[int] = field(default_factory=lambda: list(ENCODER_COUNTS))  #: the rig's encoders (model/quanser.py)
-    noise_std: list[float] = _pair(0.0, 0.0)
+    noise_std: list[float] = two(0.0, 0.0)
     seed: int = 0  #: of the noise
     rate_cutoff: float = RATE_FILTER[0]  #: the lab script's rate filter (model/quanser.py) [Hz]
     rate_damping: float = RATE_FILTER[1]  #: [-]
@@ -140,8 +66,8 @@ class SensorsConfig:
 class InitialConfig:
     """Initial state: x1 [rad], x2 [rad/s], every What entry, Dhat."""
 
-    x1: list[float] = _pair(0.5, 0.8)
-    x2: list[float] = _pair(0.0, 0.0)
+    x1: list[float] = two(0.5, 0.8)
+    x2: list[float] = two(0.0, 0.0)
     W: float = 0.0
     Dhat: float = 0.0
 
@@ -162,206 +88,6 @@ class SimConfig:
     rtol: float = SolverSettings.rtol
     atol: float = SolverSettings.atol
     divergence_threshold: float = SolverSettings.divergence_threshold
-
-
-@dataclass
-class StepTermConfig:
-    """A C^2 (quintic) step of ``height`` [rad, per axis] over [start, start + duration] [s]."""
-
-    height: list[float] = _pair(0.0, 0.0)
-    start: float = 0.0
-    duration: float = 1.0
-
-
-@dataclass
-class RampTermConfig:
-    """A C^2 ramp: rate [rad/s, per axis] held from ``start`` for ``duration`` [s], reached and left
-    smoothly over ``rise`` [s] each; the reference moves by rate * duration in all."""
-
-    rate: list[float] = _pair(0.0, 0.0)
-    start: float = 0.0
-    duration: float = 1.0
-    rise: float = 0.5
-
-
-@dataclass
-class ReferenceTerms:
-    """Terms every reference option adds to its own shape: smooth ``steps`` and ``ramps``."""
-
-    steps: list[StepTermConfig] = field(default_factory=list)
-    ramps: list[RampTermConfig] = field(default_factory=list)
-
-
-@dataclass
-class SinusoidConfig:
-    """offset + amplitude sin(omega t + phase) per axis."""
-
-    kind: str = "sinusoid"
-    offset: list[float] = _pair(0.0, 0.0)
-    amplitude: list[float] = _pair(0.0, 0.0)
-    omega: list[float] = _pair(1.0, 1.0)
-    phase: list[float] = _pair(0.0, 0.0)
-
-
-@dataclass
-class ConstantConfig:
-    kind: str = "constant"
-    value: list[float] = _pair(0.3, 0.5)
-
-
-@dataclass
-class SmoothStepConfig:
-    kind: str = "smooth_step"
-    start: list[float] = _pair(0.0, 0.0)
-    end: list[float] = _pair(0.5, 0.8)
-    t0: float = 1.0
-    duration: float = 2.0
-
-
-@dataclass
-class SineComponentConfig:
-    amplitude: list[float] = _pair(0.0, 0.0)
-    omega: list[float] = _pair(1.0, 1.0)
-    phase: list[float] = _pair(0.0, 0.0)
-
-
-@dataclass
-class MultisineConfig:
-    kind: str = "multisine"
-    offset: list[float] = _pair(0.0, 0.0)
-    components: list[SineComponentConfig] = field(default_factory=list)
-
-
-@dataclass
-class SinusoidReferenceConfig(ReferenceTerms, SinusoidConfig):
-    pass
-
-
-@dataclass
-class ConstantReferenceConfig(ReferenceTerms, ConstantConfig):
-    pass
-
-
-@dataclass
-class SmoothStepReferenceConfig(ReferenceTerms, SmoothStepConfig):
-    pass
-
-
-@dataclass
-class MultisineReferenceConfig(ReferenceTerms, MultisineConfig):
-    pass
-
-
-@dataclass
-class SinusoidBoundsConfig:
-    kind: str = "sinusoid"
-    lower: SinusoidConfig = field(default_factory=SinusoidConfig)
-    upper: SinusoidConfig = field(default_factory=SinusoidConfig)
-
-
-@dataclass
-class ConstantBoundsConfig:
-    kind: str = "constant"
-    lower: list[float] = _pair(-1.6, -1.6)
-    upper: list[float] = _pair(1.6, 1.6)
-
-
-@dataclass
-class TubeConfig:
-    """x_d - width_lower(t) < x1 < x_d + width_upper(t), widths from initial to final."""
-
-    kind: str = "tube"
-    lower_width: list[float] = _pair(1.0, 1.0)
-    upper_width: list[float] = _pair(1.0, 1.0)
-    final_lower_width: Optional[list[float]] = None
-    final_upper_width: Optional[list[float]] = None
-    tau: float = math.inf
-    tau_lower: Optional[list[float]] = None  #: per axis [s], finite (a constant width: final = initial); null = tau
-    tau_upper: Optional[list[float]] = None  #: per axis [s], finite; null = tau
-
-
-@dataclass
-class PulseTermConfig:
-    """One gust on x2' [rad/s^2]: ``amplitude`` along ``axis`` (pitch | yaw) or along ``direction``.
-
-    Active from ``start`` for ``duration`` [s]; ``edge: rect`` switches on [start, start + duration),
-    ``edge: tanh`` rises and falls with time constant ``eps`` [s]:
-    A (tanh((t - start)/eps) - tanh((t - start - duration)/eps)) / 2.
-    """
-
-    amplitude: float = 0.0
-    start: float = 0.0
-    duration: float = 1.0
-    axis: Optional[str] = None
-    direction: Optional[list[float]] = None
-    edge: str = "rect"
-    eps: float = 0.01
-
-
-@dataclass
-class NoiseTermConfig:
-    """Band-limited noise term: std [rad/s^2] per axis (0 = off), cutoff [rad/s], from ``seed``."""
-
-    std: list[float] = _pair(0.0, 0.0)
-    cutoff: float = 5.0
-    components: int = 32
-    seed: int = 0
-
-
-@dataclass
-class DisturbanceTerms:
-    """Terms every disturbance option adds to its own shape before ``scale``:
-    a constant ``bias`` [rad/s^2], a list of ``pulses`` and a ``noise`` term (off while its std is 0)."""
-
-    bias: list[float] = _pair(0.0, 0.0)
-    pulses: list[PulseTermConfig] = field(default_factory=list)
-    noise: NoiseTermConfig = field(default_factory=NoiseTermConfig)
-
-
-@dataclass
-class SinusoidDisturbanceConfig(DisturbanceTerms, SinusoidConfig):
-    """By default the paper's d = [1.5 + 0.3 sin t, 1.8 + 0.9 cos t] [rad/s^2] (Section 4), times scale."""
-
-    offset: list[float] = _pair(1.5, 1.8)
-    amplitude: list[float] = _pair(0.3, 0.9)
-    phase: list[float] = _pair(0.0, math.pi / 2)
-    scale: float = 1.0
-
-
-@dataclass
-class NoDisturbanceConfig(DisturbanceTerms):
-    kind: str = "none"
-    scale: float = 1.0
-
-
-@dataclass
-class PulseDisturbanceConfig(DisturbanceTerms):
-    kind: str = "pulse"
-    scale: float = 1.0
-    amplitude: list[float] = _pair(2.0, 2.0)
-    t_on: float = 5.0
-    t_off: float = 6.0
-
-
-@dataclass
-class SinusoidPlusPulseDisturbanceConfig(SinusoidDisturbanceConfig):
-    """The sinusoid plus ``pulse_magnitude`` * ``pulse_direction`` [rad/s^2] on [t_on, t_off) [s]."""
-
-    kind: str = "sinusoid_plus_pulse"
-    pulse_direction: list[float] = _pair(-1.0, 0.0)
-    pulse_magnitude: float = 0.0
-    t_on: float = 9.0
-    t_off: float = 10.0
-
-
-@dataclass
-class NoiseDisturbanceConfig(DisturbanceTerms):
-    kind: str = "noise"
-    scale: float = 1.0
-    std: list[float] = _pair(0.5, 0.5)
-    cutoff: float = 5.0
-    components: int = 32
-    seed: int = 0
 
 
 @dataclass
@@ -409,10 +135,10 @@ class MCConfig:
 @dataclass
 class HeliConfig:
     plant: PlantConfig = MISSING
-    controller: Any = MISSING
-    reference: Any = MISSING
-    envelope: Any = MISSING
-    disturbance: Any = MISSING
+    controller: ControllerOption = MISSING
+    reference: ReferenceOption = MISSING
+    envelope: EnvelopeOption = MISSING
+    disturbance: DisturbanceOption = MISSING
     sim: SimConfig = MISSING
     saturation: SaturationConfig = field(default_factory=SaturationConfig)
     initial: InitialConfig = field(default_factory=InitialConfig)
@@ -424,19 +150,14 @@ class HeliConfig:
     actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
 
 
+#: ConfigStore names of every group's schemas: the kinds' from their registry (config/kinds.py).
 _GROUP_SCHEMAS = {
     "plant": {"base_plant": PlantConfig},
-    "controller": {"base_controller": ControllerConfig, "base_pd": PDConfig, "base_lqr": LQRConfig},
     "controller/nominal": {"base_nominal": NominalConfig, "base_nominal_paper": PaperNominalConfig},
     "sim": {"base_sim": SimConfig},
     "mc": {"base_mc": MCConfig},
     "sensors": {"base_sensors": SensorsConfig},
-    "reference": {"base_sinusoid": SinusoidReferenceConfig, "base_constant": ConstantReferenceConfig,
-                  "base_smooth_step": SmoothStepReferenceConfig, "base_multisine": MultisineReferenceConfig},
-    "envelope": {"base_sinusoid": SinusoidBoundsConfig, "base_constant": ConstantBoundsConfig, "base_tube": TubeConfig},
-    "disturbance": {"base_sinusoid": SinusoidDisturbanceConfig, "base_none": NoDisturbanceConfig,
-                    "base_pulse": PulseDisturbanceConfig, "base_noise": NoiseDisturbanceConfig,
-                    "base_sinusoid_plus_pulse": SinusoidPlusPulseDisturbanceConfig},
+    **STORED,
 }
 
 
