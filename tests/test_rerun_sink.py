@@ -219,3 +219,27 @@ def test_long_runs_are_decimated_in_the_recording_only():
     step = int(round((short.t[1] - short.t[0]) / (traj.t[1] - traj.t[0])))
     np.testing.assert_array_equal(short["u"][:-1], traj["u"][:-1:step][: short.t.size - 1])
     assert decimate(traj, 5000) is traj
+
+
+def test_rerun_max_points_bounds_the_recording_and_not_the_parquet(tmp_path):
+    """``rerun.max_points`` as documented: 0.5 s at 10 ms is 51 samples; at most 20 of them in the recording."""
+    import pandas as pd
+
+    from heli_cli.launch.job import execute
+
+    payload = execute(compose('case="1"', "sim.T=0.5", "rerun.max_points=20"), tmp_path, [])
+    assert payload["status"] == "ok" and "warnings" not in payload
+    recorded = times(read_back(tmp_path / "recording.rrd")[0], "/input/u/V_p")
+    kept = pd.read_parquet(tmp_path / "timeseries.parquet")["t"].to_numpy()
+    assert kept.size == 51 and 10 <= recorded.size <= 20
+    assert recorded[0] == pytest.approx(0.0) and recorded[-1] == pytest.approx(0.5)  # first and last sample kept
+
+
+@pytest.mark.parametrize("override, key", [("rerun.max_points=1", "rerun.max_points"),
+                                           ("saturation.max_points=50", "saturation.max_points")])
+def test_max_points_lives_under_rerun_only(override, key):
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.errors import KeyedError
+
+    with pytest.raises(KeyedError, match=key.replace(".", r"\.")):
+        check_overrides([override])
