@@ -7,7 +7,7 @@ imports happen inside the commands, so ``heli --help`` stays fast.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
 
@@ -21,28 +21,58 @@ from heli_cli.cli.view import view
 
 app = typer.Typer(
     help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
-    no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
+    no_args_is_help=True, pretty_exceptions_enable=False, context_settings={"help_option_names": ["-h", "--help"]},
 )
 
+
+def _version(value: bool) -> None:
+    if value:
+        import heli_cli
+
+        typer.echo(f"heli {heli_cli.__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
-def _group() -> None:
+def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                        help="Print heli's version and exit.")) -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
 
 
-@app.command(context_settings=HYDRA_ARGS)
+def _complete_overrides(ctx: typer.Context, incomplete: str) -> List[str]:
+    """Shell completion of ``heli run``: groups, options and keys after the words typed so far, by Hydra's completion."""
+    from heli_cli.config.options import complete
+
+    return complete([*(ctx.params.get("overrides") or []), *ctx.args], incomplete)
+
+
+def _run_help() -> str:
+    from heli_cli.config.options import group_options
+
+    lines = "\n\n".join(f"{group}: {', '.join(options)}" for group, options in group_options().items())
+    return ("Run one simulation or a sweep (-m). Arguments are Hydra overrides: a group's option "
+            "(GROUP=OPTION) or a key's value (KEY=VALUE, e.g. controller.c1=[10,15]).\n\n"
+            "Examples:\n\n"
+            "heli run case=2 sim.T=10\n\n"
+            "heli run -m case=1,2,3 disturbance.scale=0.5,1 hydra/launcher=local_parallel\n\n"
+            f"Groups and their options:\n\n{lines}\n\n"
+            "All keys with their values: heli run --cfg job. Hydra's own help: heli run --hydra-help.")
+
+
+@app.command(context_settings=HYDRA_ARGS, help=_run_help())
 def run(ctx: typer.Context,
+        overrides: Optional[List[str]] = typer.Argument(None, metavar="[OVERRIDES]...", autocompletion=_complete_overrides,
+                                                        help="Hydra overrides and flags (-m, --cfg job, ...)."),
         resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
                                               help="Re-run the sweep in SWEEP_DIR with its recorded overrides, "
                                                    "skipping jobs that already have a result.")) -> None:
-    """Run one simulation or a sweep (-m). Arguments are Hydra overrides, e.g.
-    `heli run case=1 sim.T=10`, `heli run -m case=1,2,3 hydra/launcher=joblib`."""
     from heli_cli.errors import KeyedError
     from heli_cli.launch import run as launch_run
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
     try:
-        args = launch_run.prepare(ctx.args, resume)
+        args = launch_run.prepare([*(overrides or []), *ctx.args], resume)
         if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
             launch_run.print_only(args)
             return

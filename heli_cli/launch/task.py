@@ -109,6 +109,9 @@ def launch(args: list[str]):
 
     parser = get_args_parser()
     parsed = parser.parse_args(args)
+    if parsed.shell_completion:
+        _shell_completion(parsed)
+        return None
     if parsed.help or parsed.hydra_help or parsed.cfg or parsed.info or parsed.shell_completion:
         try:
             _run_hydra(args=parsed, args_parser=parser, task_function=run_job, config_path=CONFIG_PATH,
@@ -135,6 +138,32 @@ def launch(args: list[str]):
         return job.return_value if job.status == JobStatus.COMPLETED else None
     finally:
         GlobalHydra.instance().clear()
+
+
+def _shell_completion(parsed) -> None:
+    """``heli run -sc query=bash`` (what Hydra's bash script calls, with COMP_LINE set) and ``-sc install=bash``.
+
+    Hydra's own ``-sc`` reads the words after the program name as overrides, so
+    ``heli run`` would be an override; this strips ``heli run`` and completes with
+    ``config.options.complete``. ``install`` prints heli's completion script.
+    """
+    import shlex
+
+    from heli_cli.config.options import complete
+
+    command, _, shell = (parsed.overrides[0] if parsed.overrides else "").partition("=")
+    if command == "query":
+        words = shlex.split(os.environ.get("COMP_LINE", ""))
+        new_word = os.environ.get("COMP_LINE", "").endswith(" ")
+        while words and words[0] not in ("run",):
+            words.pop(0)
+        words = words[1:]
+        incomplete = "" if new_word or not words else words.pop()
+        print(" ".join(complete(words, incomplete)))
+        return
+    from typer._completion_shared import get_completion_script
+
+    print(get_completion_script(prog_name="heli", complete_var="_HELI_COMPLETE", shell=shell or "bash"))
 
 
 def _job_line(payload: dict, run_dir: Path, skipped: bool = False) -> None:
