@@ -59,6 +59,17 @@ class StudySettings:
     threads: int | None = None
     worst_by: str = "rmse_z1"
 
+    def varied(self) -> str:
+        """What differs between the scenarios, in words; empty when nothing does."""
+        parts = []
+        if self.plant_spread > 0 and self.parameters:
+            parts.append(f"plant {', '.join(self.parameters)} within +-{100 * self.plant_spread:g} %")
+        if self.disturbance_amplitude_spread > 0:
+            parts.append(f"disturbance amplitude within +-{100 * self.disturbance_amplitude_spread:g} %")
+        if self.disturbance_phase:
+            parts.append("disturbance phase uniform in [0, 2 pi)")
+        return "; ".join(parts)
+
 
 @dataclass
 class MonteCarloResult:
@@ -203,6 +214,7 @@ def _finish(experiment, settings: StudySettings, column, outcomes: _Outcomes, ba
 
     summary = _summary(column, settings.n, outcomes)
     worst = _worst(column, outcomes, settings.worst_by)
+    summary["varied"] = settings.varied()
     summary["worst"] = {"scenario": worst, "by": settings.worst_by, "status": outcomes.names[outcomes.codes[worst]]}
     (loop, s0), = scenarios(experiment, settings, worst, worst + 1)[0]
     return MonteCarloResult(rows, summary, worst, simulate_compiled(loop, s0, solver), bands)

@@ -74,7 +74,11 @@ def build_study(cfg, experiment) -> StudySettings | None:
         raise ConfigError("mc.disturbance_amplitude_spread", "needs a disturbance with an amplitude: paper, pulse or noise")
     if cfg.disturbance_phase and not can_phase:
         raise ConfigError("mc.disturbance_phase", "needs a disturbance with a phase: paper or noise")
-    return StudySettings(n=n, seed=int(cfg.seed), plant_spread=spreads["plant_spread"], parameters=names,
-                         disturbance_amplitude_spread=spreads["disturbance_amplitude_spread"],
-                         disturbance_phase=bool(cfg.disturbance_phase), threads=threads or None,
-                         worst_by=str(cfg.worst_by))
+    settings = StudySettings(n=n, seed=int(cfg.seed), plant_spread=spreads["plant_spread"], parameters=names,
+                             disturbance_amplitude_spread=spreads["disturbance_amplitude_spread"],
+                             disturbance_phase=bool(cfg.disturbance_phase), threads=threads or None,
+                             worst_by=str(cfg.worst_by))
+    if not settings.varied():  # n copies of one run: its statistics and interval would describe nothing
+        raise ConfigError("mc.n", f"{n} scenarios would all be the same run: nothing varies; set mc.plant_spread "
+                                  "(e.g. 0.2), mc.disturbance_amplitude_spread or mc.disturbance_phase=true, or use mc=robust")
+    return settings

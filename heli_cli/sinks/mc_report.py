@@ -48,6 +48,8 @@ def print_study(summary: dict, title: str, run_dir: str, console: Console | None
     console.print(table)
     counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())
     console.print(escape(f"statuses: {counts}"), highlight=False)
+    if summary.get("varied"):
+        console.print(escape(f"varied: {summary['varied']}"), highlight=False)
 
 
 @contextmanager
