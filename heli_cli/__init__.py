@@ -2,6 +2,19 @@
 
 Variable names in the physics modules follow the source paper (x1, x2, z1, z2,
 xi, kbar, ...); see ``docs/paper-reading.md`` for how its typos are read.
+
+From Python: ``compose_config``, ``simulate``, ``load_run``, ``runs`` (``heli_cli/api.py``),
+imported on first use so that ``import heli_cli`` (and ``heli --help``) stays light.
 """
 
 __version__ = "0.1.0"
+
+__all__ = ["compose_config", "simulate", "load_run", "runs", "Run", "__version__"]
+
+
+def __getattr__(name: str):
+    if name in ("compose_config", "simulate", "load_run", "runs", "Run"):
+        from heli_cli import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'heli_cli' has no attribute {name!r}")
