@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from heli_cli.metrics.core import compute_metrics
-from heli_cli.metrics.steps import StepReducer
+from heli_cli.sim.step_metrics import StepReducer
 from heli_cli.sim.compiled import simulate_compiled
 from heli_cli.sim.integrate import simulate_rk4
 from heli_cli.sim.simulate import simulate

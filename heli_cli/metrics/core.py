@@ -9,7 +9,7 @@ The envelope, barrier and saturation metrics (``time_outside``, ``violations``,
 ``barrier_crossing_time``, ``_axis`` (1 pitch, 2 yaw), ``_side`` (-1 lower,
 +1 upper), NaN unless ``barrier_crossed``) come from every integration step when the integrator
 left them in ``traj.info["step_metrics"]`` (both RK4 paths; resolution in
-``metrics/steps.py``), otherwise from the recorded grid; ``metrics_dt`` [s] says
+``sim/step_metrics.py``), otherwise from the recorded grid; ``metrics_dt`` [s] says
 which step they were sampled at. ``envelope_truncated`` is true when the run
 stopped before its horizon (``barrier_crossed``, ``diverged``): its envelope
 metrics then cover only [0, t_end].
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from heli_cli.metrics.steps import AXIS_NAMES
+from heli_cli.sim.step_metrics import AXIS_NAMES
 from heli_cli.sim.trajectory import Trajectory
 
 #: Headline metrics for terminal summaries and run listings.
@@ -95,7 +95,7 @@ def last_true(t, mask):
 
 def grid_crossing(traj):
     """(time, axis, side) where |xi| reached 1 between the last two recorded rows, or None."""
-    from heli_cli.metrics.steps import StepReducer, trajectory_rows
+    from heli_cli.sim.step_metrics import StepReducer, trajectory_rows
 
     if traj.t.size == 0:
         return None

@@ -48,7 +48,7 @@ import threading
 import numpy as np
 from numba import njit
 
-from heli_cli.metrics.steps import STEP_COLUMNS, finish, reducer_for
+from heli_cli.sim.step_metrics import STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
 from heli_cli.sim.solver import SolverSettings, record, stop_reason
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
@@ -300,7 +300,7 @@ def _stage(s, tmp, acc, w, c, path, dist, row, p, flags, net, cache, phi, bits, 
     """One RK4 stage: f = ds/dt at tmp (ClosedLoop.rhs, kernel order); acc += w f, tmp <- s + c f.
 
     Fused so that a stage makes one pass over the state and no stage rates are stored.
-    Returns u0 at tmp (the step sample of metrics.steps takes the first stage's).
+    Returns u0 at tmp (the step sample of sim/step_metrics.py takes the first stage's).
     """
     m = net.shape[1]
     terms = _control(tmp, path, dist, row, p, flags, net, cache, phi, bits, twok)
@@ -370,7 +370,7 @@ def _barrier_crossed(s, path, r):
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
 def _step_sample(s, path, r, u01, u02, steps, k):
-    """Row k of steps (metrics.steps.STEP_COLUMNS) at state s (a step's start) and table row r."""
+    """Row k of steps (step_metrics.STEP_COLUMNS) at state s (a step's start) and table row r."""
     for i in range(2):
         xd, lo, up = path[r, i], path[r, 6 + i], path[r, 8 + i]
         steps[k, i] = s[i] - lo
@@ -387,7 +387,7 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
     Step k's stages (times k dt, k dt + dt/2, k dt + dt) read rows
     ``index[k]`` of ``path`` and ``dist``. Writes a row of ``sig`` for the initial state if ``log_first``,
     after every ``log_every``-th step, and for a finite stopping state. Writes row k of ``steps``
-    (metrics.steps.STEP_COLUMNS) for the state at the start of step k.
+    (step_metrics.STEP_COLUMNS) for the state at the start of step k.
     Returns (status code, steps taken, rows written).
     """
     n = s.size

@@ -60,12 +60,12 @@ def simulate_rk4(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings, pro
 
 
 class StepBlocks:
-    """The numpy path's step samples (metrics.steps): states gathered per block, evaluated vectorised."""
+    """The numpy path's step samples (sim/step_metrics.py): states gathered per block, evaluated vectorised."""
 
     BLOCK = 2000
 
     def __init__(self, loop: ClosedLoop, dt: float):
-        from heli_cli.metrics.steps import reducer_for
+        from heli_cli.sim.step_metrics import reducer_for
 
         self.loop, self.reducer, self.t, self.s = loop, reducer_for(loop, dt), [], []
 
@@ -77,7 +77,7 @@ class StepBlocks:
             self.flush()
 
     def flush(self) -> None:
-        from heli_cli.metrics.steps import step_samples
+        from heli_cli.sim.step_metrics import step_samples
 
         if self.t:
             t = np.array(self.t)
@@ -85,7 +85,7 @@ class StepBlocks:
             self.t, self.s = [], []
 
     def finish(self, traj: Trajectory) -> Trajectory:
-        from heli_cli.metrics.steps import finish
+        from heli_cli.sim.step_metrics import finish
 
         self.flush()
         finish(self.reducer, traj)
