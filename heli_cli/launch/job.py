@@ -38,14 +38,12 @@ def _git_dirty() -> bool | None:
 
 
 def provenance(plan: RunPlan) -> dict:
-    import hydra
-    import numpy
-    import scipy
+    from importlib.metadata import version
 
     return {
         "config_hash": plan.identity.config_hash, "seeds": dict(plan.identity.seeds), "heli_version": heli_cli.__version__,
         "git_commit": _git_commit(), "git_dirty": _git_dirty(), "python": platform.python_version(),
-        "numpy": numpy.__version__, "scipy": scipy.__version__, "hydra": hydra.__version__,
+        "numpy": version("numpy"), "scipy": version("scipy"), "hydra": version("hydra-core"),
     }
 
 
@@ -144,7 +142,7 @@ def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dic
     if plan.output.recording is not None:
         _record(plan, run_dir, traj, overrides, metrics, payload)
     if plan.output.timeseries:
-        frame = traj.to_pandas()
+        frame = traj.to_arrow()
         del traj  # a long run's signals then exist once while the Parquet file is written
         write_parquet(run_dir / "timeseries.parquet", frame)
 
@@ -163,7 +161,7 @@ def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:
         result = runner.run_to_file(experiment, settings, Path(run_dir) / "mc_metrics.parquet", progress)
     write_study(run_dir, None, result.summary)
     if plan.output.timeseries:
-        write_parquet(run_dir / "mc_worst_timeseries.parquet", result.worst_trajectory.to_pandas())
+        write_parquet(run_dir / "mc_worst_timeseries.parquet", result.worst_trajectory.to_arrow())
     flat = {"status": "ok", "t_end": float(experiment.solver.horizon)}
     for key, value in result.summary.items():
         if isinstance(value, dict) and key != "status_counts":

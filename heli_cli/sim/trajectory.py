@@ -44,10 +44,8 @@ class Trajectory:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.t if name == "t" else self.signals[name]
 
-    def to_pandas(self):
-        """Wide DataFrame: column ``t`` then ``<signal>_1``, ``<signal>_2`` and scalars."""
-        import pandas as pd
-
+    def columns(self) -> dict[str, np.ndarray]:
+        """The wide layout of ``timeseries.parquet``: ``t``, then ``<signal>_1``, ``<signal>_2`` and scalars."""
         columns = {"t": self.t}
         for name in AXIS_SIGNALS:
             columns[f"{name}_1"] = self.signals[name][:, 0]
@@ -57,7 +55,19 @@ class Trajectory:
         for name in (n for n in MEASURED_SIGNALS if n in self.signals):
             columns[f"{name}_1"] = self.signals[name][:, 0]
             columns[f"{name}_2"] = self.signals[name][:, 1]
-        return pd.DataFrame(columns)
+        return columns
+
+    def to_pandas(self):
+        """Wide DataFrame of ``columns()``."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns())
+
+    def to_arrow(self):
+        """Arrow table of ``columns()`` (what a run writes: pyarrow alone, without importing pandas)."""
+        import pyarrow as pa
+
+        return pa.table(self.columns())
 
     @classmethod
     def from_pandas(cls, frame, status: str = "ok", t_end: float | None = None) -> "Trajectory":

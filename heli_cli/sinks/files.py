@@ -192,8 +192,14 @@ def read_payload(path: str | os.PathLike) -> dict:
 
 
 def write_parquet(target, frame) -> None:
+    """A pandas DataFrame (without its index) or a pyarrow Table as Parquet, written atomically."""
     with atomic_path(target) as tmp:
-        frame.to_parquet(tmp, index=False)
+        if hasattr(frame, "to_parquet"):
+            frame.to_parquet(tmp, index=False)
+        else:
+            import pyarrow.parquet as pq
+
+            pq.write_table(frame, tmp)
 
 
 def write_text(target, text: str) -> None:
