@@ -43,9 +43,11 @@ def paper_study(tmp_path_factory):
 
 def test_paper_study_writes_figures_tables_and_claims(paper_study):
     out, _ = paper_study
+    figures = out.parent / "figures"  # figures in figures/, tables in tables/ (issue 16)
     for stem in ("figure2", "figure3", "figure4"):
-        assert (out / f"{stem}.png").stat().st_size > 10_000
-        assert (out / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+        assert (figures / f"{stem}.png").stat().st_size > 10_000
+        assert (figures / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+    assert not list(out.glob("*.png")) and not list(out.glob("*.pdf"))
     assert (out / "cases.md").is_file() and r"\toprule" in (out / "cases.tex").read_text()
     rows = (out / "cases.md").read_text().splitlines()
     assert sum(re.match(r"^\|\s*[123]\s*\|", line) is not None for line in rows) == 3

@@ -50,7 +50,9 @@ def test_heli_experiment_rig_writes_its_figures_and_claims(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     (tables,) = list(tmp_path.glob("outputs/experiments/rig/*/*/tables"))
-    for name in ("margin_vs_sample_time.png", "figure2_1khz.png", "sample_time_frontier.csv", "claims.md", "rig.csv"):
+    for name in ("margin_vs_sample_time.png", "figure2_1khz.png"):
+        assert (tables.parent / "figures" / name).is_file(), name
+    for name in ("sample_time_frontier.csv", "claims.md", "rig.csv"):
         assert (tables / name).is_file(), name
     frame = pd.read_csv(tables / "rig.csv")
     assert sorted(frame["controller.sample_time"]) == [0.001, 0.01] and set(frame["status"]) == {"ok"}

@@ -120,7 +120,8 @@ def test_stress_step_on_a_tiny_sweep(tmp_path, monkeypatch):
     assert result.exit_code == 0, result.output
     (sweep,) = list((tmp_path / "outputs" / "experiments" / "stress").glob("*/*"))
     out = sweep / "tables"
-    assert (out / "margin_vs_severity.png").stat().st_size > 10_000 and (out / "margin_vs_severity.pdf").is_file()
+    figures = sweep / "figures"
+    assert (figures / "margin_vs_severity.png").stat().st_size > 10_000 and (figures / "margin_vs_severity.pdf").is_file()
     fr = pd.read_csv(out / "frontier.csv")
     assert sorted(fr["variant"]) == ["full", "no_blf"]
     text = (out / "claims.md").read_text()

@@ -18,14 +18,27 @@ def _run_folders(path: Path) -> list[Path]:
     return sorted((p.parent for p in path.rglob("timeseries.parquet") if p.is_file()), key=natural)
 
 
-def _label(run_dir: Path) -> str:
-    from heli_cli.errors import overrides_label
+def _overrides(run_dir: Path) -> list[str] | None:
+    """The run's overrides from metrics.json, or None (missing or damaged)."""
     from heli_cli.sinks.files import read_payload
 
     payload = read_payload(run_dir / "metrics.json")
-    if payload["status"] in ("missing", "corrupt") or payload.get("overrides") is None:
-        return run_dir.name
-    return overrides_label(payload["overrides"])
+    if payload["status"] in ("missing", "corrupt") or not isinstance(payload.get("overrides"), list):
+        return None
+    return [str(o) for o in payload["overrides"]]
+
+
+def _labels(run_dirs: list[Path]) -> tuple[list[str], str]:
+    """Legend labels (only the overrides that differ between the runs) and the line they share;
+    a run without readable overrides is named by its folder."""
+    from heli_cli.plots.style import differing_overrides
+
+    found = [_overrides(d) for d in run_dirs]
+    labels, shared = differing_overrides([o or [] for o in found])
+    if len(run_dirs) == 1:
+        labels = ["simulated"]
+    labels = [label if o is not None else d.name for label, o, d in zip(labels, found, run_dirs)]
+    return labels, shared
 
 
 def _limits(run_dir: Path):
@@ -54,14 +67,20 @@ def plot(
     paths: list[Path] = typer.Argument(..., help="Run folders or sweep folders."),
     out: Path = typer.Option(None, "--out", help="Output path without suffix (default: <folder>/figure2)."),
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
+    width: str = typer.Option("double", "--width",
+                              help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
 ) -> None:
-    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u."""
+    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u,
+    at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ."""
     from heli_cli.cli.common import fail
+    from heli_cli.plots.style import WIDTHS
 
     allowed = {"png", "pdf", "svg"}
     chosen = [f.strip() for f in formats.split(",") if f.strip()]
     if not chosen or set(chosen) - allowed:
         fail(f"--format: must be a comma-separated subset of png, pdf, svg, got {formats!r}")
+    if width not in WIDTHS:
+        fail(f"--width: must be one of {', '.join(WIDTHS)}, got {width!r}")
     runs = []
     for path in paths:
         if not path.exists():
@@ -85,7 +104,7 @@ def plot(
         if traj is None:
             problems.append(f"{run_dir}: timeseries.parquet unreadable, skipped ({problem})")
             continue
-        trajectories.append((_label(run_dir), traj))
+        trajectories.append(traj)
         readable.append(run_dir)
     if not trajectories:
         fail(f"{paths[0]}: no readable timeseries.parquet ({len(runs)} found, every one damaged; first: {problems[0]})")
@@ -94,8 +113,8 @@ def plot(
     from heli_cli.plots.figures import figure2
     from heli_cli.sinks.figures import save_figure
 
-    title = trajectories[0][0] if len(trajectories) == 1 else f"{len(trajectories)} runs"
-    fig = figure2(trajectories, limits=_limits(readable[0]), title=f"heli: {title}")
+    labels, shared = _labels(readable)
+    fig = figure2(list(zip(labels, trajectories)), limits=_limits(readable[0]), title=shared or None, width=width)
     try:
         written = save_figure(fig, target, chosen)
     except KeyedError as exc:

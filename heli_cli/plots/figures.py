@@ -1,76 +1,178 @@
 """Figure 2 layout for one run or several overlaid: (a) x1 with reference and envelope,
 (b) z1 with -ka and kb, (c) controller output u0, (d) applied input u; pitch left, yaw right.
 
+In the paper style of ``heli_cli.plots.style``: built at print size (``width`` =
+``single`` 3.5 in or ``double`` 7 in), fonts >= 8 pt, the envelope and the barrier
+bounds -ka < z1 < kb (eq. 20) shaded, one legend for the figure, runs in distinct
+colours and line styles. The time axis is broken at t = 1 s: the first second, where
+the transient and the saturation happen, takes the left 40 % of every panel (runs
+longer than ``BREAK_FROM``).
+
 Builds matplotlib figures only (Agg backend, no display); ``heli_cli.sinks.figures``
 writes them.
 """
 
 from __future__ import annotations
 
-import math
+import re
 
 import numpy as np
 
-AXES = (("pitch", "θ = x_{11}"), ("yaw", "ψ = x_{12}"))
-CHANNELS = ("V_p = u_1", "V_y = u_2")
-ROWS = ("(a) tracking", "(b) tracking error", "(c) controller output", "(d) applied input")
-BOUND = dict(color="tab:red", lw=0.9)
-REFERENCE = dict(color="tab:orange", lw=1.2, ls="--", zorder=3)
+from heli_cli.plots import style
+
+AXES = (("pitch", r"\theta = x_{11}"), ("yaw", r"\psi = x_{12}"))
+CHANNELS = ("V_p", "V_y")
+#: (signal, row name) of the Figure 2 rows; the letters (a), (b), ... follow the order.
+ROWS = (("x1", "tracking"), ("z1", "tracking error"), ("u0", "controller output"), ("u", "applied input"))
+#: Time shown zoomed at the left of every panel [s], and the share of the width it takes.
+ZOOM_END = 1.0
+ZOOM_SHARE = 0.4
+#: Runs longer than this [s] get the broken time axis; shorter ones a linear one.
+BREAK_FROM = 5.0
+#: Panel height [in] per preset, and the height of the title and legend above the panels.
+ROW_HEIGHT = {"single": 1.3, "double": 1.55}
+HEADER = 0.45
 
 
-def figure2(runs: list[tuple[str, object]], limits=None, title: str | None = None):
-    """A 4 x 2 figure; ``runs`` = [(label, Trajectory), ...], envelope and reference of the first run.
+def ylabel(signal: str, i: int) -> str:
+    """Quantity and unit of a panel's y axis; ``i`` = 0 pitch, 1 yaw."""
+    return {"x1": f"${AXES[i][1]}$ [rad]", "z1": f"$z_{{1{i + 1}}}$ [rad]",
+            "u0": f"$u_{{0,{i + 1}}}$ [V]", "u": f"$u_{i + 1} = {CHANNELS[i]}$ [V]"}[signal]
 
-    ``limits`` = (low, high) [V] draws the saturation limits in (c) and (d).
+
+def figure2(runs: list[tuple[str, object]], limits=None, title: str | None = None, width: str = "double",
+            rows=ROWS):
+    """A len(rows) x 2 figure; ``runs`` = [(legend label, Trajectory), ...], envelope and reference of the first run.
+
+    ``limits`` = (low, high) [V] draws the saturation limits in the input rows; ``title``
+    is one line above the legend (what the runs share); ``width`` a preset of ``style.WIDTHS``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(4, 2, figsize=(11, 11), sharex=True, constrained_layout=True)
-    _, first = runs[0]
-    t0 = first.t
-    single = len(runs) == 1
-    for i, (axis, symbol) in enumerate(AXES):
-        ax[0, i].plot(t0, first["xd"][:, i], label="reference $x_d$", **REFERENCE)
-        ax[0, i].plot(t0, first["lower"][:, i], label="bounds", **BOUND)
-        ax[0, i].plot(t0, first["upper"][:, i], **BOUND)
-        ax[1, i].plot(t0, -first["ka"][:, i], label="$-k_a$, $k_b$", **BOUND)
-        ax[1, i].plot(t0, first["kb"][:, i], **BOUND)
-        for k, (label, traj) in enumerate(runs):
-            style = dict(color="tab:blue" if single else f"C{(k + 0) % 10}", lw=1.4, label=label if not single else None)
-            ax[0, i].plot(traj.t, traj["x1"][:, i], **(style | ({"label": f"${symbol}$"} if single else {})))
-            ax[1, i].plot(traj.t, traj["z1"][:, i], **(style | ({"label": f"$z_{{1{i + 1}}}$"} if single else {})))
-            ax[2, i].plot(traj.t, traj["u0"][:, i], **(style | ({"label": "$u_0$"} if single else {})))
-            ax[3, i].plot(traj.t, traj["u"][:, i], **(style | ({"label": "$u$"} if single else {})))
-        ax[0, i].set_title(f"{ROWS[0]}: {axis}")
-        ax[0, i].set_ylabel(f"${symbol}$ [rad]")
-        ax[1, i].set_title(f"{ROWS[1]}: {axis}")
-        ax[1, i].set_ylabel(f"$z_{{1{i + 1}}}$ [rad]")
-        for row in (2, 3):
-            ax[row, i].set_title(f"{ROWS[row]}: ${CHANNELS[i]}$")
-            ax[row, i].set_ylabel("[V]")
-            if limits is not None:
-                ax[row, i].axhline(limits[0][i], **BOUND, label="limits")
-                ax[row, i].axhline(limits[1][i], **BOUND)
-        _zoom_error_panel(ax[1, i], runs, i)
-        ax[3, i].set_xlabel("t [s]")
-    for a in ax.flat:
-        a.grid(True, lw=0.3)
-        a.legend(fontsize=7, loc="upper right")
-    if title:
-        fig.suptitle(title)
+    fig_width = style.width_inches(width)
+    handles = _legend_handles(runs, limits is not None and any(s in ("u0", "u") for s, _ in rows))
+    ncols = _columns(handles, fig_width)
+    title = style.wrap(title, fig_width) if title else None
+    # the legend and its title grow the figure, not shrink the panels (0.16 in a line at 8 pt)
+    header = 0.2 + 0.16 * (-(-len(handles) // ncols) + (title.count("\n") + 1 if title else 0))
+    with style.paper_style():
+        fig, ax = plt.subplots(len(rows), 2, figsize=(fig_width, header + ROW_HEIGHT[width] * len(rows)),
+                               sharex=True, squeeze=False, layout="constrained")
+        _, first = runs[0]
+        t_end = max((float(traj.t[-1]) for _, traj in runs if len(traj.t)), default=1.0)
+        broken = t_end > BREAK_FROM
+        for i, (axis, _) in enumerate(AXES):
+            for r, (signal, name) in enumerate(rows):
+                a = ax[r, i]
+                _bounds(a, signal, first, i)
+                for k, (label, traj) in enumerate(runs):
+                    a.plot(traj.t, traj[signal][:, i], label=label, zorder=3, **style.run_style(k))
+                if signal == "x1":
+                    a.plot(first.t, first["xd"][:, i], label="reference $x_d$", **style.REFERENCE)
+                if signal == "z1":
+                    _bounds_limits(a, runs, first, i)
+                if signal in ("u0", "u") and limits is not None:
+                    a.axhline(limits[0][i], **style.LIMIT)
+                    a.axhline(limits[1][i], **style.LIMIT)
+                # a single column has room for the axis only: the y label names the quantity
+                a.set_title(f"({'abcdefgh'[r]}) " + (f"{name}: {axis}" if width == "double" else axis), loc="left")
+                a.set_ylabel(ylabel(signal, i))
+            ax[-1, i].set_xlabel("t [s]" + (f" (0-{ZOOM_END:g} s expanded)" if broken else ""))
+        for a in ax.flat:
+            if broken:
+                _break_time_axis(a, t_end, late_ticks=4 if width == "double" else 2)
+            else:
+                a.set_xlim(0.0, t_end)
+        # the shared line is the legend's title: a suptitle would sit on top of an outside legend
+        fig.legend(handles=handles, loc="outside upper center", ncols=ncols, title=title)
     return fig
 
 
-def _zoom_error_panel(ax, runs, i) -> None:
-    """The bounds (up to kb ~ 3 rad) would flatten z1: show z1 with some room for the nearer bound."""
-    z = np.concatenate([traj["z1"][:, i] for _, traj in runs])
-    span = float(np.nanmax(np.abs(z))) if z.size else 1.0
-    if math.isfinite(span) and span > 0:
-        ax.set_ylim(-1.5 * span, 1.5 * span)
+def _legend_handles(runs, with_limits: bool) -> list:
+    """One legend for the figure: the runs, the reference, the shaded bounds, the limits."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Line2D([], [], label=label, **style.run_style(k)) for k, (label, _) in enumerate(runs)]
+    handles.append(Line2D([], [], label="reference $x_d$", **style.REFERENCE))
+    handles.append(Patch(facecolor=style.BAND["color"], edgecolor=style.BOUND["color"], lw=style.BOUND["lw"],
+                         label="envelope, $(-k_a, k_b)$"))
+    if with_limits:
+        handles.append(Line2D([], [], label="saturation limits", **style.LIMIT))
+    return handles
+
+
+def _bounds(a, signal: str, traj, i: int) -> None:
+    """The shaded band a signal must stay in: the envelope for x1, (-ka, kb) for z1."""
+    low, high = {"x1": ("lower", "upper"), "z1": ("ka", "kb")}.get(signal, (None, None))
+    if low is None:
+        return
+    lo = -traj[low][:, i] if signal == "z1" else traj[low][:, i]
+    hi = traj[high][:, i]
+    a.fill_between(traj.t, lo, hi, zorder=1, **style.BAND)
+    a.plot(traj.t, lo, zorder=2, **style.BOUND)
+    a.plot(traj.t, hi, zorder=2, **style.BOUND)
+
+
+def _bounds_limits(a, runs, first, i: int) -> None:
+    """y limits of panel (b) from -ka and kb, so the bounds stay whole; a z1 beyond them
+    widens the panel up to 3 times the bounds' span (a diverged run leaves it visibly)."""
+    lo, hi = _finite_range(-first["ka"][:, i]), _finite_range(first["kb"][:, i])
+    if lo is None or hi is None:
+        return
+    low, high = lo[0], hi[1]
+    span = high - low
+    for _, traj in runs:
+        z = _finite_range(traj["z1"][:, i])
+        if z is not None:
+            low, high = min(low, max(z[0], low - span)), max(high, min(z[1], high + span))
+    pad = 0.05 * (high - low) if high > low else 1.0
+    a.set_ylim(low - pad, high + pad)
+
+
+def _finite_range(values):
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return (float(values.min()), float(values.max())) if values.size else None
+
+
+def _break_time_axis(a, t_end: float, late_ticks: int) -> None:
+    """Show [0, ZOOM_END] s on the left ZOOM_SHARE of the panel and the rest of the run on
+    the right (a piecewise linear time scale), with a dotted line at the break."""
+    slow = (1 - ZOOM_SHARE) / (t_end - ZOOM_END)
+    fast = ZOOM_SHARE / ZOOM_END
+
+    def forward(t):
+        t = np.asarray(t, dtype=float)
+        return np.where(t <= ZOOM_END, t * fast, ZOOM_SHARE + (t - ZOOM_END) * slow)
+
+    def inverse(x):
+        x = np.asarray(x, dtype=float)
+        return np.where(x <= ZOOM_SHARE, x / fast, ZOOM_END + (x - ZOOM_SHARE) / slow)
+
+    from matplotlib.ticker import FuncFormatter
+
+    a.set_xscale("function", functions=(forward, inverse))
+    a.set_xlim(0.0, t_end)
+    a.set_xticks(_break_ticks(t_end, late_ticks))
+    a.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    a.axvline(ZOOM_END, color="0.3", lw=0.6, ls=":", zorder=2)
+
+
+def _break_ticks(t_end: float, late_ticks: int) -> list[float]:
+    """0, 0.5, 1 s in the zoom; up to ``late_ticks`` round times in the rest, none crowding the 1 s tick."""
+    from matplotlib.ticker import MaxNLocator
+
+    late = [float(v) for v in MaxNLocator(late_ticks, steps=[1, 2, 2.5, 5, 10]).tick_values(ZOOM_END, t_end)]
+    late = [v for v in late if ZOOM_END + 0.15 * (t_end - ZOOM_END) <= v <= t_end]
+    return [0.0, 0.5 * ZOOM_END, ZOOM_END, *late]
+
+
+def _columns(handles, fig_width: float) -> int:
+    """Legend columns that fit the width: about 0.062 in a character at 8 pt plus the line sample."""
+    longest = max(len(re.sub(r"[$\\{}_^]", "", h.get_label())) for h in handles)
+    return max(1, min(len(handles), int(fig_width / (0.062 * longest + 0.45))))
 
 
 def panel_titles(fig) -> list[str]:
-    return [a.get_title() for a in fig.axes]
+    return [a.get_title(loc="left") for a in fig.axes]

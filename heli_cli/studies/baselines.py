@@ -1,6 +1,6 @@
 """Study step ``baselines``: one overlay figure per scenario, every controller of the sweep on it.
 
-Writes ``baselines_<scenario>`` (PNG, PDF) into the study's output folder, in the
+Writes ``baselines_<scenario>`` (PNG, PDF) into the study's ``figures/``, in the
 Figure 2 layout with one line per controller; the reference and envelope are the
 scenario's (the same for every controller).
 """
@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from heli_cli.studies.runs import choice, load_jobs, saturation_limits
 
-DPI = 100
 
 
 def by_scenario(jobs) -> dict:
@@ -30,5 +29,5 @@ def baselines(context) -> None:
     for scenario, runs in by_scenario(load_jobs(context.table)).items():
         fig = figure2([(f"{name} ({job.trajectory.status})", job.trajectory) for name, job in runs],
                       limits=saturation_limits(runs[0][1].path), title=f"Controllers under the same saturation: scenario={scenario}")
-        for path in save_figure(fig, context.out_dir / f"baselines_{scenario}", ("png", "pdf"), dpi=DPI):
+        for path in save_figure(fig, context.figures_dir / f"baselines_{scenario}", ("png", "pdf")):
             typer.echo(f"wrote {path}")

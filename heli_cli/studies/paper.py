@@ -1,7 +1,8 @@
 """Study step ``paper``: the paper's Figures 2-4 and the claims of Section 4 from a Cases 1-3 sweep.
 
-Writes into the study's ``tables/`` folder: ``figure2``, ``figure3``, ``figure4`` (PNG
-and PDF, one per case found in the sweep) and ``claims.md`` (one line per claim of
+Writes ``figure2``, ``figure3``, ``figure4`` (PNG and PDF, one per case found in the
+sweep, 7 in wide) into the study's ``figures/`` and ``claims.md`` into its ``tables/``
+(one line per claim of
 ``heli_cli.studies.claims``, with verdict, evidence and reason). The comparison table of the
 three cases is the study's own table (``experiments/paper.yaml``). Everything is
 computed from the recorded runs.
@@ -15,7 +16,6 @@ from heli_cli.studies.runs import choice, load_jobs, saturation_limits
 
 #: Limits drawn for Case 3, which runs without saturation: those of Cases 1-2 [V].
 CASE3_LIMITS = ([-24.0, -24.0], [24.0, 24.0])
-DPI = 100
 
 
 def cases(jobs) -> dict:
@@ -44,7 +44,7 @@ def claims_report(by_case: dict, sweep_dir) -> str:
 
 
 def paper(context) -> None:
-    """Write the figures of Cases 1-3 and ``claims.md`` into the study's output folder."""
+    """Write the figures of Cases 1-3 into ``<sweep>/figures`` and ``claims.md`` into ``<sweep>/tables``."""
     import typer
 
     from heli_cli.plots.paper import CASE_FIGURES, case_figure
@@ -56,7 +56,7 @@ def paper(context) -> None:
     for case, job in sorted(by_case.items()):
         limits = saturation_limits(job.path) or CASE3_LIMITS
         stem = CASE_FIGURES[case][0]
-        for path in save_figure(case_figure(case, job.trajectory, limits), out / stem, ("png", "pdf"), dpi=DPI):
+        for path in save_figure(case_figure(case, job.trajectory, limits), context.figures_dir / stem, ("png", "pdf")):
             typer.echo(f"wrote {path}")
     write_text(out / "claims.md", claims_report(by_case, context.sweep_dir))
     typer.echo(f"wrote {out / 'claims.md'}")

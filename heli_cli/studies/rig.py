@@ -12,10 +12,10 @@ with ``barrier_crossed``). Per controller and sensor setting, "keeps it up to
 T_s" is the largest swept T_s below the smallest failing one (every smaller
 swept T_s kept it too, or the frontier says it is not monotone).
 
-Writes into the study's ``tables/``: ``margin_vs_sample_time`` (PNG, PDF),
+Writes into the study's ``figures/``: ``margin_vs_sample_time`` (PNG, PDF) and
 ``figure2_1khz`` (the Figure 2 layout of the 1 kHz runs, one line per
-controller, sensors without noise), ``sample_time_frontier.{md,csv}`` and
-``claims.md``.
+controller, sensors without noise); into its ``tables/``:
+``sample_time_frontier.{md,csv}`` and ``claims.md``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,6 @@ from heli_cli.studies.stress import frontier, points
 SAMPLE_KEY = "controller.sample_time"
 #: The loop rate the lab runs (1 kHz) and the claim is judged at [s].
 LAB_SAMPLE_TIME = 0.001
-DPI = 100
 
 
 def rig_points(table):
@@ -114,13 +113,13 @@ def rig(context) -> None:
     out = context.out_dir
     pts = rig_points(table)
     fr = sample_time_frontier(pts)
-    written = list(save_figure(margin_vs_sample_time(pts), out / "margin_vs_sample_time", ("png", "pdf"), dpi=DPI))
+    written = list(save_figure(margin_vs_sample_time(pts), context.figures_dir / "margin_vs_sample_time", ("png", "pdf")))
     lab = [job for job in load_jobs(table) if job.trajectory is not None
            and abs(float(job.row[SAMPLE_KEY]) - LAB_SAMPLE_TIME) < 1e-12 and choice(job.row, "sensors") in ("encoder", "")]
     if lab:
         fig = figure2([(f"{choice(j.row, 'controller')} ({j.trajectory.status})", j.trajectory) for j in lab],
                       limits=saturation_limits(lab[0].path), title="Quanser rig, 1 kHz loop, encoders without noise")
-        written += save_figure(fig, out / "figure2_1khz", ("png", "pdf"), dpi=DPI)
+        written += save_figure(fig, context.figures_dir / "figure2_1khz", ("png", "pdf"))
     for fmt in ("md", "csv"):
         export.write(fr, out / f"sample_time_frontier.{fmt}", fmt, 4)
     write_text(out / "claims.md", rig_claims(fr))

@@ -236,7 +236,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     for fmt in ("md", "csv"):
         export.write(fr, args.out / f"gains_frontier.{fmt}", fmt, 4)
-    save_figure(margin_printed_vs_tuned(pts), args.out / "margin_printed_vs_tuned", ("png", "pdf"), dpi=100)
+    save_figure(margin_printed_vs_tuned(pts), args.out / "margin_printed_vs_tuned", ("png", "pdf"))
     write_text(args.out / "claims_gains.md", gains_claims(pts, fr))
     print(f"wrote {args.out}/gains_frontier.{{md,csv}}, margin_printed_vs_tuned.{{png,pdf}}, claims_gains.md")
     return 0

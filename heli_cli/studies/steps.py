@@ -3,6 +3,8 @@
 A step is a function ``step(context: StudyContext) -> None`` called after the
 sweep and its tables are written. To add one (e.g. figures), write the function
 in its own module and add one line to ``STEPS``: name -> ``"module:function"``.
+Tables go into ``context.out_dir`` (``<sweep>/tables``), figures into
+``context.figures_dir`` (``<sweep>/figures``).
 Modules are imported only when a study runs the step.
 """
 
@@ -33,7 +35,12 @@ class StudyContext:
     table: object  # pandas.DataFrame, one row per job (heli_cli.tables.collect)
     tables: dict = field(default_factory=dict)  # table name -> shaped DataFrame
     files: dict = field(default_factory=dict)  # table name -> [written paths]
-    out_dir: Path | None = None  # <sweep>/tables: where steps put what they make
+    out_dir: Path | None = None  # <sweep>/tables: where steps put the tables they make
+
+    @property
+    def figures_dir(self) -> Path:
+        """``<sweep>/figures``: where steps put the figures they make (tables stay in ``out_dir``)."""
+        return Path(self.sweep_dir) / "figures"
 
 
 def resolve(name: str) -> Callable[[StudyContext], None]:

@@ -32,7 +32,6 @@ import numpy as np
 
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 VARIANT_KEY = "controller"
-DPI = 100
 #: Width [severity units, rad/s^2 for a pulse] to which bisection narrows each frontier bracket.
 BISECTION_TOL = 0.05
 #: At most this many bisection runs per variant (a bracket of 1e3 tolerances needs 10).
@@ -294,7 +293,8 @@ def _saturation_at_failure(table, pts, fr, strong: str = "full"):
 
 
 def stress(context) -> None:
-    """Write ``margin_vs_severity`` (PNG, PDF), ``frontier.{csv,md}`` and ``claims.md``."""
+    """Write ``margin_vs_severity`` (PNG, PDF) into ``<sweep>/figures``, ``frontier.{csv,md}`` and
+    ``claims.md`` into ``<sweep>/tables``."""
     import typer
 
     from heli_cli.plots.paper import margin_figure
@@ -320,7 +320,7 @@ def stress(context) -> None:
     fr = bisect_frontiers(table, pts, frontier(pts), keys[0])
     out = context.out_dir
     written = save_figure(margin_figure(pts, keys[0] + " [rad/s^2]" if keys[0].endswith("pulse_magnitude") else keys[0], fr),
-                          out / "margin_vs_severity", ("png", "pdf"), dpi=DPI)
+                          context.figures_dir / "margin_vs_severity", ("png", "pdf"))
     for fmt in ("md", "csv"):
         export.write(fr, out / f"frontier.{fmt}", fmt, 4)
     bound = next((b for p in table["path"] if (b := _bound_from_job(Path(str(p)))) is not None), None)
