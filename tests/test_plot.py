@@ -48,7 +48,8 @@ def test_heli_plot_run_and_sweep(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("args,needle", [(["nowhere"], "no such folder"), (["."], "no run with timeseries.parquet"),
-                                          ([".", "--format", "gif"], "--format"), ([".", "--width", "a4"], "--width")])
+                                          ([".", "--format", "gif"], "--format"), ([".", "--width", "a4"], "--width"),
+                                          ([".", "--dpi", "10"], "--dpi")])
 def test_heli_plot_errors(tmp_path, monkeypatch, args, needle):
     monkeypatch.chdir(tmp_path)
     result = CliRunner().invoke(app, ["plot", *args])

@@ -69,6 +69,7 @@ def plot(
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
     width: str = typer.Option("double", "--width",
                               help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
+    dpi: int = typer.Option(200, "--dpi", help="Resolution of the PNG [dots per inch], 50-1200 (PDF and SVG are vector)."),
 ) -> None:
     """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u,
     at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ."""
@@ -81,6 +82,8 @@ def plot(
         fail(f"--format: must be a comma-separated subset of png, pdf, svg, got {formats!r}")
     if width not in WIDTHS:
         fail(f"--width: must be one of {', '.join(WIDTHS)}, got {width!r}")
+    if not 50 <= dpi <= 1200:
+        fail(f"--dpi: must be in 50..1200, got {dpi}")
     runs = []
     for path in paths:
         if not path.exists():
@@ -116,7 +119,7 @@ def plot(
     labels, shared = _labels(readable)
     fig = figure2(list(zip(labels, trajectories)), limits=_limits(readable[0]), title=shared or None, width=width)
     try:
-        written = save_figure(fig, target, chosen)
+        written = save_figure(fig, target, chosen, dpi=dpi)
     except KeyedError as exc:
         fail(str(exc))
     except OSError as exc:

@@ -41,16 +41,16 @@ def ylabel(signal: str, i: int) -> str:
 
 
 def figure2(runs: list[tuple[str, object]], limits=None, title: str | None = None, width: str = "double",
-            rows=ROWS):
+            rows=ROWS, limits_label: str = "saturation limits"):
     """A len(rows) x 2 figure; ``runs`` = [(legend label, Trajectory), ...], envelope and reference of the first run.
 
-    ``limits`` = (low, high) [V] draws the saturation limits in the input rows; ``title``
+    ``limits`` = (low, high) [V] draws the saturation limits (``limits_label``) in the input rows; ``title``
     is one line above the legend (what the runs share); ``width`` a preset of ``style.WIDTHS``.
     """
     import matplotlib.pyplot as plt
 
     fig_width = style.width_inches(width)
-    handles = _legend_handles(runs, limits is not None and any(s in ("u0", "u") for s, _ in rows))
+    handles = _legend_handles(runs, limits_label if limits is not None and any(s in ("u0", "u") for s, _ in rows) else None)
     ncols = _columns(handles, fig_width)
     title = style.wrap(title, fig_width) if title else None
     # the legend and its title grow the figure, not shrink the panels (0.16 in a line at 8 pt)
@@ -88,7 +88,7 @@ def figure2(runs: list[tuple[str, object]], limits=None, title: str | None = Non
     return fig
 
 
-def _legend_handles(runs, with_limits: bool) -> list:
+def _legend_handles(runs, limits_label: str | None) -> list:
     """One legend for the figure: the runs, the reference, the shaded bounds, the limits."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -97,8 +97,8 @@ def _legend_handles(runs, with_limits: bool) -> list:
     handles.append(Line2D([], [], label="reference $x_d$", **style.REFERENCE))
     handles.append(Patch(facecolor=style.BAND["color"], edgecolor=style.BOUND["color"], lw=style.BOUND["lw"],
                          label="envelope, $(-k_a, k_b)$"))
-    if with_limits:
-        handles.append(Line2D([], [], label="saturation limits", **style.LIMIT))
+    if limits_label:
+        handles.append(Line2D([], [], label=limits_label, **style.LIMIT))
     return handles
 
 

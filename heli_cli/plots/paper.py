@@ -15,7 +15,7 @@ from heli_cli.plots.figures import ROWS, figure2
 CASE_FIGURES = {
     "1": ("figure2", "Figure 2 layout: Case 1, full controller"),
     "2": ("figure3", "Figure 3 layout: Case 2, without the output constraint"),
-    "3": ("figure4", "Figure 4 layout: Case 3, without saturation handling (u = u0; lines at the Case 1-2 limits)"),
+    "3": ("figure4", "Figure 4 layout: Case 3, without saturation handling (u = u0)"),
 }
 #: The rows of Figure 4: Case 3 runs without saturation, so u = u0 and row (c) is the input.
 CASE3_ROWS = (("x1", "tracking"), ("z1", "tracking error"), ("u", "control input"))
@@ -26,7 +26,8 @@ def case_figure(case: str, traj, limits, width: str = "double"):
     Figure 4 (Case 3, no saturation, so u = u0) has (a) x1, (b) z1, (c) u."""
     stem, title = CASE_FIGURES[case]
     return figure2([(f"Case {case}", traj)], limits=limits, title=title, width=width,
-                   rows=CASE3_ROWS if case == "3" else ROWS)
+                   rows=CASE3_ROWS if case == "3" else ROWS,
+                   limits_label="limits of Cases 1-2 (not applied)" if case == "3" else "saturation limits")
 
 
 def margin_figure(points, severity_label: str, frontiers=None, width: str = "double"):
