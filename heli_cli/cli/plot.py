@@ -69,7 +69,7 @@ def plot(
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
     width: str = typer.Option("double", "--width",
                               help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
-    dpi: int = typer.Option(200, "--dpi", help="Resolution of the PNG [dots per inch], 50-1200 (PDF and SVG are vector)."),
+    dpi: int = typer.Option(200, "--dpi", help="Resolution of the PNG in dots per inch, 50-1200 (PDF and SVG are vector)."),
 ) -> None:
     """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u,
     at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ."""
