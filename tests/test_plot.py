@@ -54,3 +54,14 @@ def test_heli_plot_errors(tmp_path, monkeypatch, args, needle):
     monkeypatch.chdir(tmp_path)
     result = CliRunner().invoke(app, ["plot", *args])
     assert result.exit_code == 2 and needle in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_a_run_without_readable_overrides_is_named_by_its_folder(tmp_path):
+    from heli_cli.cli.plot import _labels
+
+    for name, overrides in (("a", ['case="1"', "sim.T=5"]), ("b", ['case="3"', "sim.T=5"]), ("c", None)):
+        (tmp_path / name).mkdir()
+        body = {"status": "ok", "overrides": overrides} if overrides else {"status": "ok"}
+        (tmp_path / name / "metrics.json").write_text(__import__("json").dumps(body))
+    labels, shared = _labels([tmp_path / n for n in "abc"])
+    assert labels == ["case=1", "case=3", "c"] and shared == "sim.T=5"

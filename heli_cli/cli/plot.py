@@ -34,11 +34,10 @@ def _labels(run_dirs: list[Path]) -> tuple[list[str], str]:
     from heli_cli.plots.style import differing_overrides
 
     found = [_overrides(d) for d in run_dirs]
-    labels, shared = differing_overrides([o or [] for o in found])
-    if len(run_dirs) == 1:
-        labels = ["simulated"]
-    labels = [label if o is not None else d.name for label, o, d in zip(labels, found, run_dirs)]
-    return labels, shared
+    readable = [o for o in found if o is not None]  # an unreadable run must not make every key "differ"
+    labels, shared = differing_overrides(readable)
+    named = iter(labels if len(run_dirs) > 1 else ["simulated"])
+    return [next(named) if o is not None else d.name for o, d in zip(found, run_dirs)], shared
 
 
 def _limits(run_dir: Path):
