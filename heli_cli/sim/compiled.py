@@ -46,7 +46,9 @@ import sys
 import threading
 
 import numpy as np
-from numba import njit
+from llvmlite import ir as llvm_ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 from heli_cli.metrics.steps import STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
@@ -155,177 +157,43 @@ def disturbance_table(loop: ClosedLoop, t: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(loop.disturbance.evaluate(t), dtype=float)
 
 
-@njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _exp_nonpositive(x, bits, twok, m):
-    """x[:m] <- exp(x[:m]) for x <= 0 (below -708 gives exp(-708) ~ 3e-308 instead of a subnormal).
+@intrinsic
+def _float_from_bits(typingctx, bits):
+    """The float64 whose IEEE-754 bit pattern is the int64 ``bits`` (a register move; vectorises)."""
+    if not isinstance(bits, types.Integer):
+        return None
 
-    Cody-Waite reduction x = k ln2 + r, |r| <= ln2/2, Taylor polynomial of
-    degree 13 (truncation < 5e-18 relative), 2^k built in the exponent bits.
-    """
-    for k in range(m):
-        v = x[k]
-        v = v if v > -708.0 else -708.0
-        n = np.floor(v * _LOG2E + 0.5)
-        r = (v - n * _LN2_HI) - n * _LN2_LO
-        q = 1.0 / 6227020800.0
-        q = q * r + 1.0 / 479001600.0
-        q = q * r + 1.0 / 39916800.0
-        q = q * r + 1.0 / 3628800.0
-        q = q * r + 1.0 / 362880.0
-        q = q * r + 1.0 / 40320.0
-        q = q * r + 1.0 / 5040.0
-        q = q * r + 1.0 / 720.0
-        q = q * r + 1.0 / 120.0
-        q = q * r + 1.0 / 24.0
-        q = q * r + 1.0 / 6.0
-        q = q * r + 0.5
-        q = q * r + 1.0
-        x[k] = q * r + 1.0
-        bits[k] = (np.int64(n) + 1023) << 52
-    for k in range(m):
-        x[k] = x[k] * twok[k]
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], llvm_ir.DoubleType())
+
+    return types.float64(types.int64), codegen
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _row_terms(path, row, p, flags, net, cache):
-    """The time-only terms of table row ``row`` into cache (once per row, reused by the stages at that time).
+def _exp_nonpositive(v):
+    """exp(v) for v <= 0 (below -708 gives exp(-708) ~ 3e-308 instead of a subnormal); scalars only.
 
-    cache[k] = s (|c_k|^2 + |z_t|^2 - 2 z_t . c_t,k) with z_t = (x_d', x_d'')
-    and s = -1/(2 b^2): the part of the exponent of (31) that does not depend
-    on the state. cache[m] = row, cache[m + 1 : m + 3] = kbar of (27).
+    Cody-Waite reduction v = n ln2 + r, |r| <= ln2/2, Taylor polynomial of
+    degree 13 (truncation < 5e-18 relative), 2^n built in the exponent bits.
+    Branch-free and call-free, so a loop over nodes that calls it vectorises.
     """
-    m = net.shape[1]
-    scale = p[_SCALE]
-    t0, t1, t2, t3 = path[row, 2], path[row, 3], path[row, 4], path[row, 5]
-    q = t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3
-    for k in range(m):
-        cache[k] = scale * (net[10, k] + q - 2.0 * (t0 * net[6, k] + t1 * net[7, k] + t2 * net[8, k] + t3 * net[9, k]))
-    cache[m] = row
-    if flags[0]:
-        for i in range(2):
-            xd, xdd = path[row, i], path[row, 2 + i]
-            ka, kb = xd - path[row, 6 + i], path[row, 8 + i] - xd
-            cache[m + 1 + i] = np.sqrt(p[_GAMMA + i] + ((path[row, 12 + i] - xdd) / kb) ** 2
-                                       + ((xdd - path[row, 10 + i]) / ka) ** 2)
-
-
-@njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _control(s, path, dist, row, p, flags, net, cache, phi, bits, twok):
-    """Controller at state s (kernel order) and table row ``row``: (33)/(52) and what (34)-(35) need.
-
-    Fills phi with the RBF activations (31). Returns (z1, z2, alpha, ka, kb, u0,
-    u, Dhat') per axis, plus the true plant's x2' of (1)-(4).
-    """
-    m = net.shape[1]
-    if cache[m] != row:
-        _row_terms(path, row, p, flags, net, cache)
-    x11, x12, x21, x22 = s[0], s[1], s[2], s[3]
-    Dhat = s[4 + 2 * m]
-    # scalar reads of the tables, not row views: a view may incref the table, an atomic write to
-    # memory all batch threads share (no measurable effect at 2 threads, see benchmarks/RESULTS.md)
-    xd1, xd2, xdd1, xdd2 = path[row, 0], path[row, 1], path[row, 2], path[row, 3]
-    lo1, lo2, up1, up2 = path[row, 6], path[row, 7], path[row, 8], path[row, 9]
-    z11, z12 = x11 - xd1, x12 - xd2
-    ka1, ka2, kb1, kb2 = xd1 - lo1, xd2 - lo2, up1 - xd1, up2 - xd2
-    if flags[0]:
-        a1 = xdd1 - (p[_C1] + cache[m + 1]) * z11
-        a2 = xdd2 - (p[_C1 + 1] + cache[m + 2]) * z12
-        # (29): select the active side (as barrier.coupling_gain); the other one may be 0/0
-        cp1 = z11 / ((kb1 * kb1 if z11 > 0 else ka1 * ka1) - z11 * z11)
-        cp2 = z12 / ((kb2 * kb2 if z12 > 0 else ka2 * ka2) - z12 * z12)
-    else:
-        a1 = xdd1 - p[_C1] * z11
-        a2 = xdd2 - p[_C1 + 1] * z12
-        cp1, cp2 = z11, z12
-    z21, z22 = x21 - a1, x22 - a2
-    # |Z - c_k|^2 = |c_k|^2 + |z_t|^2 - 2 z_t.c_t + |z_s|^2 - 2 z_s.c_s: the time-only part comes from
-    # the row cache, so a stage costs 6 multiply-adds per node instead of 10 differences and squares
-    scale = p[_SCALE]
-    base = scale * (x11 * x11 + x12 * x12 + x21 * x21 + x22 * x22 + a1 * a1 + a2 * a2)
-    w0, w1, w2, w3, w4, w5 = (-2.0 * scale * x11, -2.0 * scale * x12, -2.0 * scale * x21,
-                              -2.0 * scale * x22, -2.0 * scale * a1, -2.0 * scale * a2)
-    for k in range(m):
-        phi[k] = (cache[k] + base) + (w0 * net[0, k] + w1 * net[1, k] + w2 * net[2, k]
-                                      + w3 * net[3, k] + w4 * net[4, k] + w5 * net[5, k])
-    _exp_nonpositive(phi, bits, twok, m)
-    l1 = 0.0
-    l2 = 0.0
-    for k in range(m):
-        l1 += s[4 + k] * phi[k]
-        l2 += s[4 + m + k] * phi[k]
-    if flags[1]:
-        sq1 = np.tanh(z21 * p[_INV_D0])
-        sq2 = np.tanh(z22 * p[_INV_D0])
-        r1, r2 = Dhat * sq1, Dhat * sq2
-        Dhat_dot = p[_GAMMA2] * ((z21 * sq1 + z22 * sq2) - p[_ETA2] * Dhat)
-    else:
-        r1, r2 = p[_J] * z21, p[_J] * z22
-        Dhat_dot = 0.0
-    c = np.cos(x11)
-    sc = np.sin(x11) * c
-    # nominal model (6)-(7) with the controller's parameters
-    o, q = _NOMINAL, _NOMINAL_K
-    ml2 = p[q]
-    inv_jy = 1.0 / (p[q + 6] + ml2 * c * c)
-    n1 = (-p[q + 2] * c - p[o + 3] * x21 - ml2 * x22 * x22 * sc) * p[q + 1]
-    n2 = (-p[o + 4] * x22 + p[q + 5] * x22 * x21 * sc) * inv_jy
-    dm1 = n1 + l1 + r1 + cp1 + p[_C2] * z21
-    dm2 = n2 + l2 + r2 + cp2 + p[_C2 + 1] * z22
-    # u0 = -M^-1 demand by Cramer's rule: M is 2 x 2 and far from singular (det M ~ 1 (rad/s^2/V)^2
-    # in Table 1, bounded by plant.input_matrix_determinant_bound), so one reciprocal is enough
-    a, b, cc, d = p[q + 3], p[q + 4], p[o + 8] * inv_jy, p[o + 9] * inv_jy
-    inv_det = 1.0 / (a * d - b * cc)
-    u01 = -(d * dm1 - b * dm2) * inv_det
-    u02 = -(a * dm2 - cc * dm1) * inv_det
-    if flags[2]:
-        u1 = min(max(u01, p[_SAT_LOW]), p[_SAT_HIGH])
-        u2 = min(max(u02, p[_SAT_LOW + 1]), p[_SAT_HIGH + 1])
-    else:
-        u1, u2 = u01, u02
-    # the true plant (1)-(4)
-    o, q = _PLANT, _PLANT_K
-    ml2 = p[q]
-    inv_jy = 1.0 / (p[q + 6] + ml2 * c * c)
-    n1 = (-p[q + 2] * c - p[o + 3] * x21 - ml2 * x22 * x22 * sc) * p[q + 1]
-    n2 = (-p[o + 4] * x22 + p[q + 5] * x22 * x21 * sc) * inv_jy
-    acc1 = n1 + (p[q + 3] * u1 + p[q + 4] * u2) + dist[row, 0]
-    acc2 = n2 + (p[o + 8] * inv_jy * u1 + p[o + 9] * inv_jy * u2) + dist[row, 1]
-    return (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, Dhat_dot, acc1, acc2)
-
-
-# not inlined into the four stage calls: inlining it there made the first (compiling) run
-# 14 s instead of 9 s for an 8 % faster kernel (62 vs 67 ms per 40 s run)
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _stage(s, tmp, acc, w, c, path, dist, row, p, flags, net, cache, phi, bits, twok):
-    """One RK4 stage: f = ds/dt at tmp (ClosedLoop.rhs, kernel order); acc += w f, tmp <- s + c f.
-
-    Fused so that a stage makes one pass over the state and no stage rates are stored.
-    Returns u0 at tmp (the step sample of metrics.steps takes the first stage's).
-    """
-    m = net.shape[1]
-    terms = _control(tmp, path, dist, row, p, flags, net, cache, phi, bits, twok)
-    z21, z22 = terms[2], terms[3]
-    f0, f1, f2, f3, fD = tmp[2], tmp[3], terms[15], terms[16], terms[14]
-    acc[0] += w * f0
-    acc[1] += w * f1
-    acc[2] += w * f2
-    acc[3] += w * f3
-    acc[4 + 2 * m] += w * fD
-    tmp[0] = s[0] + c * f0
-    tmp[1] = s[1] + c * f1
-    tmp[2] = s[2] + c * f2
-    tmp[3] = s[3] + c * f3
-    tmp[4 + 2 * m] = s[4 + 2 * m] + c * fD
-    G1, e1 = p[_GAMMA1], p[_ETA1]
-    for k in range(m):
-        f = G1 * (phi[k] * z21 - e1 * tmp[4 + k])
-        acc[4 + k] += w * f
-        tmp[4 + k] = s[4 + k] + c * f
-    for k in range(m):
-        f = G1 * (phi[k] * z22 - e1 * tmp[4 + m + k])
-        acc[4 + m + k] += w * f
-        tmp[4 + m + k] = s[4 + m + k] + c * f
-    return terms[10], terms[11]
+    v = v if v > -708.0 else -708.0
+    n = np.floor(v * _LOG2E + 0.5)
+    r = (v - n * _LN2_HI) - n * _LN2_LO
+    q = 1.0 / 6227020800.0
+    q = q * r + 1.0 / 479001600.0
+    q = q * r + 1.0 / 39916800.0
+    q = q * r + 1.0 / 3628800.0
+    q = q * r + 1.0 / 362880.0
+    q = q * r + 1.0 / 40320.0
+    q = q * r + 1.0 / 5040.0
+    q = q * r + 1.0 / 720.0
+    q = q * r + 1.0 / 120.0
+    q = q * r + 1.0 / 24.0
+    q = q * r + 1.0 / 6.0
+    q = q * r + 0.5
+    q = q * r + 1.0
+    return (q * r + 1.0) * _float_from_bits((np.int64(n) + 1023) << 52)
 
 
 @njit(cache=True, nogil=True, fastmath=_FM, inline="always")
@@ -334,53 +202,10 @@ def _xi(z1, ka, kb):
     return z1 / kb if z1 > 0 else z1 / ka
 
 
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _write_signals(s, path, dist, r, p, flags, net, cache, phi, bits, twok, sig, row):
-    """Row ``row`` of sig (columns SIGNAL_COLUMNS) at state s and table row r (integrate.record)."""
-    m = net.shape[1]
-    (z11, z12, z21, z22, a1, a2, ka1, ka2, kb1, kb2, u01, u02, u1, u2, _, _, _) = \
-        _control(s, path, dist, r, p, flags, net, cache, phi, bits, twok)
-    xi1, xi2 = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
-    vals = (s[0], s[1], s[2], s[3], path[r, 0], path[r, 1], path[r, 2], path[r, 3], path[r, 6], path[r, 7],
-            path[r, 8], path[r, 9], ka1, ka2, kb1, kb2, z11, z12, z21, z22, xi1, xi2, a1, a2, u01, u02, u1, u2,
-            dist[r, 0], dist[r, 1])
-    for i in range(30):
-        sig[row, i] = vals[i]
-    w = 0.0
-    for k in range(2 * m):
-        w += s[4 + k] ** 2
-    sig[row, 30] = np.sqrt(w)
-    sig[row, 31] = s[4 + 2 * m]
-    if flags[0]:
-        v1 = 0.5 * np.log(1.0 / (1.0 - xi1**2)) + 0.5 * np.log(1.0 / (1.0 - xi2**2))
-    else:
-        v1 = 0.5 * (z11**2 + z12**2)
-    sig[row, 32] = v1 + 0.5 * (z21**2 + z22**2)
-
-
-@njit(cache=True, nogil=True, fastmath=_FM)
-def _barrier_crossed(s, path, r):
-    """|xi| >= 1 on an axis at state s and table row r (integrate.stop_reason, barrier part)."""
-    for i in range(2):
-        xd = path[r, i]
-        if abs(_xi(s[i] - xd, xd - path[r, 6 + i], path[r, 8 + i] - xd)) >= 1.0:
-            return True
-    return False
-
-
-@njit(cache=True, nogil=True, fastmath=_FM, inline="always")
-def _step_sample(s, path, r, u01, u02, steps, k):
-    """Row k of steps (metrics.steps.STEP_COLUMNS) at state s (a step's start) and table row r."""
-    for i in range(2):
-        xd, lo, up = path[r, i], path[r, 6 + i], path[r, 8 + i]
-        steps[k, i] = s[i] - lo
-        steps[k, 2 + i] = up - s[i]
-        steps[k, 4 + i] = _xi(s[i] - xd, xd - lo, up - xd)
-    steps[k, 6] = u01
-    steps[k, 7] = u02
-
-
-@njit(cache=True, nogil=True, fastmath=_FM)
+# One function with no calls that take arrays: numba increfs every array argument of a call on
+# entry and decrefs it on exit, atomic operations on counters that the batch threads share (the
+# path table) and that were a third of the previous kernel's time. The helpers above take scalars.
+@njit(cache=True, nogil=True, fastmath=_FM, error_model="numpy")
 def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, log_first, steps):
     """Advance s (kernel order, see kernel_state) in place by up to n_steps RK4 steps on a chunk's tables.
 
@@ -389,30 +214,189 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
     after every ``log_every``-th step, and for a finite stopping state. Writes row k of ``steps``
     (metrics.steps.STEP_COLUMNS) for the state at the start of step k.
     Returns (status code, steps taken, rows written).
+
+    Every evaluation of the closed loop (four RK4 stages per step, and the
+    recorded signals) is the same code: pass j = 1..4 of a step is a stage,
+    pass j = 0 records the signals of integrate.record at the current state.
     """
     n = s.size
     m = net.shape[1]
-    phi = np.empty(m)
-    bits = np.empty(m, dtype=np.int64)
-    twok = bits.view(np.float64)
-    cache = np.empty(m + 3)
-    cache[m] = -1.0  # no row yet
-    tmp = s.copy()
-    acc = s.copy()
-    threshold = p[_THRESHOLD]
+    nd = 4 + 2 * m  # index of Dhat
+    if n_steps == 0:
+        return 0, 0, 0
+    tmp = s.copy()  # the state a stage evaluates
+    acc = s.copy()  # s + sum of w f over the stages so far: the next state
+    rowc = np.empty(m)  # time-only part of the exponent of (31) per node, at table row cached_row
+    cached_row = -1
+    kbar1 = 0.0
+    kbar2 = 0.0
+    barrier, compensate, saturate = flags[0] != 0, flags[1] != 0, flags[2] != 0
+    c11, c12, c21, c22, gm1, gm2 = p[_C1], p[_C1 + 1], p[_C2], p[_C2 + 1], p[_GAMMA], p[_GAMMA + 1]
+    G1, e1, G2, e2, inv_d0, jgain = p[_GAMMA1], p[_ETA1], p[_GAMMA2], p[_ETA2], p[_INV_D0], p[_J]
+    scale, threshold = p[_SCALE], p[_THRESHOLD]
+    sat_lo1, sat_lo2, sat_hi1, sat_hi2 = p[_SAT_LOW], p[_SAT_LOW + 1], p[_SAT_HIGH], p[_SAT_HIGH + 1]
+    # (1)-(7) per model: ml^2, 1/J_p, M g l, K_pp/J_p, K_py/J_p, 2 ml^2, J_yy, pitch and yaw friction, K_yp, K_yy
+    o, q = _NOMINAL, _NOMINAL_K
+    nm_ml2, nm_ijp, nm_mgl, nm_b11, nm_b12, nm_2ml2, nm_jyy = p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], p[q + 6]
+    nm_fp, nm_fy, nm_kyp, nm_kyy = p[o + 3], p[o + 4], p[o + 8], p[o + 9]
+    o, q = _PLANT, _PLANT_K
+    pl_ml2, pl_ijp, pl_mgl, pl_b11, pl_b12, pl_2ml2, pl_jyy = p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], p[q + 6]
+    pl_fp, pl_fy, pl_kyp, pl_kyy = p[o + 3], p[o + 4], p[o + 8], p[o + 9]
     rows = 0
-    if log_first:
-        _write_signals(s, path, dist, index[0, 0], p, flags, net, cache, phi, bits, twok, sig, 0)
-        rows = 1
-    for k in range(n_steps):
-        # one call site for the four stages keeps the compiled code (and compile time) small
-        for j in range(4):
-            w = dt / 6.0 if j == 0 or j == 3 else dt / 3.0
-            c = 0.5 * dt if j < 2 else dt
-            row = index[k, 0] if j == 0 else (index[k, 2] if j == 3 else index[k, 1])
-            ua, ub = _stage(s, tmp, acc, w, c, path, dist, row, p, flags, net, cache, phi, bits, twok)
+    k = 0
+    code = 0
+    rec = log_first
+    rec_row = index[0, 0]
+    done = False
+    while True:
+        for j in range(5):
+            w = 0.0
+            cstep = 0.0
             if j == 0:
-                _step_sample(s, path, row, ua, ub, steps, k)
+                if not rec:
+                    continue
+                row = rec_row
+            elif done:
+                break
+            else:
+                row = index[k, 0] if j == 1 else (index[k, 2] if j == 4 else index[k, 1])
+                w = dt / 6.0 if j == 1 or j == 4 else dt / 3.0
+                cstep = 0.5 * dt if j < 3 else dt
+            if row != cached_row:
+                # once per table row, reused by the stages at that time: rowc[i] = s (|c_i|^2 + |z_t|^2
+                # - 2 z_t . c_t,i) with z_t = (x_d', x_d''), s = -1/(2 b^2); kbar of (27)
+                t0, t1, t2, t3 = path[row, 2], path[row, 3], path[row, 4], path[row, 5]
+                qt = t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3
+                for i in range(m):
+                    rowc[i] = scale * (net[10, i] + qt - 2.0 * (t0 * net[6, i] + t1 * net[7, i] + t2 * net[8, i]
+                                                               + t3 * net[9, i]))
+                if barrier:
+                    xd, xdd = path[row, 0], path[row, 2]
+                    ka, kb = xd - path[row, 6], path[row, 8] - xd
+                    kbar1 = np.sqrt(gm1 + ((path[row, 12] - xdd) / kb) ** 2 + ((xdd - path[row, 10]) / ka) ** 2)
+                    xd, xdd = path[row, 1], path[row, 3]
+                    ka, kb = xd - path[row, 7], path[row, 9] - xd
+                    kbar2 = np.sqrt(gm2 + ((path[row, 13] - xdd) / kb) ** 2 + ((xdd - path[row, 11]) / ka) ** 2)
+                cached_row = row
+            # the controller (26)-(35) or (52) at tmp and this row
+            x11, x12, x21, x22, Dhat = tmp[0], tmp[1], tmp[2], tmp[3], tmp[nd]
+            xd1, xd2, xdd1, xdd2 = path[row, 0], path[row, 1], path[row, 2], path[row, 3]
+            lo1, lo2, up1, up2 = path[row, 6], path[row, 7], path[row, 8], path[row, 9]
+            z11, z12 = x11 - xd1, x12 - xd2
+            ka1, ka2, kb1, kb2 = xd1 - lo1, xd2 - lo2, up1 - xd1, up2 - xd2
+            if barrier:
+                a1 = xdd1 - (c11 + kbar1) * z11
+                a2 = xdd2 - (c12 + kbar2) * z12
+                # (29): select the active side (as barrier.coupling_gain); the other one may be 0/0
+                cp1 = z11 / ((kb1 * kb1 if z11 > 0 else ka1 * ka1) - z11 * z11)
+                cp2 = z12 / ((kb2 * kb2 if z12 > 0 else ka2 * ka2) - z12 * z12)
+            else:
+                a1 = xdd1 - c11 * z11
+                a2 = xdd2 - c12 * z12
+                cp1, cp2 = z11, z12
+            z21, z22 = x21 - a1, x22 - a2
+            # |Z - c_i|^2 = |c_i|^2 + |z_t|^2 - 2 z_t.c_t + |z_s|^2 - 2 z_s.c_s: the time-only part is rowc,
+            # so an evaluation costs 6 multiply-adds per node instead of 10 differences and squares
+            base = scale * (x11 * x11 + x12 * x12 + x21 * x21 + x22 * x22 + a1 * a1 + a2 * a2)
+            w0, w1, w2, w3, w4, w5 = (-2.0 * scale * x11, -2.0 * scale * x12, -2.0 * scale * x21,
+                                      -2.0 * scale * x22, -2.0 * scale * a1, -2.0 * scale * a2)
+            # one pass over the nodes: activation phi_i of (31), W^T phi of (33), and in a stage the
+            # weight law (34): acc += w f, tmp <- s + cstep f (tmp's weights are read before written)
+            l1 = 0.0
+            l2 = 0.0
+            if j == 0:
+                for i in range(m):
+                    ph = _exp_nonpositive((rowc[i] + base) + (w0 * net[0, i] + w1 * net[1, i] + w2 * net[2, i]
+                                                              + w3 * net[3, i] + w4 * net[4, i] + w5 * net[5, i]))
+                    l1 += tmp[4 + i] * ph
+                    l2 += tmp[4 + m + i] * ph
+            else:
+                for i in range(m):
+                    ph = _exp_nonpositive((rowc[i] + base) + (w0 * net[0, i] + w1 * net[1, i] + w2 * net[2, i]
+                                                              + w3 * net[3, i] + w4 * net[4, i] + w5 * net[5, i]))
+                    wa, wb = tmp[4 + i], tmp[4 + m + i]
+                    l1 += wa * ph
+                    l2 += wb * ph
+                    fa = G1 * (ph * z21 - e1 * wa)
+                    fb = G1 * (ph * z22 - e1 * wb)
+                    acc[4 + i] += w * fa
+                    acc[4 + m + i] += w * fb
+                    tmp[4 + i] = s[4 + i] + cstep * fa
+                    tmp[4 + m + i] = s[4 + m + i] + cstep * fb
+            if compensate:
+                sq1 = np.tanh(z21 * inv_d0)
+                sq2 = np.tanh(z22 * inv_d0)
+                r1, r2 = Dhat * sq1, Dhat * sq2
+                Dhat_dot = G2 * ((z21 * sq1 + z22 * sq2) - e2 * Dhat)
+            else:
+                r1, r2 = jgain * z21, jgain * z22
+                Dhat_dot = 0.0
+            c = np.cos(x11)
+            sc = np.sin(x11) * c
+            # nominal model (6)-(7) with the controller's parameters
+            inv_jy = 1.0 / (nm_jyy + nm_ml2 * c * c)
+            n1 = (-nm_mgl * c - nm_fp * x21 - nm_ml2 * x22 * x22 * sc) * nm_ijp
+            n2 = (-nm_fy * x22 + nm_2ml2 * x22 * x21 * sc) * inv_jy
+            dm1 = n1 + l1 + r1 + cp1 + c21 * z21
+            dm2 = n2 + l2 + r2 + cp2 + c22 * z22
+            # u0 = -M^-1 demand by Cramer's rule: M is 2 x 2 and far from singular (det M ~ 1 (rad/s^2/V)^2
+            # in Table 1, bounded by plant.input_matrix_determinant_bound), so one reciprocal is enough
+            ma, mb, mc, md = nm_b11, nm_b12, nm_kyp * inv_jy, nm_kyy * inv_jy
+            inv_det = 1.0 / (ma * md - mb * mc)
+            u01 = -(md * dm1 - mb * dm2) * inv_det
+            u02 = -(ma * dm2 - mc * dm1) * inv_det
+            if saturate:
+                u1 = min(max(u01, sat_lo1), sat_hi1)
+                u2 = min(max(u02, sat_lo2), sat_hi2)
+            else:
+                u1, u2 = u01, u02
+            # the true plant (1)-(4)
+            inv_jy = 1.0 / (pl_jyy + pl_ml2 * c * c)
+            n1 = (-pl_mgl * c - pl_fp * x21 - pl_ml2 * x22 * x22 * sc) * pl_ijp
+            n2 = (-pl_fy * x22 + pl_2ml2 * x22 * x21 * sc) * inv_jy
+            acc1 = n1 + (pl_b11 * u1 + pl_b12 * u2) + dist[row, 0]
+            acc2 = n2 + (pl_kyp * inv_jy * u1 + pl_kyy * inv_jy * u2) + dist[row, 1]
+            if j == 0:
+                # the signals of integrate.record (columns SIGNAL_COLUMNS)
+                xi1, xi2 = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
+                sig[rows, 0], sig[rows, 1], sig[rows, 2], sig[rows, 3] = x11, x12, x21, x22
+                sig[rows, 4], sig[rows, 5], sig[rows, 6], sig[rows, 7] = xd1, xd2, xdd1, xdd2
+                sig[rows, 8], sig[rows, 9], sig[rows, 10], sig[rows, 11] = lo1, lo2, up1, up2
+                sig[rows, 12], sig[rows, 13], sig[rows, 14], sig[rows, 15] = ka1, ka2, kb1, kb2
+                sig[rows, 16], sig[rows, 17], sig[rows, 18], sig[rows, 19] = z11, z12, z21, z22
+                sig[rows, 20], sig[rows, 21], sig[rows, 22], sig[rows, 23] = xi1, xi2, a1, a2
+                sig[rows, 24], sig[rows, 25], sig[rows, 26], sig[rows, 27] = u01, u02, u1, u2
+                sig[rows, 28], sig[rows, 29] = dist[row, 0], dist[row, 1]
+                wsq = 0.0
+                for i in range(2 * m):
+                    wsq += tmp[4 + i] ** 2
+                sig[rows, 30] = np.sqrt(wsq)
+                sig[rows, 31] = Dhat
+                if barrier:
+                    v1 = 0.5 * np.log(1.0 / (1.0 - xi1**2)) + 0.5 * np.log(1.0 / (1.0 - xi2**2))
+                else:
+                    v1 = 0.5 * (z11**2 + z12**2)
+                sig[rows, 32] = v1 + 0.5 * (z21**2 + z22**2)
+                rows += 1
+                continue
+            if j == 1:  # row k of steps: the state at the step's start (tmp is s here)
+                steps[k, 0], steps[k, 1] = x11 - lo1, x12 - lo2
+                steps[k, 2], steps[k, 3] = up1 - x11, up2 - x12
+                steps[k, 4], steps[k, 5] = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
+                steps[k, 6], steps[k, 7] = u01, u02
+            # the rest of ds/dt (ClosedLoop.rhs): x1' = x2, x2' of (1)-(4), Dhat' of (35)
+            acc[0] += w * x21
+            acc[1] += w * x22
+            acc[2] += w * acc1
+            acc[3] += w * acc2
+            acc[nd] += w * Dhat_dot
+            tmp[0] = s[0] + cstep * x21
+            tmp[1] = s[1] + cstep * x22
+            tmp[2] = s[2] + cstep * acc1
+            tmp[3] = s[3] + cstep * acc2
+            tmp[nd] = s[nd] + cstep * Dhat_dot
+        if done:
+            return code, k, rows
         # acc is the new state; one pass copies it and checks it (branch-free, so it vectorises):
         # v * 0 is NaN exactly when v is inf or NaN
         bad = 0.0
@@ -424,16 +408,17 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
             bad += v * 0.0
             over += 1.0 if abs(v) > threshold else 0.0
         rc = index[k, 2]
-        code = 1 if (bad != 0.0 or over > 0.0) else (2 if flags[0] and _barrier_crossed(s, path, rc) else 0)
-        if code != 0:
-            if bad == 0.0:
-                _write_signals(s, path, dist, rc, p, flags, net, cache, phi, bits, twok, sig, rows)
-                rows += 1
-            return code, k + 1, rows
-        if (k + 1) % log_every == 0:
-            _write_signals(s, path, dist, rc, p, flags, net, cache, phi, bits, twok, sig, rows)
-            rows += 1
-    return 0, n_steps, rows
+        k += 1
+        if bad != 0.0 or over > 0.0:
+            code = 1
+        elif barrier:
+            for i in range(2):
+                xd = path[rc, i]
+                if abs(_xi(s[i] - xd, xd - path[rc, 6 + i], path[rc, 8 + i] - xd)) >= 1.0:
+                    code = 2
+        rec = (k % log_every == 0) if code == 0 else bad == 0.0
+        rec_row = rc
+        done = code != 0 or k == n_steps
 
 
 def trajectory_from_rows(t: np.ndarray, rows: np.ndarray, status: str, t_end: float) -> Trajectory:
