@@ -107,3 +107,24 @@ def test_kernel_cache_state_is_known_after_a_run(experiment_for):
     exp = experiment_for('case="1"', "sim.T=0.01")
     simulate_compiled(exp.loop, exp.initial_state, exp.solver)
     assert kernel_is_cached() is True  # cache=True wrote (or had) the index file
+
+
+def test_the_kernels_exp_is_accurate_over_the_range_it_is_used_on():
+    # compiled like the kernel's node loop (same fast-math flags, so the same reassociation and vectorisation)
+    from numba import njit
+
+    from heli_cli.sim.compiled import _FM, _exp_nonpositive
+
+    @njit(fastmath=_FM)
+    def exp_all(x):
+        out = np.empty_like(x)
+        for i in range(x.size):
+            out[i] = _exp_nonpositive(x[i])
+        return out
+
+    rng = np.random.default_rng(1)
+    x = np.concatenate([-rng.uniform(0.0, 1.0, 20_000), -rng.uniform(0.0, 708.0, 20_000), [0.0, -1e-300, -708.0]])
+    rel = np.abs(exp_all(x) - np.exp(x)) / np.exp(x)
+    # 2 ulp, plus |n| times the rounding of ln 2 (reassociation may merge the two parts of ln 2)
+    assert np.all(rel <= 2 * np.finfo(float).eps + 3.3e-17 * np.abs(x) / np.log(2))
+    assert np.all(exp_all(np.array([-708.5, -1e4, -np.inf])) == exp_all(np.array([-708.0]))[0])

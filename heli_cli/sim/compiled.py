@@ -16,9 +16,19 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
   (evaluated at the stage time ``k dt + dt``, equal to the output-grid time up
   to rounding). Memory is bounded by the output grid and one chunk, never by
   the number of steps.
-- The RBF activations use ``_exp_nonpositive``, a branch-free exp that the
-  compiler vectorises (libm's exp is a call per node and was half the run
-  time); its error is within 2 ulp of exp.
+- The RBF activations use ``_exp_nonpositive``, a branch-free, call-free exp
+  (libm's exp is a call per node and was half the run time) within 1 ulp of
+  exp plus |v| 5e-17 (reassociation may merge the two parts of ln 2).
+- The kernel is one function whose hot loop calls no function that takes an
+  array: numba increfs every array argument of such a call on entry and
+  decrefs it on exit, atomic operations on counters that the batch threads
+  share (the path table), which were a third of the time of the previous
+  kernel (a stage function called four times a step). A step evaluates the
+  closed loop four times (RK4 stages) and, on a recorded step, once more for
+  the signals, all through the same code, so the compiled code stays small.
+- Per stage, one pass over the nodes (vectorised, 4 doubles per
+  instruction) computes the activation (31), its exp, W^T phi of (33) and the
+  weight law (34) into the next stage's state and the RK4 sum.
 - Arithmetic is rearranged where only rounding changes (measured against the
   numpy path: at most ~1e-12 on a 40 s Case 1 run): the weights are held as
   two contiguous columns (``kernel_state``); |Z - c|^2 of (31) is expanded so
@@ -30,7 +40,7 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
 
 numba is imported only here, and this module only when the compiled path runs,
 so ``heli --help`` does not pay for it. The first call in a fresh install
-compiles the kernel (about 5 s on this machine) and caches it in ``__pycache__``; later
+compiles the kernel (about 3 s on this machine) and caches it in ``__pycache__``; later
 processes load it from disk. A cache that cannot be loaded (garbage or truncated
 ``.nbi``/``.nbc`` files) is detected by the failing load: heli removes its own
 kernel's cache files, recompiles, says so on stderr and keeps the note for the
@@ -173,25 +183,25 @@ def _float_from_bits(typingctx, bits):
 def _exp_nonpositive(v):
     """exp(v) for v <= 0 (below -708 gives exp(-708) ~ 3e-308 instead of a subnormal); scalars only.
 
-    Cody-Waite reduction v = n ln2 + r, |r| <= ln2/2, Taylor polynomial of
-    degree 13 (truncation < 5e-18 relative), 2^n built in the exponent bits.
+    Cody-Waite reduction v = n ln2 + r, |r| <= ln2/2, then a degree-11
+    polynomial (Chebyshev fit of exp on [-ln2/2, ln2/2] made with mpmath at 40
+    digits: relative error 1.7e-17 with the coefficients rounded to double;
+    Taylor needs degree 13 for that), 2^n built in the exponent bits.
     Branch-free and call-free, so a loop over nodes that calls it vectorises.
     """
     v = v if v > -708.0 else -708.0
     n = np.floor(v * _LOG2E + 0.5)
     r = (v - n * _LN2_HI) - n * _LN2_LO
-    q = 1.0 / 6227020800.0
-    q = q * r + 1.0 / 479001600.0
-    q = q * r + 1.0 / 39916800.0
-    q = q * r + 1.0 / 3628800.0
-    q = q * r + 1.0 / 362880.0
-    q = q * r + 1.0 / 40320.0
-    q = q * r + 1.0 / 5040.0
-    q = q * r + 1.0 / 720.0
-    q = q * r + 1.0 / 120.0
-    q = q * r + 1.0 / 24.0
-    q = q * r + 1.0 / 6.0
-    q = q * r + 0.5
+    q = 2.5110037605963777e-08
+    q = q * r + 2.763263963904103e-07
+    q = q * r + 2.755724091857897e-06
+    q = q * r + 2.4801485482328494e-05
+    q = q * r + 0.00019841269890047113
+    q = q * r + 0.0013888888952314775
+    q = q * r + 0.008333333333319601
+    q = q * r + 0.0416666666664881
+    q = q * r + 0.1666666666666668
+    q = q * r + 0.5000000000000019
     q = q * r + 1.0
     return (q * r + 1.0) * _float_from_bits((np.int64(n) + 1023) << 52)
 
@@ -300,8 +310,20 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
             base = scale * (x11 * x11 + x12 * x12 + x21 * x21 + x22 * x22 + a1 * a1 + a2 * a2)
             w0, w1, w2, w3, w4, w5 = (-2.0 * scale * x11, -2.0 * scale * x12, -2.0 * scale * x21,
                                       -2.0 * scale * x22, -2.0 * scale * a1, -2.0 * scale * a2)
+            # before the node loop, so that these calls run while the loop starts (they do not depend on it)
+            if compensate:
+                sq1 = np.tanh(z21 * inv_d0)
+                sq2 = np.tanh(z22 * inv_d0)
+                r1, r2 = Dhat * sq1, Dhat * sq2
+                Dhat_dot = G2 * ((z21 * sq1 + z22 * sq2) - e2 * Dhat)
+            else:
+                r1, r2 = jgain * z21, jgain * z22
+                Dhat_dot = 0.0
+            c = np.cos(x11)
+            sc = np.sin(x11) * c
             # one pass over the nodes: activation phi_i of (31), W^T phi of (33), and in a stage the
             # weight law (34): acc += w f, tmp <- s + cstep f (tmp's weights are read before written)
+            gz1, gz2, ge = G1 * z21, G1 * z22, G1 * e1  # (34): W_i' = Gamma1 (phi_i z2 - eta1 W_i)
             l1 = 0.0
             l2 = 0.0
             if j == 0:
@@ -317,22 +339,12 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
                     wa, wb = tmp[4 + i], tmp[4 + m + i]
                     l1 += wa * ph
                     l2 += wb * ph
-                    fa = G1 * (ph * z21 - e1 * wa)
-                    fb = G1 * (ph * z22 - e1 * wb)
+                    fa = gz1 * ph - ge * wa
+                    fb = gz2 * ph - ge * wb
                     acc[4 + i] += w * fa
                     acc[4 + m + i] += w * fb
                     tmp[4 + i] = s[4 + i] + cstep * fa
                     tmp[4 + m + i] = s[4 + m + i] + cstep * fb
-            if compensate:
-                sq1 = np.tanh(z21 * inv_d0)
-                sq2 = np.tanh(z22 * inv_d0)
-                r1, r2 = Dhat * sq1, Dhat * sq2
-                Dhat_dot = G2 * ((z21 * sq1 + z22 * sq2) - e2 * Dhat)
-            else:
-                r1, r2 = jgain * z21, jgain * z22
-                Dhat_dot = 0.0
-            c = np.cos(x11)
-            sc = np.sin(x11) * c
             # nominal model (6)-(7) with the controller's parameters
             inv_jy = 1.0 / (nm_jyy + nm_ml2 * c * c)
             n1 = (-nm_mgl * c - nm_fp * x21 - nm_ml2 * x22 * x22 * sc) * nm_ijp
