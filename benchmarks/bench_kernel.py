@@ -117,30 +117,84 @@ def throughput(old_batch, new_batch, sizes, threads: int, reps: int) -> None:
     print(f"## Batch throughput: {horizon:g} s Case 1 scenarios (plants within +-20 %), {threads} threads, "
           f"metrics per scenario; median of {reps}, old and new alternating")
     print()
-    print("| B | old [scenario-s/s] | new [scenario-s/s] | new / old | load average during the reps |")
-    print("|---:|---:|---:|---:|---|")
+    rows = []
     for B in sizes:
         members, _ = scenarios(e, StudySettings(n=B, seed=0, plant_spread=0.2))
 
         def go(module):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             n = sum(1 for _ in module.iter_batch(members, e.solver, threads, lambda i, tr: compute_metrics(tr)))
             assert n == B
-            return time.perf_counter() - t0
+            return time.perf_counter() - t0, time.process_time() - c0
 
         go(old_batch), go(new_batch)  # warm: kernels loaded, tables and allocators primed
-        walls = {"old": [], "new": []}
+        walls, cpus = {"old": [], "new": []}, {"old": [], "new": []}
         loads = [load()]
         for _ in range(reps):
-            walls["old"].append(go(old_batch))
-            walls["new"].append(go(new_batch))
+            for name, module in (("old", old_batch), ("new", new_batch)):
+                wall, cpu = go(module)
+                walls[name].append(wall)
+                cpus[name].append(cpu)
             loads.append(load())
         w_old, w_new = float(np.median(walls["old"])), float(np.median(walls["new"]))
-        print(f"| {B} | {B * horizon / w_old:.0f} | {B * horizon / w_new:.0f} | {w_old / w_new:.2f}x | "
-              f"{'; '.join(loads)} |")
+        c_old, c_new = float(np.median(cpus["old"])), float(np.median(cpus["new"]))
+        rows.append(f"| {B} | {B * horizon / w_old:.0f} | {B * horizon / w_new:.0f} | {w_old / w_new:.2f}x | "
+                    f"{c_old / B * 1e3:.1f} | {c_new / B * 1e3:.1f} | {c_old / c_new:.2f}x | {'; '.join(loads)} |")
         ratios = sorted(o / n for o, n in zip(walls["old"], walls["new"]))
-        print(f"|  | walls {', '.join(f'{w:.2f}' for w in walls['old'])} s | walls "
-              f"{', '.join(f'{w:.2f}' for w in walls['new'])} s | per-pair ratios {ratios[0]:.2f}-{ratios[-1]:.2f}x | |")
+        rows.append(f"|  | walls {', '.join(f'{w:.2f}' for w in walls['old'])} s | walls "
+                    f"{', '.join(f'{w:.2f}' for w in walls['new'])} s | per pair {ratios[0]:.2f}-{ratios[-1]:.2f}x "
+                    "| | | | |")
+    print("| B | old [scenario-s/s] | new [scenario-s/s] | new / old (wall) | old CPU [ms/scenario] | "
+          "new CPU [ms/scenario] | old / new (CPU) | load average before and after each pair |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---|")
+    print("\n".join(rows))
+    print()
+    print("CPU = this process's CPU time (all threads) per scenario: on a machine that other programs load, "
+          "the wall figures depend on their share of the cores, the CPU figures much less.")
+    print()
+
+
+def kernel_alone(old, new, reps: int) -> None:
+    """One 40 s Case 1 member, rk4_chunk alone on one thread (shared tables made once)."""
+    from heli_cli.montecarlo.runner import StudySettings, scenarios
+    from heli_cli.sim.batch import _shared_tables
+
+    e = experiment('case="1"')
+    st = e.solver
+    members, _ = scenarios(e, StudySettings(n=2, seed=0, plant_spread=0.2))
+    loop, s0 = members[0]
+    _, index, path, dist = _shared_tables(members, st)[0]
+    grid = st.grid()
+    n_steps = (grid.size - 1) * st.log_every
+
+    def make(module):
+        p, flags, net = module.pack_loop(loop, st.divergence_threshold)
+        sig = np.empty((grid.size + 1, len(module.SIGNAL_COLUMNS)))
+        steps = np.empty((n_steps, 8))
+
+        def run():
+            s = module.kernel_state(s0, loop.nodes)
+            t0 = time.perf_counter()
+            module.rk4_chunk(s, n_steps, st.dt, st.log_every, path, dist, index, p, flags, net, sig, True, steps)
+            return time.perf_counter() - t0
+
+        return run
+
+    runs = {"old": make(old), "new": make(new)}
+    walls = {name: [] for name in runs}
+    before = load()
+    for _ in range(3 * reps):
+        for name, run in runs.items():
+            walls[name].append(run())
+    print(f"## Kernel alone: rk4_chunk on one 40 s Case 1 member, one thread ({3 * reps} runs each, alternating)")
+    print()
+    print("| kernel | min [ms] | median [ms] | per RK4 stage, min [ns] |")
+    print("|---|---:|---:|---:|")
+    for name, w in walls.items():
+        print(f"| {name} | {min(w) * 1e3:.1f} | {np.median(w) * 1e3:.1f} | {min(w) / (4 * n_steps) * 1e9:.0f} |")
+    print()
+    print(f"old / new: {min(walls['old']) / min(walls['new']):.2f}x (min), "
+          f"{np.median(walls['old']) / np.median(walls['new']):.2f}x (median); load average {before} -> {load()}")
     print()
 
 
@@ -197,6 +251,7 @@ def main() -> None:
     print(f"- load average at start: {load()}")
     print()
     accuracy(old, new)
+    kernel_alone(old, new, args.reps)
     throughput(old_batch, new_batch, args.sizes, args.threads, args.reps)
     if not args.no_compile:
         compile_times(folder)
