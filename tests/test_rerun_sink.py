@@ -160,7 +160,7 @@ def compose(*overrides):
     from hydra.core.global_hydra import GlobalHydra
 
     from heli_cli.config.schema import register
-    from heli_cli.cli import hydra_app  # noqa: F401  (registers the heli_slug resolver)
+    from heli_cli.launch import task as hydra_app  # noqa: F401  (registers the heli_slug resolver)
 
     register()
     GlobalHydra.instance().clear()
@@ -172,7 +172,7 @@ def compose(*overrides):
 
 
 def test_job_writes_recording_with_paper_envelope(tmp_path):
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
 
     cfg = compose('case="1"', "sim.T=0.3")
     payload = execute(cfg, tmp_path, ['case="1"', "sim.T=0.3"])
@@ -189,7 +189,7 @@ def test_job_writes_recording_with_paper_envelope(tmp_path):
 
 
 def test_recording_can_be_switched_off(tmp_path):
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
 
     payload = execute(compose('case="1"', "sim.T=0.1", "rerun.enabled=false"), tmp_path, [])
     assert payload["status"] == "ok"
@@ -197,7 +197,7 @@ def test_recording_can_be_switched_off(tmp_path):
 
 
 def test_a_failing_recording_is_a_warning_not_a_failed_run(tmp_path, monkeypatch):
-    from heli_cli.job import execute
+    from heli_cli.launch.job import execute
     from heli_cli.sinks import rerun_sink
 
     def broken(*args, **kwargs):
@@ -219,3 +219,27 @@ def test_long_runs_are_decimated_in_the_recording_only():
     step = int(round((short.t[1] - short.t[0]) / (traj.t[1] - traj.t[0])))
     np.testing.assert_array_equal(short["u"][:-1], traj["u"][:-1:step][: short.t.size - 1])
     assert decimate(traj, 5000) is traj
+
+
+def test_rerun_max_points_bounds_the_recording_and_not_the_parquet(tmp_path):
+    """``rerun.max_points`` as documented: 0.5 s at 10 ms is 51 samples; at most 20 of them in the recording."""
+    import pandas as pd
+
+    from heli_cli.launch.job import execute
+
+    payload = execute(compose('case="1"', "sim.T=0.5", "rerun.max_points=20"), tmp_path, [])
+    assert payload["status"] == "ok" and "warnings" not in payload
+    recorded = times(read_back(tmp_path / "recording.rrd")[0], "/input/u/V_p")
+    kept = pd.read_parquet(tmp_path / "timeseries.parquet")["t"].to_numpy()
+    assert kept.size == 51 and 10 <= recorded.size <= 20
+    assert recorded[0] == pytest.approx(0.0) and recorded[-1] == pytest.approx(0.5)  # first and last sample kept
+
+
+@pytest.mark.parametrize("override, key", [("rerun.max_points=1", "rerun.max_points"),
+                                           ("saturation.max_points=50", "saturation.max_points")])
+def test_max_points_lives_under_rerun_only(override, key):
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.errors import KeyedError
+
+    with pytest.raises(KeyedError, match=key.replace(".", r"\.")):
+        check_overrides([override])

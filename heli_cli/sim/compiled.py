@@ -60,9 +60,9 @@ from llvmlite import ir as llvm_ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from heli_cli.metrics.steps import STEP_COLUMNS, finish, reducer_for
+from heli_cli.sim.step_metrics import STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
-from heli_cli.sim.integrate import SolverSettings, record, stop_reason
+from heli_cli.sim.solver import SolverSettings, record, stop_reason
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
 
 #: Columns of the time-only path table (pairs pitch, yaw); the disturbance d is a table of its own.
@@ -222,7 +222,7 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
     Step k's stages (times k dt, k dt + dt/2, k dt + dt) read rows
     ``index[k]`` of ``path`` and ``dist``. Writes a row of ``sig`` for the initial state if ``log_first``,
     after every ``log_every``-th step, and for a finite stopping state. Writes row k of ``steps``
-    (metrics.steps.STEP_COLUMNS) for the state at the start of step k.
+    (step_metrics.STEP_COLUMNS) for the state at the start of step k.
     Returns (status code, steps taken, rows written).
 
     Every evaluation of the closed loop (four RK4 stages per step, and the
