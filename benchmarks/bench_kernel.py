@@ -34,19 +34,29 @@ OLD_PACKAGE = f"heli_kernel_{OLD_COMMIT}"
 ROOT = Path(__file__).resolve().parent.parent
 
 
+#: Renames applied to the old files: their own module, and modules that moved since (same contents)
+OLD_RENAMES = (("heli_cli.sim.compiled", f"{OLD_PACKAGE}.compiled"),
+               ("heli_cli.metrics.steps", "heli_cli.sim.step_metrics"))
+
+
 def old_package_dir() -> Path:
-    """The folder holding the old kernel's package (written once; numba caches by file mtime)."""
+    """The folder holding the old kernel's package (rewritten only when its text changes: numba caches by mtime)."""
     folder = Path(tempfile.gettempdir()) / f"heli-bench-kernel-{OLD_COMMIT}"
     pkg = folder / OLD_PACKAGE
-    if not (pkg / "batch.py").exists():
-        pkg.mkdir(parents=True, exist_ok=True)
-        for name in ("compiled", "batch"):
-            src = subprocess.run(["git", "-C", str(ROOT), "show", f"{OLD_COMMIT}:heli_cli/sim/{name}.py"],
-                                 check=True, capture_output=True, text=True).stdout
-            tmp = pkg / f".{name}.py.tmp"
-            tmp.write_text(src.replace("heli_cli.sim.compiled", f"{OLD_PACKAGE}.compiled"))
-            tmp.rename(pkg / f"{name}.py")
-        (pkg / "__init__.py").write_text('"""heli\'s kernel at main 84a77c8, for benchmarks/bench_kernel.py."""\n')
+    pkg.mkdir(parents=True, exist_ok=True)
+    files = {"__init__.py": '"""heli\'s kernel at main 84a77c8, for benchmarks/bench_kernel.py."""\n'}
+    for name in ("compiled", "batch"):
+        src = subprocess.run(["git", "-C", str(ROOT), "show", f"{OLD_COMMIT}:heli_cli/sim/{name}.py"],
+                             check=True, capture_output=True, text=True).stdout
+        for a, b in OLD_RENAMES:
+            src = src.replace(a, b)
+        files[f"{name}.py"] = src
+    for name, text in files.items():
+        target = pkg / name
+        if not target.exists() or target.read_text() != text:
+            tmp = pkg / f".{name}.tmp"
+            tmp.write_text(text)
+            tmp.rename(target)
     return folder
 
 
@@ -202,7 +212,6 @@ COMPILE_SNIPPET = """
 import sys, time
 sys.path.insert(0, {folder!r})
 t0 = time.perf_counter()
-from heli_cli.sim.integrate import SolverSettings
 import {module} as m
 sys.path.insert(0, {bench!r})
 from bench_kernel import experiment
