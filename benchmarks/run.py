@@ -198,8 +198,9 @@ def profile(quick: bool) -> None:
 
     def kernel():
         rows = np.empty((grid.size + 1, len(compiled.SIGNAL_COLUMNS)))
+        steps = np.empty((n_steps, len(compiled.STEP_COLUMNS)))
         s = compiled.kernel_state(s0, loop.nodes)
-        return compiled.rk4_chunk(s, n_steps, st.dt, st.log_every, path, dist, index, p, flags, net, rows, True)
+        return compiled.rk4_chunk(s, n_steps, st.dt, st.log_every, path, dist, index, p, flags, net, rows, True, steps)
 
     kernel()
     traj = compiled.simulate_compiled(loop, s0, st, shared=shared, overlap=False)
