@@ -40,7 +40,7 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
 
 numba is imported only here, and this module only when the compiled path runs,
 so ``heli --help`` does not pay for it. The first call in a fresh install
-compiles the kernel (about 3 s on this machine) and caches it in ``__pycache__``; later
+compiles the kernel (3 s on this 2-core machine when idle, 9 s when loaded; the previous kernel 6-18 s) and caches it in ``__pycache__``; later
 processes load it from disk. A cache that cannot be loaded (garbage or truncated
 ``.nbi``/``.nbc`` files) is detected by the failing load: heli removes its own
 kernel's cache files, recompiles, says so on stderr and keeps the note for the
@@ -449,7 +449,7 @@ def _tables(loop: ClosedLoop, dt: float, k0: int, k1: int):
 def kernel_is_cached() -> bool | None:
     """Whether numba's on-disk cache holds the kernel (None if numba's layout is unknown).
 
-    False means the next call compiles it (about 10 s, once per install).
+    False means the next call compiles it (3-9 s, once per install).
     """
     try:
         return os.path.exists(rk4_chunk._cache._cache_file._index_path)
