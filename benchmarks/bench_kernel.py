@@ -256,7 +256,8 @@ def main() -> None:
     print(f"# Kernel benchmark: {OLD_COMMIT} (old) vs {head.stdout.strip() or 'this tree'} (new)")
     print()
     print(f"- date: {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} logical cores; Python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}")
+          f"{os.cpu_count()} logical cores; Python {platform.python_version()}, numpy {np.__version__}, "
+          f"numba {numba.__version__}")
     print(f"- load average at start: {load()}")
     print()
     accuracy(old, new)

@@ -40,7 +40,8 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
 
 numba is imported only here, and this module only when the compiled path runs,
 so ``heli --help`` does not pay for it. The first call in a fresh install
-compiles the kernel (3 s on this 2-core machine when idle, 9 s when loaded; the previous kernel 6-18 s) and caches it in ``__pycache__``; later
+compiles the kernel (3 s on this 2-core machine when idle, 9 s when loaded;
+the previous kernel took 6-18 s) and caches it in ``__pycache__``; later
 processes load it from disk. A cache that cannot be loaded (garbage or truncated
 ``.nbi``/``.nbc`` files) is detected by the failing load: heli removes its own
 kernel's cache files, recompiles, says so on stderr and keeps the note for the
@@ -247,10 +248,12 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
     sat_lo1, sat_lo2, sat_hi1, sat_hi2 = p[_SAT_LOW], p[_SAT_LOW + 1], p[_SAT_HIGH], p[_SAT_HIGH + 1]
     # (1)-(7) per model: ml^2, 1/J_p, M g l, K_pp/J_p, K_py/J_p, 2 ml^2, J_yy, pitch and yaw friction, K_yp, K_yy
     o, q = _NOMINAL, _NOMINAL_K
-    nm_ml2, nm_ijp, nm_mgl, nm_b11, nm_b12, nm_2ml2, nm_jyy = p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], p[q + 6]
+    nm_ml2, nm_ijp, nm_mgl, nm_b11, nm_b12 = p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4]
+    nm_2ml2, nm_jyy = p[q + 5], p[q + 6]
     nm_fp, nm_fy, nm_kyp, nm_kyy = p[o + 3], p[o + 4], p[o + 8], p[o + 9]
     o, q = _PLANT, _PLANT_K
-    pl_ml2, pl_ijp, pl_mgl, pl_b11, pl_b12, pl_2ml2, pl_jyy = p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4], p[q + 5], p[q + 6]
+    pl_ml2, pl_ijp, pl_mgl, pl_b11, pl_b12 = p[q], p[q + 1], p[q + 2], p[q + 3], p[q + 4]
+    pl_2ml2, pl_jyy = p[q + 5], p[q + 6]
     pl_fp, pl_fy, pl_kyp, pl_kyy = p[o + 3], p[o + 4], p[o + 8], p[o + 9]
     rows = 0
     k = 0
