@@ -17,8 +17,9 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
   to rounding). Memory is bounded by the output grid and one chunk, never by
   the number of steps.
 - The RBF activations use ``_exp_nonpositive``, a branch-free, call-free exp
-  (libm's exp is a call per node and was half the run time) within 1 ulp of
-  exp plus |v| 5e-17 (reassociation may merge the two parts of ln 2).
+  (libm's exp is a call per node and was half the run time); its relative
+  error is below 2 ulp + 5e-17 |v| (tested; reassociation may merge the two
+  parts of ln 2 of the reduction, hence the |v| term).
 - The kernel is one function whose hot loop calls no function that takes an
   array: numba increfs every array argument of such a call on entry and
   decrefs it on exit, atomic operations on counters that the batch threads
