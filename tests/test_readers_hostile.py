@@ -25,7 +25,8 @@ from typer.testing import CliRunner
 from heli_cli.cli.app import app
 from heli_cli.errors import KeyedError
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS
-from heli_cli.sinks.files import atomic_path, output_target, read_payload, write_text
+from heli_cli.sinks.files import atomic_path, output_target, write_text
+from heli_cli.sinks.run_folder import read_payload
 from heli_cli.tables import export
 from heli_cli.tables.collect import FAILED, collect
 from heli_cli.tables.expected import HELI_SUBDIR, sweep_jobs

@@ -92,12 +92,12 @@ def test_deleting_a_node_is_bad_input(in_tmp, node):
 
 
 def test_a_failure_while_writing_the_time_series_makes_the_run_error(in_tmp, monkeypatch):
-    import heli_cli.launch.job
+    import heli_cli.sinks.run_folder
 
     def full_disk(target, frame):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(heli_cli.launch.job, "write_parquet", full_disk)
+    monkeypatch.setattr(heli_cli.sinks.run_folder, "write_parquet", full_disk)
     result = heli("run", "sim.T=0.05", *QUIET)
     assert result.exit_code == 1 and "No space left on device" in result.stderr, result.output
     (metrics,) = in_tmp.glob("outputs/runs/*/*/metrics.json")

@@ -6,46 +6,40 @@ from pathlib import Path
 
 import typer
 
+from heli_cli.sinks.run_folder import TIMESERIES
+
 
 def _run_folders(path: Path) -> list[Path]:
-    if (path / "timeseries.parquet").is_file():
-        return [path]
     import re
+
+    from heli_cli.sinks.run_folder import has_timeseries
+
+    if has_timeseries(path):
+        return [path]
 
     def natural(p):
         return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", str(p))]
 
-    return sorted((p.parent for p in path.rglob("timeseries.parquet") if p.is_file()), key=natural)
+    return sorted((p.parent for p in path.rglob(TIMESERIES) if p.is_file()), key=natural)
 
 
 def _label(run_dir: Path) -> str:
     from heli_cli.errors import overrides_label
-    from heli_cli.sinks.files import read_payload
+    from heli_cli.sinks.run_folder import read_metrics, usable
 
-    payload = read_payload(run_dir / "metrics.json")
-    if payload["status"] in ("missing", "corrupt") or payload.get("overrides") is None:
+    payload = read_metrics(run_dir)
+    if not usable(payload) or payload.get("overrides") is None:
         return run_dir.name
     return overrides_label(payload["overrides"])
 
 
-def _limits(run_dir: Path):
-    from omegaconf import OmegaConf
-
-    try:
-        sat = OmegaConf.load(run_dir / ".hydra" / "config.yaml").saturation
-        return ([float(v) for v in sat.low], [float(v) for v in sat.high]) if sat.enabled else None
-    except Exception:  # no or a damaged snapshot: the figure goes without the limit lines
-        return None
-
-
 def _trajectory(run_dir: Path):
     """The run's recorded Trajectory, or the reason it cannot be read (a truncated or edited file)."""
-    import pandas as pd
-
     from heli_cli.sim.trajectory import Trajectory
+    from heli_cli.sinks.run_folder import read_timeseries
 
     try:
-        return Trajectory.from_pandas(pd.read_parquet(run_dir / "timeseries.parquet")), None
+        return Trajectory.from_pandas(read_timeseries(run_dir)), None
     except Exception as exc:  # pyarrow raises its own types for a damaged file; any of them means unreadable
         return None, f"{type(exc).__name__}: {str(exc).splitlines()[0][:160] if str(exc) else ''}"
 
@@ -68,7 +62,7 @@ def plot(
             fail(f"{path}: no such folder")
         found = _run_folders(path)
         if not found:
-            fail(f"{path}: no run with timeseries.parquet found")
+            fail(f"{path}: no run with {TIMESERIES} found")
         runs += found
     from heli_cli.errors import KeyedError
     from heli_cli.sinks.files import output_target
@@ -83,19 +77,20 @@ def plot(
     for run_dir in runs:
         traj, problem = _trajectory(run_dir)
         if traj is None:
-            problems.append(f"{run_dir}: timeseries.parquet unreadable, skipped ({problem})")
+            problems.append(f"{run_dir}: {TIMESERIES} unreadable, skipped ({problem})")
             continue
         trajectories.append((_label(run_dir), traj))
         readable.append(run_dir)
     if not trajectories:
-        fail(f"{paths[0]}: no readable timeseries.parquet ({len(runs)} found, every one damaged; first: {problems[0]})")
+        fail(f"{paths[0]}: no readable {TIMESERIES} ({len(runs)} found, every one damaged; first: {problems[0]})")
     for problem in problems:
         typer.echo(f"heli: warning: {problem}", err=True)
     from heli_cli.plots.figures import figure2
     from heli_cli.sinks.figures import save_figure
+    from heli_cli.sinks.run_folder import saturation_limits
 
     title = trajectories[0][0] if len(trajectories) == 1 else f"{len(trajectories)} runs"
-    fig = figure2(trajectories, limits=_limits(readable[0]), title=f"heli: {title}")
+    fig = figure2(trajectories, limits=saturation_limits(readable[0]), title=f"heli: {title}")
     try:
         written = save_figure(fig, target, chosen)
     except KeyedError as exc:

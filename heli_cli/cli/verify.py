@@ -6,11 +6,13 @@ from pathlib import Path
 
 import typer
 
+from heli_cli.sinks.run_folder import CONFIG_SNAPSHOT, METRICS
+
 #: Differences printed per run (the rest is counted).
 SHOWN = 20
 
 
-def verify(run_dirs: list[Path] = typer.Argument(..., help="Run folders (with .hydra/config.yaml and metrics.json).")) -> None:
+def verify(run_dirs: list[Path] = typer.Argument(..., help=f"Run folders (with {CONFIG_SNAPSHOT} and {METRICS}).")) -> None:
     """Rerun recorded runs from their config snapshots; exit 1 if any recorded artefact differs bit for bit.
 
     A folder that is not a readable run record (no or malformed metrics.json, a snapshot that does
@@ -21,7 +23,7 @@ def verify(run_dirs: list[Path] = typer.Argument(..., help="Run folders (with .h
 
     prepared = []
     for run_dir in run_dirs:
-        for needed in (run_dir / ".hydra" / "config.yaml", run_dir / "metrics.json"):
+        for needed in (run_dir / CONFIG_SNAPSHOT, run_dir / METRICS):
             if not needed.is_file():
                 fail(f"{run_dir}: not a finished run folder (missing {needed.relative_to(run_dir)})")
         try:

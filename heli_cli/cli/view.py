@@ -24,8 +24,8 @@ from typing import Optional
 import typer
 
 from heli_cli.errors import overrides_label
+from heli_cli.sinks.run_folder import COMPARISON, RECORDING, TIMESERIES
 
-RECORDING_FILE = "recording.rrd"  # as written by heli_cli.sinks.rerun_sink
 LOOPBACK = "127.0.0.1"
 
 
@@ -43,20 +43,13 @@ display_name = overrides_label
 
 
 def _overrides_of(run_dir: Path) -> list[str] | None:
-    from heli_cli.sinks.files import read_payload
+    from heli_cli.sinks.run_folder import OVERRIDES_SNAPSHOT, load_yaml, read_metrics
 
-    overrides = read_payload(run_dir / "metrics.json").get("overrides")  # a damaged file only costs the name
+    overrides = read_metrics(run_dir).get("overrides")  # a damaged file only costs the name
     if isinstance(overrides, list):
         return [str(o) for o in overrides]
-    hydra_overrides = run_dir / ".hydra" / "overrides.yaml"
-    if hydra_overrides.is_file():
-        from omegaconf import OmegaConf
-
-        try:
-            return [str(o) for o in OmegaConf.load(hydra_overrides)]
-        except Exception:  # a broken snapshot only costs the name
-            return None
-    return None
+    recorded = load_yaml(run_dir / OVERRIDES_SNAPSHOT)  # None when absent or broken: that only costs the name
+    return [str(o) for o in recorded] if isinstance(recorded, list) else None
 
 
 def name_of(rrd: Path) -> str:
@@ -93,11 +86,11 @@ def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> li
                 raise ViewError(f"{path}: not a .rrd recording")
             files = [path]
         elif path.is_dir():
-            own = path / RECORDING_FILE
+            own = path / RECORDING
             files = [own] if own.is_file() else sorted(path.rglob("*.rrd"), key=_natural)
-            files = [f for f in files if not f.name.startswith(".") and f.name != "comparison.rrd"]  # temporaries, overlays
+            files = [f for f in files if not f.name.startswith(".") and f.name != COMPARISON]  # temporaries, overlays
             if not files:
-                raise ViewError(f"{path}: no recordings found (runs write {RECORDING_FILE} unless rerun.enabled=false)")
+                raise ViewError(f"{path}: no recordings found (runs write {RECORDING} unless rerun.enabled=false)")
         else:
             raise ViewError(f"{path}: no such file or folder")
         found += [Recording(f, name_of(f)) for f in files]
@@ -113,13 +106,13 @@ def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | Non
 
     from heli_cli.sim.trajectory import Trajectory
 
-    runs = [(r.name, r.path.parent / "timeseries.parquet") for r in recordings]
+    runs = [(r.name, r.path.parent / TIMESERIES) for r in recordings]
     runs = [(name, series) for name, series in runs if series.is_file()]
     if len(runs) < 2:
         return None
     import pandas as pd
 
-    from heli_cli.sinks.rerun_compare import COMPARISON_FILE, write_comparison
+    from heli_cli.sinks.rerun_compare import write_comparison
 
     readable = []
     for name, series in runs:
@@ -130,9 +123,9 @@ def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | Non
     if len(readable) < 2:
         return None
     # the sweep folder, unless a comparison is there already (heli replaces no file it did not make in this process)
-    here = len(paths) == 1 and paths[0].is_dir() and os.access(paths[0], os.W_OK) and not (paths[0] / COMPARISON_FILE).exists()
+    here = len(paths) == 1 and paths[0].is_dir() and os.access(paths[0], os.W_OK) and not (paths[0] / COMPARISON).exists()
     folder = paths[0] if here else Path(tempfile.mkdtemp(prefix="heli-view-"))
-    return write_comparison(folder / COMPARISON_FILE, readable)
+    return write_comparison(folder / COMPARISON, readable)
 
 
 def rerun_binary() -> str:

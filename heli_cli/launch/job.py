@@ -15,7 +15,8 @@ from pathlib import Path
 
 import heli_cli
 from heli_cli.config.plan import RunPlan, build_plan, config_hash
-from heli_cli.sinks.files import write_json, write_parquet
+from heli_cli.sinks.run_folder import (METRICS, MC_METRICS, MC_WORST_TIMESERIES, SNAPSHOT, read_metrics, write_metrics,
+                                       write_timeseries)
 
 
 def _git_commit() -> str | None:
@@ -74,9 +75,8 @@ def finished(cfg, run_dir: Path) -> dict | None:
     ``missing`` / ``corrupt``). Used when a sweep is resumed (``heli run --resume``).
     """
     from heli_cli.sim.trajectory import STATUSES
-    from heli_cli.sinks.files import read_payload
 
-    payload = read_payload(Path(run_dir) / "metrics.json")
+    payload = read_metrics(run_dir)
     same = (payload.get("provenance") or {}).get("config_hash") == config_hash(cfg)
     return payload if payload.get("status") in STATUSES and same else None
 
@@ -116,9 +116,9 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
             payload.setdefault("warnings", []).extend(_cache_warnings()[notes_before:])
         payload["wall_time_s"] = time.perf_counter() - started
         try:
-            write_json(run_dir / "metrics.json", payload)
+            write_metrics(run_dir, payload)
         except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
-            payload.update(status="error", error=f"metrics.json not written: {type(exc).__name__}: {exc}")
+            payload.update(status="error", error=f"{METRICS} not written: {type(exc).__name__}: {exc}")
     return payload
 
 
@@ -129,9 +129,9 @@ def mark_interrupted(run_dir: Path) -> None:
     metrics.json yet: the folder was made for this job in this process.
     """
     run_dir = Path(run_dir)
-    if (run_dir / ".hydra").is_dir() and not (run_dir / "metrics.json").exists():
-        write_json(run_dir / "metrics.json", {"status": "interrupted", "message": "", "overrides": [], "metrics": {},
-                                              "error": "interrupted by a signal before the run started"})
+    if (run_dir / SNAPSHOT).is_dir() and not (run_dir / METRICS).exists():
+        write_metrics(run_dir, {"status": "interrupted", "message": "", "overrides": [], "metrics": {},
+                                "error": "interrupted by a signal before the run started"})
 
 
 def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
@@ -146,7 +146,7 @@ def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dic
     if plan.output.timeseries:
         frame = traj.to_pandas()
         del traj  # a long run's signals then exist once while the Parquet file is written
-        write_parquet(run_dir / "timeseries.parquet", frame)
+        write_timeseries(run_dir, frame)
 
 
 def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:
@@ -160,10 +160,10 @@ def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:
 
     experiment, settings = plan.experiment, plan.study
     with study_progress(settings.n) as progress:  # rows stream into the file: memory flat in mc.n
-        result = runner.run_to_file(experiment, settings, Path(run_dir) / "mc_metrics.parquet", progress)
+        result = runner.run_to_file(experiment, settings, Path(run_dir) / MC_METRICS, progress)
     write_study(run_dir, None, result.summary)
     if plan.output.timeseries:
-        write_parquet(run_dir / "mc_worst_timeseries.parquet", result.worst_trajectory.to_pandas())
+        write_timeseries(run_dir, result.worst_trajectory.to_pandas(), MC_WORST_TIMESERIES)
     flat = {"status": "ok", "t_end": float(experiment.solver.horizon)}
     for key, value in result.summary.items():
         if isinstance(value, dict) and key != "status_counts":

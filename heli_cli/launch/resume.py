@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_cli.tables.collect import SWEEP_MARKER
+from heli_cli.sinks.run_folder import SWEEP_MARKER, is_sweep, read_sweep_record
 
 ENV = "HELI_RESUME"
 RESUME_OVERRIDE = f"++hydra.job.env_set.{ENV}=1"
@@ -44,13 +44,12 @@ def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
     ``extra`` may only hold Hydra settings (``hydra/launcher=joblib``,
     ``hydra.launcher.n_jobs=2``): they replace the recorded ones with the same key.
     """
-    import yaml
-
     sweep_dir = Path(sweep_dir).expanduser().absolute()
-    marker = sweep_dir / SWEEP_MARKER
-    if not marker.is_file():
+    if not is_sweep(sweep_dir):
         raise ResumeError(f"--resume: {sweep_dir} is not a sweep folder (no {SWEEP_MARKER})")
-    recorded = (yaml.safe_load(marker.read_text()) or {}).get("hydra", {})
+    recorded = read_sweep_record(sweep_dir)
+    if not recorded:
+        raise ResumeError(f"--resume: {sweep_dir / SWEEP_MARKER}: unreadable (not the YAML Hydra writes)")
     overrides = recorded.get("overrides", {}) or {}
     task = [str(o) for o in overrides.get("task", []) or []]
     not_hydra = [e for e in extra if not (_key(e) == "hydra" or _key(e).startswith(("hydra.", "hydra/")))]

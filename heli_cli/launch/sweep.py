@@ -174,7 +174,8 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     FolderError before anything runs otherwise.
     """
     from heli_cli.sinks.folders import claim
-    from heli_cli.tables.collect import FAILED, SWEEP_MARKER
+    from heli_cli.sinks.run_folder import SWEEP_MARKER
+    from heli_cli.tables.collect import FAILED
     from heli_cli.launch.resume import RESUME_OVERRIDE
     from heli_cli.tables.sweep_table import write_sweep_table
 
@@ -198,7 +199,7 @@ def report(outcome: SweepOutcome) -> str | None:
     """Print the sweep's one-line summary; return the failure message, if any."""
     import typer
 
-    from heli_cli.tables.collect import TABLE_NAMES
+    from heli_cli.sinks.run_folder import TABLE_NAMES
 
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
     where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"

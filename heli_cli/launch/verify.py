@@ -28,8 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-#: Files compared when either folder has them (metrics.json is always compared).
-ARTEFACTS = ("timeseries.parquet", "mc_metrics.parquet", "mc_worst_timeseries.parquet", "mc_summary.json")
+from heli_cli.sinks.run_folder import (ARTEFACTS, CONFIG_SNAPSHOT, METRICS, load_config_snapshot, read_metrics,
+                                       snapshot_choices, usable)
+
 #: Fields of metrics.json compared (the rest is provenance and diagnostics).
 RECORD_FIELDS = ("status", "message", "error", "metrics", "mc")
 
@@ -59,13 +60,11 @@ def _first_line(exc: BaseException) -> str:
 
 def load_record(run_dir: Path) -> dict:
     """metrics.json as written (nulls stay None); Unverifiable unless it has the shape heli writes
-    (``sinks.files.read_payload``, the check every reader makes)."""
-    from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
-
-    path = Path(run_dir) / "metrics.json"
-    checked = read_payload(path)
-    if checked.get("status") in (MISSING, CORRUPT):
-        reason = str(checked.get("error", "")).removeprefix("metrics.json: ")
+    (``sinks.run_folder.read_payload``, the check every reader makes)."""
+    path = Path(run_dir) / METRICS
+    checked = read_metrics(run_dir)
+    if not usable(checked):
+        reason = str(checked.get("error", "")).removeprefix(f"{METRICS}: ")
         raise Unverifiable(f"{path}: not a readable run record ({reason})")
     return json.loads(path.read_text())
 
@@ -78,7 +77,9 @@ def _typed(run_dir: Path, snapshot):
     from heli_cli.config.compose import compose_config
 
     try:
-        choices = OmegaConf.load(Path(run_dir) / ".hydra" / "hydra.yaml").hydra.runtime.choices
+        choices = snapshot_choices(run_dir)
+        if not choices:  # no or a damaged hydra.yaml
+            return snapshot
         overrides = [f'{group}="{option}"' for group, option in choices.items()
                      if option is not None and not str(group).startswith("hydra/")]
         return OmegaConf.merge(compose_config(*overrides), snapshot)
@@ -90,9 +91,9 @@ def load_snapshot(run_dir: Path):
     """The run's config from ``.hydra/config.yaml``, typed and checked to resolve now."""
     from omegaconf import DictConfig, OmegaConf
 
-    path = Path(run_dir) / ".hydra" / "config.yaml"
+    path = Path(run_dir) / CONFIG_SNAPSHOT
     try:
-        snapshot = OmegaConf.load(path)
+        snapshot = load_config_snapshot(run_dir)
     except Exception as exc:
         raise Unverifiable(f"{path}: not a readable config snapshot ({_first_line(exc)})") from None
     if not isinstance(snapshot, DictConfig):
@@ -203,13 +204,13 @@ def compare(run_dir: Path, recorded: dict, cfg) -> Comparison:
     differences: list[str] = []
     with tempfile.TemporaryDirectory(prefix="heli-verify-") as tmp:
         execute(rerun_cfg, Path(tmp), overrides)
-        fresh = json.loads((Path(tmp) / "metrics.json").read_text())
+        fresh = json.loads((Path(tmp) / METRICS).read_text())
         if isinstance(fresh.get("error"), str):
             fresh["error"] = fresh["error"].replace(tmp, str(run_dir))
         compared = [k for k in RECORD_FIELDS if k in fresh or k in recorded]
         for key in compared:
             if key not in recorded:
-                differences.append(f"{key}: missing from metrics.json (now {_short(fresh[key])})")
+                differences.append(f"{key}: missing from {METRICS} (now {_short(fresh[key])})")
             elif key not in fresh:
                 differences.append(f"{key}: recorded {_short(recorded[key])}, not written now")
             else:

@@ -11,6 +11,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from heli_cli.sinks.files import write_json, write_parquet
+from heli_cli.sinks.run_folder import MC_METRICS, MC_SUMMARY
 
 LABELS = {
     "rmse_z1": ("RMSE z1 [rad]", "{:.4g}"), "max_abs_z1": ("max |z1| [rad]", "{:.4g}"),
@@ -22,8 +23,8 @@ LABELS = {
 def write_study(run_dir: Path, rows, summary: dict) -> None:
     """``mc_metrics.parquet`` (one row per scenario; None: already streamed there) and ``mc_summary.json``."""
     if rows is not None:
-        write_parquet(Path(run_dir) / "mc_metrics.parquet", rows)
-    write_json(Path(run_dir) / "mc_summary.json", summary)
+        write_parquet(Path(run_dir) / MC_METRICS, rows)
+    write_json(Path(run_dir) / MC_SUMMARY, summary)
 
 
 def _fmt(fmt: str, value) -> str:

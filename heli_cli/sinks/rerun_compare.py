@@ -16,7 +16,6 @@ import numpy as np
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.rerun_sink import write_stream
 
-COMPARISON_FILE = "comparison.rrd"
 PALETTE = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14), (140, 86, 75), (227, 119, 194),
            (23, 190, 207), (188, 189, 34), (127, 127, 127))
 

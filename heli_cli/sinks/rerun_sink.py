@@ -25,8 +25,8 @@ import numpy as np
 from heli_cli.errors import overrides_label
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.files import atomic_path
+from heli_cli.sinks.run_folder import RECORDING
 
-RECORDING_FILE = "recording.rrd"
 FLUSH_TIMEOUT_S = 120.0  #: bound on encoding a stream in memory (no I/O; takes ~0.5 s for 20 000 samples)
 
 
@@ -213,5 +213,5 @@ def write_run_recording(settings, saturation, run_dir: Path, traj, overrides: li
     all scenarios (not one line per scenario).
     """
     limits = None if saturation is None else ([float(v) for v in saturation.low], [float(v) for v in saturation.high])
-    return write_recording(Path(run_dir) / RECORDING_FILE, decimate(traj, settings.max_points), overrides=list(overrides),
+    return write_recording(Path(run_dir) / RECORDING, decimate(traj, settings.max_points), overrides=list(overrides),
                            config_yaml=settings.config_yaml, metrics=metrics, limits=limits, bands=bands)

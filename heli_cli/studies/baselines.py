@@ -7,7 +7,8 @@ scenario's (the same for every controller).
 
 from __future__ import annotations
 
-from heli_cli.studies.runs import choice, load_jobs, saturation_limits
+from heli_cli.sinks.run_folder import saturation_limits
+from heli_cli.studies.runs import choice, load_jobs
 
 DPI = 100
 

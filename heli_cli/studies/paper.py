@@ -11,7 +11,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_cli.studies.runs import choice, load_jobs, saturation_limits
+from heli_cli.sinks.run_folder import saturation_limits
+from heli_cli.studies.runs import choice, load_jobs
 
 #: Limits drawn for Case 3, which runs without saturation: those of Cases 1-2 [V].
 CASE3_LIMITS = ([-24.0, -24.0], [24.0, 24.0])

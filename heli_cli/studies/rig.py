@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 
-from heli_cli.studies.runs import choice, load_jobs, saturation_limits
+from heli_cli.sinks.run_folder import saturation_limits
+from heli_cli.studies.runs import choice, load_jobs
 from heli_cli.studies.stress import frontier, points
 
 SAMPLE_KEY = "controller.sample_time"

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.sim.trajectory import STATUSES
+from heli_cli.sinks.run_folder import has_timeseries, read_timeseries
 
 
 @dataclass(frozen=True)
@@ -23,38 +24,24 @@ def load_jobs(table) -> list[Job]:
     and the run's own status and stopping time (the parquet file does not hold them).
 
     A job without a result, or whose file cannot be read (truncated, edited), has no trajectory."""
-    import pandas as pd
-
     from heli_cli.sim.trajectory import Trajectory
 
     jobs = []
     for _, row in table.iterrows():
         path = Path(str(row["path"]))
-        series = path / "timeseries.parquet"
         traj = None
-        if row.get("status") in STATUSES and series.is_file():
+        if row.get("status") in STATUSES and has_timeseries(path):
             try:
                 t_end = float(row.get("t_end"))
             except (TypeError, ValueError):
                 t_end = math.nan
             try:
-                traj = Trajectory.from_pandas(pd.read_parquet(series), status=str(row["status"]),
+                traj = Trajectory.from_pandas(read_timeseries(path), status=str(row["status"]),
                                               t_end=t_end if math.isfinite(t_end) else None)
             except Exception:  # pyarrow's errors for a damaged file have their own types
                 traj = None
         jobs.append(Job(row, path, traj))
     return jobs
-
-
-def saturation_limits(job_dir: Path):
-    """(low, high) [V] from the job's ``.hydra/config.yaml``, or None when saturation is off."""
-    from omegaconf import OmegaConf
-
-    try:
-        sat = OmegaConf.load(Path(job_dir) / ".hydra" / "config.yaml").saturation
-    except (OSError, ValueError, AttributeError):
-        return None
-    return ([float(v) for v in sat.low], [float(v) for v in sat.high]) if sat.enabled else None
 
 
 def choice(row, key: str) -> str:

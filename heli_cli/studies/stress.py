@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_cli.sinks.run_folder import load_config_snapshot
+
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 VARIANT_KEY = "controller"
 DPI = 100
@@ -151,17 +153,14 @@ def bisect(cfg, key: str, low: float, high: float, tol: float = BISECTION_TOL, f
 
 def bisect_frontiers(table, pts, fr, severity_key: str, tol: float = BISECTION_TOL):
     """``fr`` with columns ``bisect_low``, ``bisect_high`` (the located frontier bracket) and ``bisect_runs``."""
-    from omegaconf import OmegaConf
-
     fr = fr.copy()
     fr["bisect_low"], fr["bisect_high"], fr["bisect_runs"] = math.nan, math.nan, 0
     for i, r in fr.iterrows():
         if not (math.isfinite(r.first_failure) and math.isfinite(r.last_inside)):
             continue
         hit = ((pts["variant"] == r.variant) & (pts["severity"] == r.first_failure)).to_numpy()
-        path = Path(str(table[hit]["path"].iloc[0])) / ".hydra" / "config.yaml"
         try:
-            cfg = OmegaConf.load(path)
+            cfg = load_config_snapshot(Path(str(table[hit]["path"].iloc[0])))
         except OSError:
             continue
         low, high, runs = bisect(cfg, severity_key, r.last_inside, r.first_failure, tol)
@@ -193,13 +192,11 @@ def pulse_feasibility_bound(plant, reference, base_disturbance, direction, t, lo
 
 def _bound_from_job(job_dir: Path):
     """The feasibility bound of the job's scenario, if it is a sinusoid-plus-pulse disturbance."""
-    from omegaconf import OmegaConf
-
     from heli_cli.config.build import build_experiment
     from heli_cli.scenario.disturbance import Pulse, Sum
 
     try:
-        exp = build_experiment(OmegaConf.load(Path(job_dir) / ".hydra" / "config.yaml"))
+        exp = build_experiment(load_config_snapshot(job_dir))
     except Exception:  # a missing or changed config: the bound is a check, not the result
         return None
     loop = exp.loop

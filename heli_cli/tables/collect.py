@@ -5,7 +5,7 @@ A *job folder* is any folder with a ``metrics.json`` or a ``.hydra/overrides.yam
 and its jobs. A job folder without a ``metrics.json`` (killed, timed out, still
 running) becomes a row with status ``missing``, one whose ``metrics.json`` cannot be
 read or has not the shape heli writes a row with status ``corrupt``; the reason is
-in ``error`` (``heli_cli.sinks.files.read_payload``). A job of a sweep that has no
+in ``error`` (``heli_cli.sinks.run_folder.read_payload``). A job of a sweep that has no
 folder at all (deleted, or never started) is a ``missing`` row too, with its job
 number, overrides and the path it would have (``heli_cli.tables.expected``).
 
@@ -32,10 +32,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
+from heli_cli.sinks.run_folder import (is_job, is_sweep, job_number, read_metrics, read_overrides, snapshot_choices,
+                                       snapshot_config, usable)
 
-SWEEP_MARKER = "multirun.yaml"
-TABLE_NAMES = ("metrics.parquet", "metrics.csv")
 #: Statuses that count as a failed job (diverged / barrier_crossed / solver_failed are results).
 FAILED = ("error", "missing", "corrupt", "interrupted")
 
@@ -44,7 +43,6 @@ OUTCOME = ("status", "error", "message")
 _VERSIONS = ("heli_version", "python", "numpy", "scipy", "hydra")
 _NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 _INT = re.compile(r"^[+-]?\d+$")
-_JOB_NUM = re.compile(r"^(\d+)_")
 
 
 @dataclass(frozen=True)
@@ -53,14 +51,6 @@ class JobFolder:
     sweep: Path | None
     #: The job's overrides from the sweep's multirun.yaml, for a job without a folder of its own.
     expected: tuple[str, ...] | None = None
-
-
-def is_job(folder: Path) -> bool:
-    return (folder / "metrics.json").is_file() or (folder / ".hydra" / "overrides.yaml").is_file()
-
-
-def is_sweep(folder: Path) -> bool:
-    return (folder / SWEEP_MARKER).is_file()
 
 
 def find_jobs(paths, expected: bool = True) -> list[JobFolder]:
@@ -121,38 +111,6 @@ def _order(job: JobFolder):
     return (str(job.sweep if job.sweep is not None else job.path), job_number(job.path) or 0, job.path.name)
 
 
-def job_number(folder: Path) -> int | None:
-    m = _JOB_NUM.match(folder.name)
-    return int(m.group(1)) if m else None
-
-
-def _load_yaml(path: Path):
-    """A YAML file heli or Hydra wrote; None if it is absent or cannot be read (damaged by hand)."""
-    import yaml
-
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    try:
-        with open(path) as fh:
-            return yaml.load(fh, Loader=loader)
-    except (OSError, ValueError, yaml.YAMLError):
-        return None
-
-
-def _mapping(value) -> dict:
-    return value if isinstance(value, dict) else {}
-
-
-def read_overrides(folder: Path, payload: dict | None, expected=None) -> list[str]:
-    """The job's overrides: from metrics.json, else ``.hydra/overrides.yaml``, else ``expected``."""
-    if payload is not None and isinstance(payload.get("overrides"), list):
-        return [str(o) for o in payload["overrides"]]
-    path = folder / ".hydra" / "overrides.yaml"
-    recorded = _load_yaml(path) if path.is_file() else None
-    if isinstance(recorded, list):
-        return [str(o) for o in recorded]
-    return list(expected or [])
-
-
 def split_override(text: str) -> tuple[str, str | None]:
     """``+disturbance.scale=0.5`` -> (``disturbance.scale``, ``0.5``); quotes around the value go."""
     key, _, value = text.partition("=")
@@ -180,11 +138,7 @@ def _text(value) -> str | None:
 def effective_value(folder: Path, key: str, cache: dict) -> str | None:
     """The value a job used for ``key`` without overriding it: group choice, else config value."""
     if folder not in cache:
-        hydra_yaml, config_yaml = folder / ".hydra" / "hydra.yaml", folder / ".hydra" / "config.yaml"
-        hydra = _mapping(_load_yaml(hydra_yaml)) if hydra_yaml.is_file() else {}
-        choices = _mapping(_mapping(_mapping(hydra.get("hydra")).get("runtime")).get("choices"))
-        config = _mapping(_load_yaml(config_yaml)) if config_yaml.is_file() else {}
-        cache[folder] = (choices, config)
+        cache[folder] = (snapshot_choices(folder), snapshot_config(folder))
     choices, config = cache[folder]
     if key in choices:
         return _text(choices[key])
@@ -229,15 +183,15 @@ def _display(path: Path | None) -> str | None:
 
 def read_job(job: JobFolder) -> dict:
     """One job folder as a record: overrides, outcome, metrics, provenance; never raises on bad content."""
-    payload = read_payload(job.path / "metrics.json")
+    payload = read_metrics(job.path)
     status = payload["status"]
-    usable = status not in (MISSING, CORRUPT)
+    readable = usable(payload)
     record = {
         "sweep": _display(job.sweep), "job": job_number(job.path) if job.sweep is not None else None,
-        "overrides": dict(split_override(o) for o in read_overrides(job.path, payload if usable else None, job.expected)),
+        "overrides": dict(split_override(o) for o in read_overrides(job.path, payload if readable else None, job.expected)),
         "path": _display(job.path), "folder": job.path,
     }
-    if not usable:
+    if not readable:
         error = payload["error"]
         if job.expected is not None and not job.path.exists():
             error = "no job folder: the job never started, or its folder was deleted"

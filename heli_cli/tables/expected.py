@@ -14,9 +14,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from heli_cli.sinks.run_folder import read_sweep_record
+
 #: The ``hydra.sweep.subdir`` of ``conf/config.yaml``; another subdir cannot be recomputed here.
 HELI_SUBDIR = "${hydra.job.num}_${heli_slug:${hydra.job.override_dirname}}"
-MARKER = "multirun.yaml"
 
 
 @dataclass(frozen=True)
@@ -57,15 +58,6 @@ def slug(text: str, limit: int = 80) -> str:
     return safe
 
 
-def _load(path: Path) -> dict:
-    import yaml
-
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    with open(path) as fh:
-        data = yaml.load(fh, Loader=loader)
-    return data if isinstance(data, dict) else {}
-
-
 def _key(override: str) -> str:
     return override.split("=", 1)[0].lstrip("+~").split("@", 1)[0]
 
@@ -84,7 +76,7 @@ def sweep_jobs(sweep_dir: str | Path) -> list[ExpectedJob] | None:
     this parser cannot split (e.g. a glob, which needs the config search path).
     """
     try:
-        hydra = _load(Path(sweep_dir) / MARKER).get("hydra") or {}
+        hydra = read_sweep_record(Path(sweep_dir))
         sweeper = hydra.get("sweeper") or {}
         if "BasicSweeper" not in str(sweeper.get("_target_", "")) or (hydra.get("sweep") or {}).get("subdir") != HELI_SUBDIR:
             return None

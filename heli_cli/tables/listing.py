@@ -16,8 +16,8 @@ from datetime import datetime
 from pathlib import Path
 
 from heli_cli.errors import overrides_label
-from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
-from heli_cli.tables.collect import SWEEP_MARKER, is_job, is_sweep, job_number, read_overrides
+from heli_cli.sinks.run_folder import (MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
+                                       sweep_task_overrides, usable)
 
 #: (metric, header, format): the headline metrics of ``heli_cli.metrics.core.HEADLINE``, pitch/yaw.
 HEADLINE = (
@@ -73,8 +73,8 @@ def _shown(value, fmt: str) -> str:
 
 
 def _run_entry(folder: Path) -> Entry:
-    payload = read_payload(folder / "metrics.json")
-    if payload["status"] in (MISSING, CORRUPT):
+    payload = read_metrics(folder)
+    if not usable(payload):
         return Entry("run", folder, folder_time(folder), payload["status"], read_overrides(folder, None))
     return Entry("run", folder, folder_time(folder), payload["status"], list(payload.get("overrides") or []),
                  dict(payload.get("metrics") or {}))
@@ -87,27 +87,19 @@ def status_counts(counts: dict[str, int]) -> str:
 
 
 def _sweep_entry(folder: Path) -> Entry:
-    import yaml
-
     from heli_cli.tables.expected import sweep_jobs
 
     counts: dict[str, int] = {}
     numbers = set()
     for child in sorted(folder.iterdir(), key=lambda p: (job_number(p) or 0, p.name)):
         if child.is_dir() and not child.name.startswith(".") and is_job(child):
-            status = read_payload(child / "metrics.json")["status"]
+            status = read_metrics(child)["status"]
             counts[status] = counts.get(status, 0) + 1
             numbers.add(job_number(child))
     never = [job for job in sweep_jobs(folder) or [] if job.num not in numbers]
     if never:
         counts[MISSING] = counts.get(MISSING, 0) + len(never)
-    try:
-        recorded = yaml.safe_load((folder / SWEEP_MARKER).read_text())
-        task = recorded["hydra"]["overrides"]["task"] or []
-        overrides = [str(o) for o in task] if isinstance(task, list) else []
-    except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError):
-        overrides = []
-    return Entry("sweep", folder, folder_time(folder), status_counts(counts), overrides)
+    return Entry("sweep", folder, folder_time(folder), status_counts(counts), sweep_task_overrides(folder))
 
 
 def list_entries(root: Path) -> list[Entry]:

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from heli_cli.sinks.run_folder import TABLE_NAMES
 from heli_cli.tables import export
-from heli_cli.tables.collect import TABLE_NAMES, collect
+from heli_cli.tables.collect import collect
 
 
 def write_sweep_table(sweep_dir: str | Path):
