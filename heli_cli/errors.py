@@ -13,9 +13,3 @@ class KeyedError(ValueError):
     def __init__(self, key: str, message: str):
         super().__init__(f"{key}: {message}")
         self.key = key
-
-
-def overrides_label(overrides) -> str:
-    """Overrides as a person reads them: ``['case="2"', 'sim.T=10']`` -> ``case=2 sim.T=10``."""
-    shown = [str(o).replace('"', "").replace("'", "") for o in overrides]
-    return " ".join(shown) if shown else "defaults"

@@ -5,7 +5,8 @@ from pathlib import Path
 import pytest
 
 from heli_cli.config.build import ConfigError, build_experiment
-from heli_cli.config.compose import check_overrides, quote_case, split_args
+from heli_cli.config.compose import check_overrides
+from heli_cli.overrides import quote_case, split_args
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 GROUPS = ["plant", "controller", "controller/nominal", "reference", "envelope", "disturbance", "sim", "case"]

@@ -24,7 +24,8 @@ def only_sweep(root):
 
 @pytest.mark.parametrize("name", ["paper_cases", "gain_seeds", "envelope_width"])
 def test_shipped_studies_load_and_their_sweeps_pass_validation(name):
-    from heli_cli.config.compose import check_overrides, quote_case
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.overrides import quote_case
 
     study = load(name)
     assert study.tables and study.description

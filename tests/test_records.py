@@ -19,7 +19,8 @@ from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
 from heli_cli.config.build import ConfigError
-from heli_cli.config.compose import check_overrides, quote_case
+from heli_cli.config.compose import check_overrides
+from heli_cli.overrides import quote_case
 
 QUIET = ["output.summary=false", "rerun.enabled=false"]
 

@@ -54,7 +54,8 @@ def test_selection_picks_the_kept_largest_margin_ties_by_rmse_and_tunes_at_the_l
                                         ("rig_gains_pd", ["controller.kp", "controller.kd"]),
                                         ("rig_gains_lqr", ["controller.q"])])
 def test_gain_study_files_load_and_their_sweeps_pass_validation(name, keys):
-    from heli_cli.config.compose import check_overrides, quote_case
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.overrides import quote_case
 
     study = load(name)
     assert study.tables and study.description and study.post == ("rig_gains",)

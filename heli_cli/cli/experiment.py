@@ -10,14 +10,12 @@ import typer
 EXPERIMENT_ROOT = Path("outputs") / "experiments"
 
 
-def _key(override: str) -> str:
-    return override.split("=", 1)[0].lstrip("+~")
-
-
 def merge_overrides(study: tuple[str, ...], extra: list[str]) -> list[str]:
     """The study's overrides, with any key given again in ``extra`` replaced by the extra one."""
-    replaced = {_key(e) for e in extra if not e.startswith("-")}
-    return [o for o in study if _key(o) not in replaced] + list(extra)
+    from heli_cli.overrides import key_of
+
+    replaced = {key_of(e) for e in extra if not e.startswith("-")}
+    return [o for o in study if key_of(o) not in replaced] + list(extra)
 
 
 def write_tables(study, sweep_dir: Path):
@@ -61,7 +59,8 @@ def experiment(
     except StudyError as exc:
         fail(str(exc))
     from heli_cli.launch import sweep
-    from heli_cli.config.compose import check_overrides, quote_case
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.overrides import quote_case
     from heli_cli.errors import KeyedError
 
     extra = [a for a in ctx.args if a not in sweep.MULTIRUN_FLAGS]

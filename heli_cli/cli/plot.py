@@ -24,13 +24,13 @@ def _run_folders(path: Path) -> list[Path]:
 
 
 def _label(run_dir: Path) -> str:
-    from heli_cli.errors import overrides_label
+    from heli_cli.overrides import label
     from heli_cli.sinks.run_folder import read_metrics, usable
 
     payload = read_metrics(run_dir)
     if not usable(payload) or payload.get("overrides") is None:
         return run_dir.name
-    return overrides_label(payload["overrides"])
+    return label(payload["overrides"])
 
 
 def _trajectory(run_dir: Path):

@@ -23,7 +23,7 @@ from typing import Optional
 
 import typer
 
-from heli_cli.errors import overrides_label
+from heli_cli.overrides import label
 from heli_cli.sinks.run_folder import COMPARISON, RECORDING, TIMESERIES
 
 LOOPBACK = "127.0.0.1"
@@ -39,9 +39,6 @@ class Recording:
     name: str
 
 
-display_name = overrides_label
-
-
 def _overrides_of(run_dir: Path) -> list[str] | None:
     from heli_cli.sinks.run_folder import OVERRIDES_SNAPSHOT, load_yaml, read_metrics
 
@@ -55,7 +52,7 @@ def _overrides_of(run_dir: Path) -> list[str] | None:
 def name_of(rrd: Path) -> str:
     """A recording's name: its run's overrides (metrics.json or .hydra/overrides.yaml), else the file's stem."""
     overrides = _overrides_of(rrd.parent)
-    return display_name(overrides) if overrides is not None else rrd.stem
+    return label(overrides) if overrides is not None else rrd.stem
 
 
 def _natural(path: Path):

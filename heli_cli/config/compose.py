@@ -11,51 +11,7 @@ import re
 from pathlib import Path
 
 from heli_cli.config.build import ConfigError
-from heli_cli.overrides import is_hydra_key, key_of, split_jobs
-
-#: Hydra flags that take a value (the value is not an override).
-VALUE_FLAGS = {"--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn", "--cfg", "-c",
-               "--package", "-p", "--experimental-rerun"}
-#: Hydra flags after which nothing is run, so nothing needs checking.
-INFO_FLAGS = {"--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--shell-completion", "-sc", "--version"}
-
-_CASE = re.compile(r"^(\+{0,2}case)=(\d+(?:,\d+)*)$")
-
-
-def quote_case(args: list[str]) -> list[str]:
-    """``case=1`` -> ``case="1"`` (also ``case=1,2,3``): a group choice must be a string,
-    and Hydra's override parser reads a bare 1 as an integer."""
-    out = []
-    for arg in args:
-        m = _CASE.match(arg)
-        out.append(f'{m.group(1)}=' + ",".join(f'"{v}"' for v in m.group(2).split(",")) if m else arg)
-    return out
-
-
-def split_args(args: list[str]) -> tuple[list[str], dict[str, str], bool]:
-    """(overrides, value flags, whether an info flag is present)."""
-    overrides, flags, info = [], {}, False
-    i = 0
-    while i < len(args):
-        arg = args[i]
-        if arg in VALUE_FLAGS and i + 1 < len(args):
-            flags[arg] = args[i + 1]
-            info |= arg in INFO_FLAGS
-            i += 2
-            continue
-        if arg.startswith("-"):
-            key = arg.split("=", 1)[0]
-            if key in VALUE_FLAGS:
-                flags[key] = arg.split("=", 1)[1] if "=" in arg else ""
-            info |= key in INFO_FLAGS
-        else:
-            overrides.append(arg)
-        i += 1
-    return overrides, flags, info
-
-
-def _is_hydra(override: str) -> bool:
-    return is_hydra_key(key_of(override))
+from heli_cli.overrides import is_hydra, split_args, split_jobs
 
 
 class _Composer:
@@ -188,7 +144,7 @@ def check_overrides(args: list[str], study: bool = False) -> None:
     register()
     config_name = flags.get("--config-name") or flags.get("-cn") or "config"
     config_dir = flags.get("--config-dir") or flags.get("-cd")
-    own = [o for o in overrides if not _is_hydra(o)]
+    own = [o for o in overrides if not is_hydra(o)]
     search_path = []
     if config_dir:
         if not Path(config_dir).is_dir():

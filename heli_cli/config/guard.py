@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import re
 
-from heli_cli.overrides import is_hydra_key, key_of
+from heli_cli.overrides import is_hydra_key, key_of, unquote, value_of
 from heli_cli.errors import KeyedError
 
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
@@ -46,10 +46,6 @@ class GuardError(KeyedError):
     """An override heli refuses to hand to Hydra."""
 
 
-def _unquote(value: str) -> str:
-    return value[1:-1] if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"" else value
-
-
 def _has_target(value) -> bool:
     if isinstance(value, dict):
         return any(k == "_target_" or _has_target(v) for k, v in value.items())
@@ -59,7 +55,7 @@ def _has_target(value) -> bool:
 
 
 def _check_subdir(value: str) -> None:
-    text = _unquote(value)
+    text = unquote(value)
     if "${hydra.job.num}" not in text and "${hydra.job.id}" not in text:
         raise GuardError("hydra.sweep.subdir", f"must differ per job: include ${{hydra.job.num}} or ${{hydra.job.id}}, got {text!r}")
     if _SUBDIR_PART.sub("", text):
@@ -69,7 +65,7 @@ def _check_subdir(value: str) -> None:
 
 
 def _check_folder(key: str, value: str) -> None:
-    text = _unquote(value)
+    text = unquote(value)
     if not text.strip():
         raise GuardError(key, "needs a folder path")
     if "${" in text:
@@ -79,7 +75,7 @@ def _check_folder(key: str, value: str) -> None:
 def _check_hydra(override: str, key: str, value: str | None) -> None:
     if key in HYDRA_GROUPS:
         allowed = HYDRA_GROUPS[key]
-        if _unquote(value or "") not in allowed:
+        if unquote(value or "") not in allowed:
             raise GuardError(f"{key}={value}", f"unknown option; allowed: {', '.join(allowed)}")
         return
     if key.startswith("hydra.launcher."):
@@ -113,7 +109,7 @@ def check_override(override: str, study: bool = False) -> None:
         raise GuardError(key, f"cannot be deleted: every node of heli's config is required{hint}")
     if "_target_" in key:
         raise GuardError(key, "unknown key (heli never instantiates a _target_ from the command line or a study file)")
-    value = override.split("=", 1)[1] if "=" in override else None
+    value = value_of(override)
     if value is not None and "_target_" in value:
         try:
             parsed = OverridesParser.create().parse_override(override)

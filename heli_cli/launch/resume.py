@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from heli_cli.overrides import is_hydra, key_of, quote_value
 from heli_cli.sinks.run_folder import SWEEP_MARKER, is_sweep, read_sweep_record
 
 ENV = "HELI_RESUME"
@@ -22,20 +23,6 @@ RESUME_OVERRIDE = f"++hydra.job.env_set.{ENV}=1"
 
 class ResumeError(ValueError):
     pass
-
-
-def hydra_value(text: str) -> str:
-    """``text`` as a Hydra override value: quoted when it holds anything but ``A-Za-z0-9_./-``."""
-    import re
-
-    if re.fullmatch(r"[A-Za-z0-9_./-]+", text):
-        return text
-    quote = "'" if "'" not in text else '"'
-    return quote + text + quote
-
-
-def _key(override: str) -> str:
-    return override.split("=", 1)[0].lstrip("+~")
 
 
 def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
@@ -52,13 +39,13 @@ def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
         raise ResumeError(f"--resume: {sweep_dir / SWEEP_MARKER}: unreadable (not the YAML Hydra writes)")
     overrides = recorded.get("overrides", {}) or {}
     task = [str(o) for o in overrides.get("task", []) or []]
-    not_hydra = [e for e in extra if not (_key(e) == "hydra" or _key(e).startswith(("hydra.", "hydra/")))]
+    not_hydra = [e for e in extra if not is_hydra(e)]
     if not_hydra:
         raise ResumeError(f"--resume: {not_hydra[0]}: only hydra settings (hydra/launcher=..., hydra.launcher.*=...) "
                           "can change when resuming; the sweep's own overrides come from its multirun.yaml")
-    replaced = {_key(e) for e in extra} | {"hydra.sweep.dir", f"hydra.job.env_set.{ENV}"}
-    hydra = [str(o) for o in overrides.get("hydra", []) or [] if _key(str(o)) not in replaced]
-    hydra = [o for o in hydra if _key(o) != "hydra.mode"]
+    replaced = {key_of(e) for e in extra} | {"hydra.sweep.dir", f"hydra.job.env_set.{ENV}"}
+    hydra = [str(o) for o in overrides.get("hydra", []) or [] if key_of(str(o)) not in replaced]
+    hydra = [o for o in hydra if key_of(o) != "hydra.mode"]
     flags: list[str] = []
     config_name = (recorded.get("job") or {}).get("config_name")
     if config_name and config_name != "config":
@@ -66,4 +53,4 @@ def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
     for source in (recorded.get("runtime") or {}).get("config_sources") or []:
         if source.get("provider") == "command-line" and source.get("schema") == "file":
             flags += ["--config-dir", str(source["path"])]
-    return ["-m", *flags, *hydra, *extra, f"hydra.sweep.dir={hydra_value(str(sweep_dir))}", RESUME_OVERRIDE, *task]
+    return ["-m", *flags, *hydra, *extra, f"hydra.sweep.dir={quote_value(str(sweep_dir))}", RESUME_OVERRIDE, *task]

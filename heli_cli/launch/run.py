@@ -16,7 +16,8 @@ def prepare(args: list[str], resume: Path | None = None) -> list[str]:
 
     Raises KeyedError (bad value, bad Hydra setting) or ResumeError.
     """
-    from heli_cli.config.compose import check_overrides, quote_case, split_args
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.overrides import quote_case, split_args
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import resume_args
 
@@ -31,7 +32,7 @@ def prepare(args: list[str], resume: Path | None = None) -> list[str]:
 
 def prints_only(args: list[str]) -> bool:
     """``--cfg``, ``--help``, ``--info``, ``-sc``: Hydra prints and runs no job."""
-    from heli_cli.config.compose import split_args
+    from heli_cli.overrides import split_args
 
     return split_args(args)[2]
 

@@ -27,10 +27,6 @@ def is_multirun(args: list[str]) -> bool:
     return any(a in MULTIRUN_FLAGS for a in args)
 
 
-def _unquote(value: str) -> str:
-    return value[1:-1] if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"" else value
-
-
 def with_folder(args: list[str], key: str, root: Path) -> tuple[list[str], Path]:
     """The arguments with an explicit, absolute ``key`` (``hydra.sweep.dir`` or ``hydra.run.dir``) and that folder.
 
@@ -39,20 +35,19 @@ def with_folder(args: list[str], key: str, root: Path) -> tuple[list[str], Path]
     process (joblib reuses its workers within one Python process, Slurm starts
     elsewhere) may not share the caller's working directory.
     """
-    from heli_cli.launch.resume import hydra_value
+    from heli_cli.overrides import key_of, quote_value, unquote, value_of
 
     rest, folder = [], None
     for arg in args:
-        name, _, value = arg.partition("=")
-        if name.lstrip("+") == key:
-            folder = Path(_unquote(value))
+        if key_of(arg) == key:
+            folder = Path(unquote(value_of(arg) or ""))
         else:
             rest.append(arg)
     if folder is None:
         now = datetime.now()
         folder = root / now.strftime("%Y-%m-%d") / now.strftime("%H-%M-%S-%f")
     folder = folder.expanduser().absolute()
-    return [*rest, f"{key}={hydra_value(str(folder))}"], folder
+    return [*rest, f"{key}={quote_value(str(folder))}"], folder
 
 
 def with_sweep_dir(args: list[str], root: Path = SWEEP_ROOT) -> tuple[list[str], Path]:
@@ -84,12 +79,13 @@ def check_hydra(args: list[str]) -> None:
     from hydra.core.global_hydra import GlobalHydra
 
     from heli_cli.config.build import ConfigError
-    from heli_cli.config.compose import _is_hydra, one_line, split_args
+    from heli_cli.config.compose import one_line
+    from heli_cli.overrides import is_hydra, split_args
     from heli_cli.config.guard import GuardError, check_hydra_node
     from heli_cli.config.schema import register
 
     overrides, flags, _ = split_args(args)
-    settings = [o for o in overrides if _is_hydra(o)]
+    settings = [o for o in overrides if is_hydra(o)]
     if not settings:
         return
     config_dir = flags.get("--config-dir") or flags.get("-cd")
@@ -112,11 +108,10 @@ def check_hydra(args: list[str]) -> None:
 
 def expected_jobs(args: list[str]) -> int | None:
     """How many jobs the basic sweeper makes of these overrides (None if it cannot tell)."""
-    from heli_cli.config.compose import split_args
-    from heli_cli.overrides import is_hydra_key, key_of, split_jobs
+    from heli_cli.overrides import is_hydra, split_args, split_jobs
 
     try:
-        return len(split_jobs([o for o in split_args(args)[0] if not is_hydra_key(key_of(o))]))
+        return len(split_jobs([o for o in split_args(args)[0] if not is_hydra(o)]))
     except Exception:  # an exotic sweeper syntax: the table still counts what ran
         return None
 

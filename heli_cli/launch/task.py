@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
 from heli_cli.launch.resume import ENV as RESUME_ENV
-from heli_cli.tables.expected import slug
+from heli_cli.overrides import slug
 
 register()
 
@@ -161,9 +161,9 @@ def _report(payload: dict, overrides: list[str], run_dir: Path) -> None:
     if payload["status"] == "error":
         Console(stderr=True).print(f"[red]error[/red] in run {escape(str(run_dir))}: {escape(str(payload['error']))}", markup=True, highlight=False)
         return
-    from heli_cli.errors import overrides_label
+    from heli_cli.overrides import label
 
-    title = "heli run " + overrides_label(overrides)
+    title = "heli run " + label(overrides)
     if "mc" in payload:
         from heli_cli.sinks.mc_report import print_study
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_cli.errors import overrides_label
+from heli_cli.overrides import label
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.files import atomic_path
 from heli_cli.sinks.run_folder import RECORDING
@@ -30,7 +30,7 @@ from heli_cli.sinks.run_folder import RECORDING
 FLUSH_TIMEOUT_S = 120.0  #: bound on encoding a stream in memory (no I/O; takes ~0.5 s for 20 000 samples)
 
 
-recording_name = overrides_label  #: a recording's display name: ``['case="2"']`` -> ``case=2``
+recording_name = label  #: a recording's display name: ``['case="2"']`` -> ``case=2``
 
 
 def recording_id(overrides: list[str] | tuple[str, ...]) -> str:

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_cli.overrides import key_of
 from heli_cli.sinks.run_folder import load_config_snapshot
 
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
@@ -65,7 +66,7 @@ def swept_keys(overrides) -> list[str]:
             elif ch == "," and depth == 0:
                 commas += 1
         if commas:
-            keys.append(key.lstrip("+~"))
+            keys.append(key_of(key))
     return keys
 
 

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from heli_cli.overrides import split_override
 from heli_cli.sinks.run_folder import (is_job, is_sweep, job_number, read_metrics, read_overrides, snapshot_choices,
                                        snapshot_config, usable)
 
@@ -109,17 +110,6 @@ def _add_expected(found: dict, sweeps: dict[Path, Path]) -> None:
 
 def _order(job: JobFolder):
     return (str(job.sweep if job.sweep is not None else job.path), job_number(job.path) or 0, job.path.name)
-
-
-def split_override(text: str) -> tuple[str, str | None]:
-    """``+disturbance.scale=0.5`` -> (``disturbance.scale``, ``0.5``); quotes around the value go."""
-    key, _, value = text.partition("=")
-    deleted = key.startswith("~")
-    key = key.lstrip("+~")
-    value = value.strip()
-    if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
-        value = value[1:-1]
-    return key, (None if deleted and not value else value)
 
 
 def _text(value) -> str | None:

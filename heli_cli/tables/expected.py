@@ -9,11 +9,10 @@ it gets (``hydra.sweep.subdir``, heli's ``<num>_<slug of override_dirname>``).
 
 from __future__ import annotations
 
-import hashlib
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from heli_cli.overrides import is_hydra_key, key_of, override_dirname, slug, split_jobs
 from heli_cli.sinks.run_folder import read_sweep_record
 
 #: The ``hydra.sweep.subdir`` of ``conf/config.yaml``; another subdir cannot be recomputed here.
@@ -25,47 +24,6 @@ class ExpectedJob:
     num: int
     overrides: tuple[str, ...]
     name: str  # the job folder's name inside the sweep folder
-
-
-def slug(text: str, limit: int = 80) -> str:
-    """A path-safe, readable folder name from Hydra's ``override_dirname``.
-
-    ``controller/nominal=paper,initial.x1=[0.1,-0.2]`` -> ``controller-nominal=paper,initial.x1=0.1_-0.2``:
-    ``,`` stays the separator between overrides, inside ``[...]``/``{...}`` it becomes ``_``;
-    quotes and brackets go, ``/``, spaces and anything else unsafe become ``-``. A name
-    longer than ``limit`` is cut and ends in a hash of the whole text, so it stays distinct.
-    """
-    out, depth = [], 0
-    for ch in text:
-        if ch in "[{(":
-            depth += 1
-        elif ch in "]})":
-            depth = max(depth - 1, 0)
-        elif ch in "'\"\\":
-            continue
-        elif ch == "," and depth:
-            out.append("_")
-        elif ch == ":" and depth:
-            out.append("-")
-        elif ch.isascii() and (ch.isalnum() or ch in "._=,+-"):
-            out.append(ch)
-        else:
-            out.append("-")
-    safe = re.sub(r"-{2,}", "-", "".join(out)).strip("-.") or "default"
-    if len(safe) > limit:
-        digest = hashlib.sha1(text.encode()).hexdigest()[:8]
-        safe = safe[: limit - 9].rstrip("-.") + "-" + digest
-    return safe
-
-
-def _key(override: str) -> str:
-    return override.split("=", 1)[0].lstrip("+~").split("@", 1)[0]
-
-
-def override_dirname(overrides, kv_sep: str = "=", item_sep: str = ",", exclude_keys=()) -> str:
-    """Hydra's ``hydra.job.override_dirname`` (``config_loader_impl.get_overrides_dirname``)."""
-    lines = sorted(o for o in overrides if _key(o) not in set(exclude_keys))
-    return re.sub("[=]", kv_sep, item_sep.join(lines))
 
 
 def sweep_jobs(sweep_dir: str | Path) -> list[ExpectedJob] | None:
@@ -82,9 +40,7 @@ def sweep_jobs(sweep_dir: str | Path) -> list[ExpectedJob] | None:
             return None
         params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
         task = [str(o) for o in (hydra.get("overrides") or {}).get("task") or []]
-        overrides = [o for o in params + task if not _key(o).startswith(("hydra.", "hydra/")) and _key(o) != "hydra"]
-        from heli_cli.overrides import split_jobs
-
+        overrides = [o for o in params + task if not is_hydra_key(key_of(o, package=False))]
         jobs = split_jobs(overrides)
         naming = ((hydra.get("job") or {}).get("config") or {}).get("override_dirname") or {}
         kv_sep, item_sep = str(naming.get("kv_sep", "=")), str(naming.get("item_sep", ","))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from heli_cli.errors import overrides_label
+from heli_cli.overrides import label
 from heli_cli.sinks.run_folder import (MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
                                        sweep_task_overrides, usable)
 
@@ -46,7 +46,7 @@ class Entry:
             values = [self.metrics.get(f"{key}_{i}") for i in (1, 2)]
             pairs.append("" if all(_absent(v) for v in values) else
                          "/".join(_shown(v, fmt) for v in values))
-        shown = overrides_label(self.overrides) if self.overrides else ""
+        shown = label(self.overrides) if self.overrides else ""
         return [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status, shown, *pairs, str(self.path)]
 
 

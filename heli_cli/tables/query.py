@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from heli_cli.errors import KeyedError
+from heli_cli.overrides import unquote
 from heli_cli.tables.collect import FAILED, metric_columns
 
 OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
@@ -48,9 +49,7 @@ def parse_condition(text: str) -> Condition:
         raise QueryError("--where", f"cannot read {text!r}; write KEY=VALUE, KEY!=VALUE, KEY<VALUE, KEY<=VALUE, KEY>VALUE or KEY>=VALUE")
     column, op, value = m.groups()
     op = "=" if op == "==" else op
-    if len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
-        value = value[1:-1]
-    return Condition(column, op, value)
+    return Condition(column, op, unquote(value))
 
 
 def _number(text: str, cond: Condition) -> float:
