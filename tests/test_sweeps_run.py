@@ -61,7 +61,7 @@ def test_basic_launcher_sweep_writes_table_with_overrides_then_metrics(in_tmp):
     assert table["case"].tolist() == [1, 2] and table["job"].tolist() == [0, 1]
     assert table["sim.T"].tolist() == [0.3, 0.3] and table["t_end"].tolist() == pytest.approx([0.3, 0.3])
     # every per-axis metric for both axes
-    from heli_cli.metrics.core import HEADLINE
+    from heli_cli.metrics.labels import HEADLINE
 
     for name in HEADLINE:
         assert {f"{name}_1", f"{name}_2"} <= set(cols)

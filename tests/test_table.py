@@ -194,7 +194,7 @@ def test_cli_save_rebuilds_a_deleted_sweep_table(tmp_path, sweep, monkeypatch):
 
 
 def test_heli_runs_lists_newest_first_with_sweep_counts(tmp_path, sweep, monkeypatch):
-    from heli_cli.metrics.core import HEADLINE
+    from heli_cli.metrics.labels import HEADLINE
     from heli_cli.tables.listing import HEADLINE as LISTED
 
     assert tuple(k for k, _, _ in LISTED) == HEADLINE

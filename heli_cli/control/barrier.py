@@ -26,13 +26,13 @@ def normalised_error(z1: np.ndarray, ka: np.ndarray, kb: np.ndarray) -> np.ndarr
     """xi of eq. (23) [-]: z1/kb above the reference, z1/ka below; |xi| < 1 inside."""
     # select, not blend: the inactive side's term may be 0/0 or inf there
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(z1 > 0, z1 / kb, z1 / ka)
+        return np.where(side(z1) > 0, z1 / kb, z1 / ka)
 
 
 def coupling_gain(z1: np.ndarray, ka: np.ndarray, kb: np.ndarray) -> np.ndarray:
     """phi of eq. (29) [1/rad^2]: h/(kb^2 - z1^2) + (1-h)/(ka^2 - z1^2)."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(z1 > 0, 1.0 / (kb**2 - z1**2), 1.0 / (ka**2 - z1**2))
+        return np.where(side(z1) > 0, 1.0 / (kb**2 - z1**2), 1.0 / (ka**2 - z1**2))
 
 
 def rate_gain(gamma: np.ndarray, ka: np.ndarray, kb: np.ndarray, ka_dot: np.ndarray, kb_dot: np.ndarray) -> np.ndarray:

@@ -145,10 +145,13 @@ def _job_line(payload: dict, run_dir: Path, skipped: bool = False) -> None:
     if payload["status"] == "error":
         Console(stderr=True, soft_wrap=True).print(f"[red]error[/red] {escape(run_dir.name)}: {escape(str(payload['error']))}", highlight=False)
         return
-    m = payload.get("metrics") or {}
-    rmse = "/".join(f"{m[k]:.4g}" if isinstance(m.get(k), (int, float)) else "-" for k in ("rmse_z1_1", "rmse_z1_2"))
+    from heli_cli.metrics.labels import LABELS
+
+    m, rmse_z1 = payload.get("metrics") or {}, LABELS["rmse_z1"]
+    rmse = "/".join(rmse_z1.fmt.format(m[k]) if isinstance(m.get(k), (int, float)) else "-" for k in ("rmse_z1_1", "rmse_z1_2"))
     note = "skipped (done)" if skipped else f"{payload.get('wall_time_s', 0.0):.1f} s"
-    Console(soft_wrap=True).print(f"{escape(run_dir.name)}: {payload['status']}, rmse z1 {rmse} rad, {note}", highlight=False)
+    Console(soft_wrap=True).print(f"{escape(run_dir.name)}: {payload['status']}, {rmse_z1.short} {rmse} {rmse_z1.unit}, {note}",
+                                  highlight=False)
 
 
 def _report(payload: dict, overrides: list[str], run_dir: Path) -> None:

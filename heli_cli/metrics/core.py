@@ -22,9 +22,6 @@ import numpy as np
 from heli_cli.metrics.steps import AXIS_NAMES
 from heli_cli.sim.trajectory import Trajectory
 
-#: Headline metrics for terminal summaries and run listings.
-HEADLINE = ("rmse_z1", "max_abs_z1", "time_outside", "max_abs_u0", "saturated_fraction")
-
 
 def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     if t.size < 2:

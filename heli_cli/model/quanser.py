@@ -22,8 +22,6 @@ Pure numbers and functions; ``conf/plant/quanser.yaml`` holds the same values
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from heli_cli.model.plant import PlantParams
@@ -107,8 +105,3 @@ def steady_yaw_rate(p: PlantParams, u: np.ndarray) -> float:
 def yaw_time_constant(p: PlantParams) -> float:
     """(J_yy + M l^2) / B_y [s], the time constant of the yaw rate at theta = 0."""
     return (p.J_oyy + p.M_o * p.l_o**2) / p.D_oyy
-
-
-def encoder_resolution(counts: int) -> float:
-    """Angle per count [rad]: 2 pi / counts."""
-    return 2.0 * math.pi / counts

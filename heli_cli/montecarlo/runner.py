@@ -23,7 +23,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from heli_cli.metrics.core import HEADLINE, compute_metrics
+from heli_cli.metrics.core import compute_metrics
+from heli_cli.metrics.labels import HEADLINE
 from heli_cli.montecarlo import sampling, stats
 from heli_cli.sim.trajectory import Trajectory
 
@@ -273,11 +274,6 @@ def _worst(column, outcomes: _Outcomes, metric: str) -> int:
     np.fmax(worst, np.asarray(column(f"{metric}_2"), dtype=float), out=worst)
     worst[np.isnan(worst)] = -np.inf
     return int(np.argmax(worst))
-
-
-def worst_scenario(rows, metric: str = "rmse_z1") -> int:
-    """Index of the worst scenario of a rows table (see ``_worst``)."""
-    return _worst(lambda c: rows[c].to_numpy(), _Outcomes.of(rows["status"], rows["left_envelope"]), metric)
 
 
 def views(result: MonteCarloResult) -> tuple[Trajectory, dict]:

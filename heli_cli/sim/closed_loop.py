@@ -48,10 +48,6 @@ class ClosedLoop:
     def nodes(self) -> int:
         return self.controller.nodes
 
-    @property
-    def state_size(self) -> int:
-        return 5 + 2 * self.nodes
-
     def pack(self, x1, x2, W, Dhat) -> np.ndarray:
         return np.concatenate([np.asarray(x1, float), np.asarray(x2, float), np.asarray(W, float).reshape(-1), [float(Dhat)]])
 

@@ -10,14 +10,9 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from heli_cli.metrics.labels import HEADLINE, LABELS
 from heli_cli.sinks.files import write_json, write_parquet
 from heli_cli.sinks.run_folder import MC_METRICS, MC_SUMMARY
-
-LABELS = {
-    "rmse_z1": ("RMSE z1 [rad]", "{:.4g}"), "max_abs_z1": ("max |z1| [rad]", "{:.4g}"),
-    "time_outside": ("time outside envelope [s]", "{:.3g}"), "max_abs_u0": ("max |u0| [V]", "{:.4g}"),
-    "saturated_fraction": ("saturated fraction [-]", "{:.3g}"),
-}
 
 
 def write_study(run_dir: Path, rows, summary: dict) -> None:
@@ -43,9 +38,9 @@ def print_study(summary: dict, title: str, run_dir: str, console: Console | None
     for axis in ("pitch", "yaw"):
         for stat in ("median", "p95", "worst"):
             table.add_column(f"{axis} {stat}", justify="right")
-    for key, (label, fmt) in LABELS.items():
-        cells = [_fmt(fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
-        table.add_row(escape(label), *cells)
+    for key in HEADLINE:
+        cells = [_fmt(LABELS[key].fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
+        table.add_row(escape(LABELS[key].header), *cells)
     console.print(table)
     counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())
     console.print(escape(f"statuses: {counts}"), highlight=False)

@@ -9,19 +9,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-ROWS = (
-    ("rmse_z1", "RMSE z1 [rad]", "{:.4g}"),
-    ("max_abs_z1", "max |z1| [rad]", "{:.4g}"),
-    ("max_abs_z1_late", "max |z1| after settle window [rad]", "{:.4g}"),
-    ("time_outside", "time outside envelope [s]", "{:.3g}"),
-    ("violations", "envelope violations [-]", "{}"),
-    ("min_margin_lower", "min margin to lower [rad]", "{:.4g}"),
-    ("min_margin_upper", "min margin to upper [rad]", "{:.4g}"),
-    ("max_abs_xi", "max |xi| [-]", "{:.4g}"),
-    ("max_abs_u0", "max |u0| [V]", "{:.4g}"),
-    ("max_abs_u", "max |u| [V]", "{:.4g}"),
-    ("saturated_fraction", "saturated fraction [-]", "{:.3g}"),
-)
+from heli_cli.metrics.labels import LABELS, SUMMARY
+
+#: (metric, header, format) of the summary's per-axis rows.
+ROWS = tuple((name, LABELS[name].header, LABELS[name].fmt) for name in SUMMARY)
 
 
 def _fmt(fmt: str, value) -> str:

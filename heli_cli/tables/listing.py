@@ -15,18 +15,14 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+from heli_cli.metrics.labels import HEADLINE as HEADLINE_METRICS
+from heli_cli.metrics.labels import LABELS
 from heli_cli.overrides import label
 from heli_cli.sinks.run_folder import (MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
                                        sweep_task_overrides, usable)
 
-#: (metric, header, format): the headline metrics of ``heli_cli.metrics.core.HEADLINE``, pitch/yaw.
-HEADLINE = (
-    ("rmse_z1", "rmse z1 [rad]", "{:.3g}"),
-    ("max_abs_z1", "max |z1| [rad]", "{:.3g}"),
-    ("time_outside", "time outside [s]", "{:.3g}"),
-    ("max_abs_u0", "max |u0| [V]", "{:.3g}"),
-    ("saturated_fraction", "sat. fraction", "{:.2f}"),
-)
+#: (metric, header, format): the headline metrics (``heli_cli.metrics.labels``), pitch/yaw.
+HEADLINE = tuple((name, LABELS[name].short_header, LABELS[name].narrow_fmt) for name in HEADLINE_METRICS)
 HEADERS = ("time", "kind", "status", "overrides", *(h for _, h, _ in HEADLINE), "path")
 _STAMP = re.compile(r"(\d{4}-\d{2}-\d{2})[/\\](\d{2}-\d{2}-\d{2})(?:-(\d{1,6}))?$")
 
