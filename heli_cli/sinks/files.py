@@ -97,8 +97,14 @@ def write_json(target, payload: dict) -> None:
 
 
 def write_parquet(target, frame) -> None:
+    """A pandas DataFrame (without its index) or a pyarrow Table as Parquet, written atomically."""
     with atomic_path(target) as tmp:
-        frame.to_parquet(tmp, index=False)
+        if hasattr(frame, "to_parquet"):
+            frame.to_parquet(tmp, index=False)
+        else:
+            import pyarrow.parquet as pq
+
+            pq.write_table(frame, tmp)
 
 
 def write_text(target, text: str) -> None:

@@ -178,7 +178,7 @@ def usable(payload: dict) -> bool:
 # --- the time series --------------------------------------------------------------------------------
 
 def write_timeseries(run_dir: Path, frame, name: str = TIMESERIES) -> None:
-    """A trajectory's table (``Trajectory.to_pandas``) as ``timeseries.parquet`` (or ``name``)."""
+    """A trajectory's table (``Trajectory.to_arrow`` or ``to_pandas``) as ``timeseries.parquet`` (or ``name``)."""
     write_parquet(Path(run_dir) / name, frame)
 
 
