@@ -18,6 +18,7 @@ from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.view import view
+from heli_cli.sinks.run_folder import METRICS
 
 app = typer.Typer(
     help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
@@ -112,7 +113,7 @@ def _run_single(args: list[str]) -> None:
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
     except KeyboardInterrupt:
-        fail("interrupted; the run folder holds metrics.json with status 'interrupted'", code=130)
+        fail(f"interrupted; the run folder holds {METRICS} with status 'interrupted'", code=130)
     if outcome.result is None:
         fail("the run ended without a result (see the lines above)", code=1)
     if outcome.result["status"] == "error":

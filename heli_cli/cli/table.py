@@ -7,6 +7,8 @@ from typing import List, Optional
 
 import typer
 
+from heli_cli.sinks.run_folder import TABLE_NAMES
+
 
 def _joined(values: Optional[List[str]]) -> list[str]:
     from heli_cli.tables.query import split_list
@@ -24,7 +26,7 @@ def table(
     group_by: Optional[List[str]] = typer.Option(None, "--group-by", "-g", help="Pool rows by these keys (e.g. over seeds)."),
     agg: str = typer.Option("mean,std", "--agg", help="Aggregates for --group-by: mean, std, min, max, median, count."),
     precision: int = typer.Option(4, "--precision", help="Decimals in md and latex."),
-    save: bool = typer.Option(False, "--save", help="Also rewrite metrics.parquet and metrics.csv in every sweep folder found."),
+    save: bool = typer.Option(False, "--save", help=f"Also rewrite {' and '.join(TABLE_NAMES)} in every sweep folder found."),
 ) -> None:
     """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw)."""
     from heli_cli.cli.common import fail

@@ -42,7 +42,7 @@ def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
     not_hydra = [e for e in extra if not is_hydra(e)]
     if not_hydra:
         raise ResumeError(f"--resume: {not_hydra[0]}: only hydra settings (hydra/launcher=..., hydra.launcher.*=...) "
-                          "can change when resuming; the sweep's own overrides come from its multirun.yaml")
+                          f"can change when resuming; the sweep's own overrides come from its {SWEEP_MARKER}")
     replaced = {key_of(e) for e in extra} | {"hydra.sweep.dir", f"hydra.job.env_set.{ENV}"}
     hydra = [str(o) for o in overrides.get("hydra", []) or [] if key_of(str(o)) not in replaced]
     hydra = [o for o in hydra if key_of(o) != "hydra.mode"]

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_cli.overrides import key_of
+from heli_cli.overrides import key_of, value_of
 from heli_cli.sinks.run_folder import load_config_snapshot
 
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
@@ -56,9 +56,8 @@ def swept_keys(overrides) -> list[str]:
         pass
     keys = []
     for text in overrides:
-        key, _, value = text.partition("=")
         depth, commas = 0, 0
-        for ch in value:
+        for ch in value_of(text) or "":
             if ch in "[(":
                 depth += 1
             elif ch in "])":
@@ -66,7 +65,7 @@ def swept_keys(overrides) -> list[str]:
             elif ch == "," and depth == 0:
                 commas += 1
         if commas:
-            keys.append(key_of(key))
+            keys.append(key_of(text))
     return keys
 
 
