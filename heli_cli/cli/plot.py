@@ -23,14 +23,26 @@ def _run_folders(path: Path) -> list[Path]:
     return sorted((p.parent for p in path.rglob(TIMESERIES) if p.is_file()), key=natural)
 
 
-def _label(run_dir: Path) -> str:
-    from heli_cli.overrides import label
+def _overrides(run_dir: Path) -> list[str] | None:
+    """The run's overrides from metrics.json, or None (missing or damaged)."""
     from heli_cli.sinks.run_folder import read_metrics, usable
 
     payload = read_metrics(run_dir)
-    if not usable(payload) or payload.get("overrides") is None:
-        return run_dir.name
-    return label(payload["overrides"])
+    if not usable(payload) or not isinstance(payload.get("overrides"), list):
+        return None
+    return [str(o) for o in payload["overrides"]]
+
+
+def _labels(run_dirs: list[Path]) -> tuple[list[str], str]:
+    """Legend labels (only the overrides that differ between the runs) and the line they share;
+    a run without readable overrides is named by its folder."""
+    from heli_cli.plots.style import differing_overrides
+
+    found = [_overrides(d) for d in run_dirs]
+    readable = [o for o in found if o is not None]  # an unreadable run must not make every key "differ"
+    labels, shared = differing_overrides(readable)
+    named = iter(labels if len(run_dirs) > 1 else ["simulated"])
+    return [next(named) if o is not None else d.name for o, d in zip(found, run_dirs)], shared
 
 
 def _trajectory(run_dir: Path):
@@ -48,14 +60,23 @@ def plot(
     paths: list[Path] = typer.Argument(..., help="Run folders or sweep folders."),
     out: Path = typer.Option(None, "--out", help="Output path without suffix (default: <folder>/figure2)."),
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
+    width: str = typer.Option("double", "--width",
+                              help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
+    dpi: int = typer.Option(200, "--dpi", help="Resolution of the PNG in dots per inch, 50-1200 (PDF and SVG are vector)."),
 ) -> None:
-    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u."""
+    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u,
+    at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ."""
     from heli_cli.cli.common import fail
+    from heli_cli.plots.style import WIDTHS
 
     allowed = {"png", "pdf", "svg"}
     chosen = [f.strip() for f in formats.split(",") if f.strip()]
     if not chosen or set(chosen) - allowed:
         fail(f"--format: must be a comma-separated subset of png, pdf, svg, got {formats!r}")
+    if width not in WIDTHS:
+        fail(f"--width: must be one of {', '.join(WIDTHS)}, got {width!r}")
+    if not 50 <= dpi <= 1200:
+        fail(f"--dpi: must be in 50..1200, got {dpi}")
     runs = []
     for path in paths:
         if not path.exists():
@@ -79,7 +100,7 @@ def plot(
         if traj is None:
             problems.append(f"{run_dir}: {TIMESERIES} unreadable, skipped ({problem})")
             continue
-        trajectories.append((_label(run_dir), traj))
+        trajectories.append(traj)
         readable.append(run_dir)
     if not trajectories:
         fail(f"{paths[0]}: no readable {TIMESERIES} ({len(runs)} found, every one damaged; first: {problems[0]})")
@@ -89,10 +110,10 @@ def plot(
     from heli_cli.sinks.figures import save_figure
     from heli_cli.sinks.run_folder import saturation_limits
 
-    title = trajectories[0][0] if len(trajectories) == 1 else f"{len(trajectories)} runs"
-    fig = figure2(trajectories, limits=saturation_limits(readable[0]), title=f"heli: {title}")
+    labels, shared = _labels(readable)
+    fig = figure2(list(zip(labels, trajectories)), limits=saturation_limits(readable[0]), title=shared or None, width=width)
     try:
-        written = save_figure(fig, target, chosen)
+        written = save_figure(fig, target, chosen, dpi=dpi)
     except KeyedError as exc:
         fail(str(exc))
     except OSError as exc:
