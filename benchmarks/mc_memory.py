@@ -82,7 +82,7 @@ def _summary_peak(n: int) -> int:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from heli_cli.metrics.core import HEADLINE
+    from heli_cli.metrics.labels import HEADLINE
 
     with tempfile.TemporaryDirectory(prefix="heli-mc-summary-") as tmp:
         path = f"{tmp}/mc_metrics.parquet"

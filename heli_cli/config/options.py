@@ -67,7 +67,7 @@ def complete(words: list[str], incomplete: str) -> list[str]:
     from hydra._internal.utils import create_automatic_config_search_path
     from hydra.plugins.completion_plugin import DefaultCompletionPlugin
 
-    from heli_cli.config.compose import quote_case
+    from heli_cli.overrides import quote_case
     from heli_cli.config.schema import register
 
     register()

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 from omegaconf import OmegaConf
 
-from heli_cli.config.build import ConfigError, Experiment, build_experiment
+from heli_cli.config.build import Experiment, build_experiment
+from heli_cli.errors import ConfigError
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
 
