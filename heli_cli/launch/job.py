@@ -48,6 +48,17 @@ def provenance(plan: RunPlan) -> dict:
     }
 
 
+def kernel_compiles(plan: RunPlan) -> bool:
+    """Whether the plan's first simulation compiles the numba kernel (its on-disk cache is cold; 3-9 s, once)."""
+    solver = plan.experiment.solver
+    kernel = solver.method == "rk4" and solver.backend == "numba" and plan.experiment.loop.controller.compiled
+    if plan.study is None and not kernel:  # a study always runs on the compiled batch
+        return False
+    from heli_cli.sim.compiled import kernel_is_cached
+
+    return kernel_is_cached() is False
+
+
 def simulate_plan(plan: RunPlan, progress=None):
     """Simulate the plan's experiment; returns (trajectory, metrics)."""
     return plan.experiment.run(progress)
@@ -157,7 +168,7 @@ def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:
     from heli_cli.sinks.mc_report import study_progress, write_study
 
     experiment, settings = plan.experiment, plan.study
-    with study_progress(settings.n) as progress:  # rows stream into the file: memory flat in mc.n
+    with study_progress(settings.n, compiling=kernel_compiles(plan)) as progress:  # rows stream into the file: memory flat in mc.n
         result = runner.run_to_file(experiment, settings, Path(run_dir) / MC_METRICS, progress)
     write_study(run_dir, None, result.summary)
     if plan.output.timeseries:

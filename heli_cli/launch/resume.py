@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from heli_cli.launch.sweep import JOBS_ENV
 from heli_cli.overrides import is_hydra, key_of, quote_value
 from heli_cli.sinks.run_folder import SWEEP_MARKER, is_sweep, read_sweep_record
 
@@ -43,7 +44,7 @@ def resume_args(sweep_dir: str | Path, extra: list[str] = ()) -> list[str]:
     if not_hydra:
         raise ResumeError(f"--resume: {not_hydra[0]}: only hydra settings (hydra/launcher=..., hydra.launcher.*=...) "
                           f"can change when resuming; the sweep's own overrides come from its {SWEEP_MARKER}")
-    replaced = {key_of(e) for e in extra} | {"hydra.sweep.dir", f"hydra.job.env_set.{ENV}"}
+    replaced = {key_of(e) for e in extra} | {"hydra.sweep.dir", f"hydra.job.env_set.{ENV}", f"hydra.job.env_set.{JOBS_ENV}"}
     hydra = [str(o) for o in overrides.get("hydra", []) or [] if key_of(str(o)) not in replaced]
     hydra = [o for o in hydra if key_of(o) != "hydra.mode"]
     flags: list[str] = []

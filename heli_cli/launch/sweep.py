@@ -21,6 +21,10 @@ from pathlib import Path
 SWEEP_ROOT = Path("outputs") / "sweeps"
 RUN_ROOT = Path("outputs") / "runs"
 MULTIRUN_FLAGS = ("-m", "--multirun")
+#: The number of jobs of the sweep, set in every job (through ``hydra.job.env_set``, like ``HELI_RESUME``:
+#: Hydra's run_job sets it around the task in whichever process runs the job, and restores it after),
+#: so each job's line reads ``k/N`` (``task._job_line``). Not part of any job's overrides or config hash.
+JOBS_ENV = "HELI_SWEEP_JOBS"
 
 
 def is_multirun(args: list[str]) -> bool:
@@ -176,6 +180,8 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
 
     args, sweep_dir = with_sweep_dir(args, root)
     outcome = SweepOutcome(sweep_dir=sweep_dir, expected=expected_jobs(args))
+    if outcome.expected is not None:
+        args = [*args, f"++hydra.job.env_set.{JOBS_ENV}={outcome.expected}"]
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
         try:
             outcome.hydra_exit = call_hydra(args)
@@ -199,6 +205,12 @@ def report(outcome: SweepOutcome) -> str | None:
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
     where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
     typer.echo(f"sweep {shown(outcome.sweep_dir)}: {outcome.jobs} job(s): {counts}; table: {where}")
+    if outcome.jobs:
+        from rich.console import Console
+
+        from heli_cli.sinks.terminal import print_next
+
+        print_next(outcome.sweep_dir, Console(), folder_line=False)
     if outcome.failed:
         total = max(outcome.expected or 0, outcome.jobs)
         first = f": {outcome.failures[0][0]}: {outcome.failures[0][1]}" if outcome.failures else ""

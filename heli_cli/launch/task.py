@@ -21,6 +21,7 @@ from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
 from heli_cli.launch.resume import ENV as RESUME_ENV
+from heli_cli.launch.sweep import JOBS_ENV
 from heli_cli.overrides import slug
 
 register()
@@ -49,23 +50,20 @@ def run_job(cfg) -> dict:
         done = finished(cfg, run_dir)
         if done is not None:
             if cfg.output.summary:
-                _job_line(done, run_dir, skipped=True)
+                _job_line(done, run_dir, skipped=True, number=job_number(hc))
             return {"status": done["status"], "error": done.get("error"), "run_dir": str(run_dir), "skipped": True}
     plan = _plan_or_none(cfg)
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
     in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith("BasicLauncher")
-    show = in_process and plan is not None and sys.stderr.isatty()
-    solver = plan.experiment.solver if plan is not None else None
-    if show and solver.method == "rk4" and solver.backend == "numba" and plan.experiment.loop.controller.compiled:
-        from heli_cli.sim.compiled import kernel_is_cached
-        from heli_cli.sinks.terminal import note_compiling
-
-        if kernel_is_cached() is False:
-            note_compiling()
+    # a Monte Carlo study shows its own bar over scenarios (sinks/mc_report.py: study_progress)
+    show = in_process and plan is not None and plan.study is None and sys.stderr.isatty()
     try:
+        from heli_cli.launch.job import kernel_compiles
         from heli_cli.sinks.terminal import progress_bar
 
-        with progress_bar(solver.horizon, "simulating") if show else nullcontext() as progress:
+        bar = (progress_bar(plan.experiment.solver.horizon, "simulating", compiling=kernel_compiles(plan))
+               if show else nullcontext())
+        with bar as progress:
             payload = execute(cfg, run_dir, overrides, progress, plan=plan)
     except KeyboardInterrupt:
         from heli_cli.launch.job import mark_interrupted
@@ -74,7 +72,7 @@ def run_job(cfg) -> dict:
         raise
     payload["run_dir"] = str(run_dir)
     if plan is not None and plan.output.summary and multirun:
-        _job_line(payload, run_dir)
+        _job_line(payload, run_dir, number=job_number(hc))
     elif plan is None or plan.output.summary:
         _report(payload, overrides, run_dir)
     return {"status": payload["status"], "error": payload["error"], "run_dir": str(run_dir)}
@@ -166,20 +164,34 @@ def _shell_completion(parsed) -> None:
     print(get_completion_script(prog_name="heli", complete_var="_HELI_COMPLETE", shell=shell or "bash"))
 
 
-def _job_line(payload: dict, run_dir: Path, skipped: bool = False) -> None:
-    """One line per sweep job (a sweep would print a table per job otherwise)."""
+def job_number(hc) -> str:
+    """``k/N`` of a sweep job: Hydra's job number (from 0) plus one, over the sweep's length.
+
+    N comes from ``sweep.JOBS_ENV``, which ``heli run -m`` sets in every job; a
+    sweep started another way (plain Hydra, an exotic sweeper) shows ``k`` alone.
+    """
+    k = int(hc.job.num) + 1 if hc.job.get("num") is not None else None
+    total = os.environ.get(JOBS_ENV, "")
+    if k is None:
+        return ""
+    return f"{k}/{total}" if total.isdigit() else str(k)
+
+
+def _job_line(payload: dict, run_dir: Path, skipped: bool = False, number: str = "") -> None:
+    """One line per sweep job (a sweep would print a table per job otherwise): ``k/N name: status, rmse, wall time``."""
     from rich.console import Console
     from rich.markup import escape
 
+    name = f"{number} {run_dir.name}" if number else run_dir.name
     if payload["status"] == "error":
-        Console(stderr=True, soft_wrap=True).print(f"[red]error[/red] {escape(run_dir.name)}: {escape(str(payload['error']))}", highlight=False)
+        Console(stderr=True, soft_wrap=True).print(f"[red]error[/red] {escape(name)}: {escape(str(payload['error']))}", highlight=False)
         return
-    from heli_cli.metrics.labels import LABELS
+    from heli_cli.metrics.labels import LABELS, RUN_LABELS
 
-    m, rmse_z1 = payload.get("metrics") or {}, LABELS["rmse_z1"]
+    m, rmse_z1, wall = payload.get("metrics") or {}, LABELS["rmse_z1"], RUN_LABELS["wall_time_s"]
     rmse = "/".join(rmse_z1.fmt.format(m[k]) if isinstance(m.get(k), (int, float)) else "-" for k in ("rmse_z1_1", "rmse_z1_2"))
-    note = "skipped (done)" if skipped else f"{payload.get('wall_time_s', 0.0):.1f} s"
-    Console(soft_wrap=True).print(f"{escape(run_dir.name)}: {payload['status']}, {rmse_z1.short} {rmse} {rmse_z1.unit}, {note}",
+    note = "skipped (done)" if skipped else f"{wall.text} {wall.fmt.format(payload.get('wall_time_s', 0.0))} {wall.unit}"
+    Console(soft_wrap=True).print(f"{escape(name)}: {payload['status']}, {rmse_z1.short} (pitch/yaw) {rmse} {rmse_z1.unit}, {note}",
                                   highlight=False)
 
 
@@ -199,8 +211,8 @@ def _report(payload: dict, overrides: list[str], run_dir: Path) -> None:
     if "mc" in payload:
         from heli_cli.sinks.mc_report import print_study
 
-        print_study(payload["mc"], title, str(run_dir), console)
+        print_study(payload["mc"], title, str(run_dir), console, wall_time_s=payload.get("wall_time_s"))
         return
-    print_summary(payload["metrics"], title, str(run_dir), console)
+    print_summary(payload["metrics"], title, str(run_dir), console, wall_time_s=payload.get("wall_time_s"))
     for warning in payload.get("warnings", []):
         Console(stderr=True).print(f"[yellow]warning[/yellow]: {escape(warning)}", markup=True, highlight=False)

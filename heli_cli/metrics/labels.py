@@ -1,7 +1,9 @@
 """What each metric is called and measured in, for every table that shows one.
 
-A metric of ``heli_cli.metrics.core.compute_metrics`` is per axis: the name here
-(``rmse_z1``) gets ``_1`` (pitch) or ``_2`` (yaw) in a run's metrics. ``header``
+A metric of ``heli_cli.metrics.core.compute_metrics`` in ``LABELS`` is per axis:
+the name here (``rmse_z1``) gets ``_1`` (pitch) or ``_2`` (yaw) in a run's metrics.
+``RUN_LABELS`` names the values a run has once (the adaptation states, the end
+time, the wall time). ``header``
 is the full column text (the run summary, the Monte Carlo table), ``short_header``
 the narrow one of ``heli runs``; the unit is the one the metric's docstring in
 ``metrics/core.py`` gives (``-`` for a dimensionless number, left out of the short text).
@@ -57,3 +59,17 @@ HEADLINE = ("rmse_z1", "max_abs_z1", "time_outside", "max_abs_u0", "saturated_fr
 #: The rows of a run's summary table, in order.
 SUMMARY = ("rmse_z1", "max_abs_z1", "max_abs_z1_late", "time_outside", "violations", "min_margin_lower",
            "min_margin_upper", "max_abs_xi", "max_abs_u0", "max_abs_u", "saturated_fraction")
+
+#: Values a run has once, not per axis, by their name in ``metrics.json`` (``wall_time_s``
+#: at its top level, the others under ``metrics``). What and Dhat are dimensionless (the units
+#: of ``sim/trajectory.py``).
+RUN_LABELS: dict[str, MetricLabel] = {
+    "W_norm_peak": MetricLabel("peak ||What||_F", "-"),
+    "W_norm_final": MetricLabel("final ||What||_F", "-"),
+    "Dhat_peak": MetricLabel("peak |Dhat|", "-"),
+    "Dhat_final": MetricLabel("final Dhat", "-"),
+    "t_end": MetricLabel("t_end", "s", "{:.3f}"),
+    "wall_time_s": MetricLabel("wall time", "s", "{:.2f}"),
+}
+#: The one-value rows of a run's summary table, after its status, in order.
+SUMMARY_RUN = ("W_norm_peak", "W_norm_final", "Dhat_peak", "Dhat_final", "t_end", "wall_time_s")

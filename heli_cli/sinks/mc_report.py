@@ -10,9 +10,10 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from heli_cli.metrics.labels import HEADLINE, LABELS
+from heli_cli.metrics.labels import HEADLINE, LABELS, RUN_LABELS
 from heli_cli.sinks.files import write_json, write_parquet
 from heli_cli.sinks.run_folder import MC_METRICS, MC_SUMMARY
+from heli_cli.sinks.terminal import COMPILING, print_next
 
 
 def write_study(run_dir: Path, rows, summary: dict) -> None:
@@ -26,13 +27,15 @@ def _fmt(fmt: str, value) -> str:
     return "-" if value is None or value != value else fmt.format(value)
 
 
-def print_study(summary: dict, title: str, run_dir: str, console: Console | None = None) -> None:
-    """Median / 95th percentile / worst per axis, and P(leave the envelope) with its 95 % interval."""
+def print_study(summary: dict, title: str, run_dir: str, console: Console | None = None,
+                wall_time_s: float | None = None) -> None:
+    """Median / 95th percentile / worst per axis, and P(leave the envelope) with its 95 % interval;
+    then the statuses, what was varied, the wall time, the run folder and the commands that come next."""
     console = console or Console()
     le = summary["left_envelope"]
     caption = (f"P(leave envelope) = {le['probability']:.4g} ({le['count']} of {summary['n']}), "
                f"95 % CI [{le['ci95_low']:.4g}, {le['ci95_high']:.4g}] · worst: scenario "
-               f"{summary['worst']['scenario']} by {summary['worst']['by']} · {run_dir}")
+               f"{summary['worst']['scenario']} by {summary['worst']['by']}")
     table = Table(title=escape(title), caption=escape(caption))
     table.add_column("metric")
     for axis in ("pitch", "yaw"):
@@ -46,17 +49,24 @@ def print_study(summary: dict, title: str, run_dir: str, console: Console | None
     console.print(escape(f"statuses: {counts}"), highlight=False)
     if summary.get("varied"):
         console.print(escape(f"varied: {summary['varied']}"), highlight=False)
+    if wall_time_s is not None:
+        wall = RUN_LABELS["wall_time_s"]
+        console.print(escape(f"{wall.header}: {wall.fmt.format(wall_time_s)}"), highlight=False)
+    print_next(run_dir, console)
 
 
 @contextmanager
-def study_progress(total: int):
-    """Yield ``update(done)`` advancing a bar over scenarios; silent off a terminal."""
+def study_progress(total: int, compiling: bool = False):
+    """Yield ``update(done)`` advancing a bar over scenarios; silent off a terminal (yields None).
+
+    ``compiling``: the label says the kernel compiles (``terminal.COMPILING``) until the first update.
+    """
     if not sys.stderr.isatty():
         yield None
         return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
 
-    with Progress(TextColumn("Monte Carlo"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
                   console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task("scenarios", total=total)
-        yield lambda done: bar.update(task, completed=done)
+        task = bar.add_task(COMPILING if compiling else "Monte Carlo", total=total)
+        yield lambda done: bar.update(task, completed=done, description="Monte Carlo")

@@ -1,53 +1,119 @@
-"""Terminal output: the run summary table and a progress bar (only on a terminal)."""
+"""Terminal output: the run summary, the commands that come next, and progress (only on a terminal)."""
 
 from __future__ import annotations
 
+import math
+import shlex
 import sys
 from contextlib import contextmanager
+from pathlib import Path
 
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from heli_cli.metrics.labels import LABELS, SUMMARY
+from heli_cli.metrics.labels import LABELS, RUN_LABELS, SUMMARY, SUMMARY_RUN
+from heli_cli.sinks.run_folder import METRICS, RECORDING, has_timeseries, is_sweep
 
-#: (metric, header, format) of the summary's per-axis rows.
+#: (metric, label with unit, format) of the summary's per-axis rows (a pitch and a yaw value).
 ROWS = tuple((name, LABELS[name].header, LABELS[name].fmt) for name in SUMMARY)
+#: (value, label with unit, format) of the summary's one-value rows.
+RUN_ROWS = tuple((name, RUN_LABELS[name].header, RUN_LABELS[name].fmt) for name in SUMMARY_RUN)
 
 
 def _fmt(fmt: str, value) -> str:
-    return "-" if value is None else fmt.format(value)
+    """A value, or ``-`` when there is none (None, NaN: e.g. no settle window inside the horizon)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return fmt.format(value)
 
 
-def print_summary(metrics: dict, title: str, run_dir: str, console: Console | None = None) -> None:
-    """A compact per-axis table of the headline metrics."""
-    console = console or Console()
-    table = Table(title=escape(title), caption=escape(f"status: {metrics['status']} at t = {metrics['t_end']:.3f} s · {run_dir}"))
-    table.add_column("metric")
-    table.add_column("pitch (1)", justify="right")
-    table.add_column("yaw (2)", justify="right")
+def pasteable(path: str | Path) -> str:
+    """``path`` as the user can paste it into a shell: relative to the working directory when inside it, quoted if needed."""
+    path = Path(path)
+    try:
+        path = path.absolute().relative_to(Path.cwd())
+    except ValueError:
+        pass
+    return shlex.quote(str(path))
+
+
+def next_commands(folder: str | Path) -> list[str]:
+    """The heli commands that apply to a finished run or sweep folder: ``heli view`` (a recording),
+    ``heli plot`` (a time series), ``heli table`` (metrics); for a sweep, what any of its jobs holds."""
+    folder, where = Path(folder), pasteable(folder)
+    jobs = [p for p in folder.iterdir() if p.is_dir()] if is_sweep(folder) else [folder]
+    commands = []
+    if any((job / RECORDING).is_file() for job in jobs):
+        commands.append(f"heli view {where}")
+    if any(has_timeseries(job) for job in jobs):
+        commands.append(f"heli plot {where}")
+    if any((job / METRICS).is_file() for job in jobs):
+        commands.append(f"heli table {where}")
+    return commands
+
+
+def print_next(folder: str | Path, console: Console, folder_line: bool = True) -> None:
+    """The folder (``folder_line``), then one paste-able command a line (no comment after it: zsh would pass it on)."""
+    if folder_line:
+        console.print(escape(f"run folder: {pasteable(folder)}"), highlight=False, soft_wrap=True)
+    commands = next_commands(folder)
+    if commands:
+        console.print("next:", highlight=False)
+        for command in commands:
+            console.print(escape(f"  {command}"), highlight=False, soft_wrap=True)
+
+
+def summary_tables(metrics: dict, title: str, wall_time_s: float | None = None) -> tuple[Table, Table]:
+    """The per-axis table (metric, pitch (1), yaw (2)) and the table of values the run has once (metric, value).
+
+    Every metric's label carries its unit (``metrics/labels.py``).
+    """
+    width = max(len(label) for _, label, _ in ROWS + RUN_ROWS)
+    axes = Table(title=escape(title))
+    axes.add_column("metric", min_width=width)
+    axes.add_column("pitch (1)", justify="right")
+    axes.add_column("yaw (2)", justify="right")
     for key, label, fmt in ROWS:
-        table.add_row(escape(label), _fmt(fmt, metrics.get(f"{key}_1")), _fmt(fmt, metrics.get(f"{key}_2")))
-    table.add_row("peak / final ||What||_F", _fmt("{:.4g}", metrics["W_norm_peak"]), _fmt("{:.4g}", metrics["W_norm_final"]))
-    table.add_row("peak / final Dhat", _fmt("{:.4g}", metrics["Dhat_peak"]), _fmt("{:.4g}", metrics["Dhat_final"]))
-    console.print(table)
+        axes.add_row(escape(label), _fmt(fmt, metrics.get(f"{key}_1")), _fmt(fmt, metrics.get(f"{key}_2")))
+    run = Table()
+    run.add_column("metric", min_width=width)
+    run.add_column("value", justify="right")
+    run.add_row("status", escape(str(metrics.get("status", "-"))))
+    values = {**metrics, "wall_time_s": wall_time_s}
+    for key, label, fmt in RUN_ROWS:
+        run.add_row(escape(label), _fmt(fmt, values.get(key)))
+    return axes, run
 
 
-def note_compiling() -> None:
-    """On a terminal: say why the first run after an install pauses."""
-    if sys.stderr.isatty():
-        Console(stderr=True, highlight=False).print("compiling the simulation kernel (first run after installing, 3-9 s; cached afterwards)")
+def print_summary(metrics: dict, title: str, run_dir: str, console: Console | None = None,
+                  wall_time_s: float | None = None) -> None:
+    """The run's summary: per-axis metrics, the values it has once, its folder and the commands that come next."""
+    console = console or Console()
+    for table in summary_tables(metrics, title, wall_time_s):
+        console.print(table)
+    print_next(run_dir, console)
+
+
+#: The progress label while numba compiles the kernel (the first run after an install; cached afterwards).
+COMPILING = "compiling the kernel (first run, 3-9 s)"
 
 
 @contextmanager
-def progress_bar(total: float, description: str):
-    """Yield ``update(t)`` that advances a bar to simulated time t [s]; silent off a terminal."""
+def progress_bar(total: float, description: str, compiling: bool = False):
+    """Yield ``update(t)`` that advances a bar to simulated time t [s]; silent off a terminal (yields None).
+
+    ``compiling``: the kernel compiles inside the first simulation call, so the
+    bar says so (``COMPILING``, a spinner turning) until the first update, which
+    switches the label to ``description``.
+    """
     if not sys.stderr.isatty():
         yield None
         return
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
 
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.1f}/{task.total:.0f} s"),
-                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda t: bar.update(task, completed=t)
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                  TextColumn("{task.completed:.1f}/{task.total:.0f} s"), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(COMPILING if compiling else description, total=total)
+        yield lambda t: bar.update(task, completed=t, description=description)
