@@ -11,6 +11,7 @@ import pytest
 
 from heli_cli.studies.rig_gains import compare_frontiers, gain_keys, gain_rows, gains_claims, main, select_gains
 from heli_cli.studies.spec import load
+from test_markup import assert_rectangular
 
 MARGINS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 
@@ -95,6 +96,7 @@ def test_the_tuned_frontier_against_the_printed_one(tmp_path):
     assert same["moved"].item() == "no"
     text = gains_claims(pts, fr)
     assert "| full | -- | 20 ms | 30 ms (barrier_crossed) | 40 ms | 50 ms (barrier_crossed) | larger |" in text
+    assert_rectangular(text, 2)
     frontier_table(0.03).to_csv(tmp_path / "printed.csv", index=False)
     frontier_table(0.05).to_csv(tmp_path / "tuned.csv", index=False)
     assert main(["--printed", str(tmp_path / "printed.csv"), "--tuned", str(tmp_path / "tuned.csv"),

@@ -9,6 +9,7 @@ import sys
 import pandas as pd
 
 from heli_cli.studies.rig import rig_claims, rig_points, sample_time_frontier
+from test_markup import assert_rectangular
 
 SAMPLE_TIMES = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02)
 
@@ -42,6 +43,7 @@ def test_frontier_and_claims_from_a_known_table():
     assert "guarantee (no envelope violation) holds on the rig at 1 kHz** with sensors=encoder" in text
     assert "| full | encoder | inside | 0.099 | 5 ms | 10 ms | barrier_crossed |" in text
     assert "| pd | encoder | **leaves** (ok) | -0.01 | 0.5 ms | 1 ms | ok |" in text
+    assert_rectangular(text, 1)
 
 
 def test_heli_experiment_rig_writes_its_figures_and_claims(tmp_path):

@@ -43,6 +43,7 @@ from heli_cli.scenario.disturbance import ShapeDisturbance
 from heli_cli.scenario.reference import Reference
 from heli_cli.scenario.signals import Constant, Sinusoid
 from heli_cli.studies.stress import frontier, points, pulse_feasibility_bound, stress_claims, swept_keys
+from test_markup import assert_rectangular
 
 
 def synthetic_table():
@@ -72,6 +73,7 @@ def test_frontier_of_a_synthetic_sweep():
     text = stress_claims(fr.reset_index(), "disturbance.pulse_magnitude")
     assert "| no_blf | (12, 16] |" in text and "| full | (24, 27] |" in text
     assert text.count("**reproduced**") == 2
+    assert_rectangular(text, 2)
 
 
 def test_a_variant_that_never_fails_and_a_non_monotone_one():
@@ -84,6 +86,7 @@ def test_a_variant_that_never_fails_and_a_non_monotone_one():
     assert not fr.loc["no_blf", "monotone"]
     text = stress_claims(fr.reset_index(), "disturbance.pulse_magnitude")
     assert "> 30 (never failed)" in text and "not monotone" in text and "**not reproduced**" in text
+    assert_rectangular(text, 2)
 
 
 def test_swept_keys_ignore_commas_inside_lists():

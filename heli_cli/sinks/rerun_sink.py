@@ -43,11 +43,11 @@ def recording_id(overrides: list[str] | tuple[str, ...]) -> str:
 
 def metrics_markdown(metrics: dict) -> str:
     """The metrics as a two-column markdown table (NaN shown as ``nan``)."""
-    lines = ["| metric | value |", "|---|---|"]
-    for key, value in metrics.items():
-        text = f"{value:.6g}" if isinstance(value, float) and math.isfinite(value) else str(value)
-        lines.append(f"| {key} | {text} |")
-    return "\n".join(lines) + "\n"
+    from heli_cli.sinks.markup import md_table
+
+    rows = [[key, f"{value:.6g}" if isinstance(value, float) and math.isfinite(value) else str(value)]
+            for key, value in metrics.items()]
+    return md_table(["metric", "value"], rows) + "\n"
 
 
 def _line_style(rr, name: str, color, width: float):

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from heli_cli.metrics.core import outside_envelope
+from heli_cli.sinks.markup import md_bold, md_table
 
 #: The input limit of Cases 1 and 2 [V], used to judge Case 3's overshoot.
 LIMIT = 24.0
@@ -132,6 +133,6 @@ def check_claims(c1, c2, c3) -> list[Claim]:
 
 def claims_markdown(claims: list[Claim], header: str = "") -> str:
     lines = [header, ""] if header else []
-    lines += ["| claim | verdict | evidence | why not |", "|---|---|---|---|"]
-    lines += [f"| {c.text} | **{c.verdict}** | {c.evidence} | {c.reason} |" for c in claims]
+    lines.append(md_table(["claim", "verdict", "evidence", "why not"],
+                          [[c.text, md_bold(c.verdict), c.evidence, c.reason] for c in claims]))
     return "\n".join(lines) + "\n"

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+from heli_cli.sinks.markup import Raw, md_bold, md_escape, md_table
 from heli_cli.studies.runs import choice, load_jobs, saturation_limits
 from heli_cli.studies.stress import frontier, points
 
@@ -81,18 +82,18 @@ def rig_claims(fr) -> str:
                      f"sensors={r.sensors}: status {r.status_1khz}, minimum margin {r.margin_1khz:.4g} rad.")
     if not len(full):
         lines.append("- The full controller was not in this sweep: no verdict on the paper's guarantee.")
-    lines += ["", "| controller | sensors | at 1 kHz | margin at 1 kHz [rad] | keeps the envelope up to | first failing T_s | status there |",
-              "|---|---|---|---|---|---|---|"]
+    rows = []
     for _, r in fr.iterrows():
-        at_lab = "--" if r.keeps_1khz is None else ("inside" if r.keeps_1khz else f"**leaves** ({r.status_1khz})")
+        at_lab = "--" if r.keeps_1khz is None else ("inside" if r.keeps_1khz else Raw(f"{md_bold('leaves')} ({md_escape(r.status_1khz)})"))
         if not math.isfinite(r.first_failure):
             upto = f"every swept T_s (up to {_ms(r.largest_swept)})"
         elif math.isfinite(r.kept_up_to):
             upto = _ms(r.kept_up_to) + ("" if r.monotone else " (not monotone: keeps it again above)")
         else:
             upto = "none of the swept T_s"
-        lines.append(f"| {r.controller} | {r.sensors} | {at_lab} | {r.margin_1khz:.4g} | {upto} | {_ms(r.first_failure)} | "
-                     f"{r.failure_status or '--'} |")
+        rows.append([r.controller, r.sensors, at_lab, f"{r.margin_1khz:.4g}", upto, _ms(r.first_failure), r.failure_status or "--"])
+    lines += ["", md_table(["controller", "sensors", "at 1 kHz", "margin at 1 kHz [rad]", "keeps the envelope up to",
+                            "first failing T_s", "status there"], rows)]
     return "\n".join(lines) + "\n"
 
 

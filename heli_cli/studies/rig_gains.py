@@ -23,6 +23,7 @@ against the printed ones (``python -m heli_cli.studies.rig_gains``, docs/rig.md)
 
 from __future__ import annotations
 
+from heli_cli.sinks.markup import Raw, md_bold, md_escape, md_table
 from heli_cli.studies.rig import SAMPLE_KEY, _ms
 from heli_cli.studies.runs import choice
 from heli_cli.studies.stress import points, swept_keys
@@ -173,18 +174,19 @@ def gains_claims(pts, fr) -> str:
              "Tuned gains: the choice of the small gain sweep (`experiments/rig_gains_*.yaml`: 3 x 3 values of the "
              "two main gains; of the runs that keep the envelope the largest minimum margin, ties by RMSE) at the "
              "largest swept T_s where some pair keeps it. Encoders without noise. `kept up to` is the largest swept "
-             "T_s below the first failing one.", "",
-             "| controller | tuned gains | printed: kept up to | printed: first failure | tuned: kept up to | "
-             "tuned: first failure | frontier moved |", "|---|---|---|---|---|---|---|"]
-    for _, r in fr.iterrows():
-        def fail(first, status):
-            return _ms(first) + (f" ({status})" if status else "")
-        lines.append(f"| {r.controller} | {r.tuned_gains or '--'} | {_ms(r.printed_kept_up_to)} | "
-                     f"{fail(r.printed_first_failure, r.printed_failure_status)} | {_ms(r.tuned_kept_up_to)} | "
-                     f"{fail(r.tuned_first_failure, r.tuned_failure_status)} | {r.moved} |")
+             "T_s below the first failing one.", ""]
+
+    def fail(first, status):
+        return _ms(first) + (f" ({status})" if status else "")
+
+    lines.append(md_table(["controller", "tuned gains", "printed: kept up to", "printed: first failure", "tuned: kept up to",
+                           "tuned: first failure", "frontier moved"],
+                          [[r.controller, r.tuned_gains or "--", _ms(r.printed_kept_up_to),
+                            fail(r.printed_first_failure, r.printed_failure_status), _ms(r.tuned_kept_up_to),
+                            fail(r.tuned_first_failure, r.tuned_failure_status), r.moved] for _, r in fr.iterrows()]))
     lines += ["", "Minimum envelope margin [rad] (negative or ~0 with a barrier crossing = failed), printed / tuned:", ""]
     times = sorted(set(pts["sample_time"]))
-    lines += ["| controller | " + " | ".join(_ms(t) for t in times) + " |", "|---|" + "---|" * len(times)]
+    rows = []
     for name in fr["controller"]:
         cells = []
         for t in times:
@@ -196,9 +198,10 @@ def gains_claims(pts, fr) -> str:
                 else:
                     h = hit.iloc[0]
                     text = f"{h.margin:.3g}"
-                    vals.append(f"**{text}**" if h.failed else text)
-            cells.append("--" if not any(vals) else " / ".join(v or "-" for v in vals))
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+                    vals.append(md_bold(text) if h.failed else md_escape(text))
+            cells.append("--" if not any(vals) else Raw(" / ".join(v or "-" for v in vals)))
+        rows.append([name, *cells])
+    lines.append(md_table(["controller", *(_ms(t) for t in times)], rows))
     return "\n".join(lines) + "\n"
 
 

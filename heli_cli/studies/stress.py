@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_cli.sinks.markup import md_bold, md_table
+
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 VARIANT_KEY = "controller"
 DPI = 100
@@ -228,33 +230,32 @@ def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak:
     """claims.md of the stress study: the frontier of every variant and the two claims of the study."""
     lines = ["# Envelope stress study: frontier and claims", "",
              f"Severity: `{severity_key}`. A run fails when it leaves the envelope or does not reach the horizon "
-             "(a barrier controller stops with barrier_crossed); the frontier is the smallest failing severity.", "",
-             "| variant | frontier | last inside | first failure | status there | bisected frontier |",
-             "|---|---|---|---|---|---|"]
+             "(a barrier controller stops with barrier_crossed); the frontier is the smallest failing severity.", ""]
     bisected = "bisect_high" in fr.columns
     if bisected:
-        lines[4:4] = [f"Bisection then narrows each bracket of the swept grid to at most {BISECTION_TOL:g} wide "
+        lines += [f"Bisection then narrows each bracket of the swept grid to at most {BISECTION_TOL:g} wide "
                       "(the failing job's config with only the severity changed).", ""]
+    rows = []
     for _, r in fr.iterrows():
         span = (f"({r.last_inside:g}, {r.first_failure:g}]" if math.isfinite(r.first_failure)
                 else f"> {r.last_inside:g} (never failed)")
         note = "" if r.monotone else " (not monotone: passes again above it)"
         located = (f"({r.bisect_low:.4g}, {r.bisect_high:.4g}] after {int(r.bisect_runs)} runs"
                    if bisected and math.isfinite(r.bisect_high) else "--")
-        lines.append(f"| {r.variant} | {span}{note} | {r.last_inside:g} | {r.first_failure:g} | {r.failure_status or '--'} | "
-                     f"{located} |")
+        rows.append([r.variant, f"{span}{note}", f"{r.last_inside:g}", f"{r.first_failure:g}", r.failure_status or "--", located])
+    lines.append(md_table(["variant", "frontier", "last inside", "first failure", "status there", "bisected frontier"], rows))
     by = {r.variant: r for _, r in fr.iterrows()}
     if bound is not None:
         lines += ["", f"Plant-and-limits bound for holding the reference (no controller): {bound[0]:.2f} at t = {bound[1]:.2f} s "
                   f"(pulse direction {bound[2]})."]
     if strong in by and weak in by:
-        lines += ["", "| claim | verdict | evidence | why not |", "|---|---|---|---|"]
+        claims = []
         s, w = by[strong], by[weak]
         ok = math.isfinite(w.first_failure) and (not math.isfinite(s.first_failure) or w.first_failure < s.first_failure)
-        lines.append(f"| {weak} leaves the envelope at a severity where {strong} stays inside | "
-                     f"**{'reproduced' if ok else 'not reproduced'}** | {weak} fails at {w.first_failure:g}, "
-                     f"{strong} is inside up to {s.last_inside:g} | "
-                     f"{'' if ok else 'both fail at the same swept severity: the barrier gains nothing here'} |")
+        claims.append([f"{weak} leaves the envelope at a severity where {strong} stays inside",
+                       md_bold("reproduced" if ok else "not reproduced"),
+                       f"{weak} fails at {w.first_failure:g}, {strong} is inside up to {s.last_inside:g}",
+                       "" if ok else "both fail at the same swept severity: the barrier gains nothing here"])
         ok = math.isfinite(s.first_failure) and (saturated_at_failure is None or saturated_at_failure > 0)
         failure = (float(s.bisect_high) if bisected and math.isfinite(s.get("bisect_high", math.nan))
                    else float(s.first_failure))
@@ -275,9 +276,10 @@ def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak:
             elif math.isfinite(s.first_failure):
                 evidence += f": the failure lies at or above it ({100 * failure / bound[0]:.0f} %)"
                 reading = ", at or beyond the plant-and-limits bound: no admissible input holds the reference there"
-        lines.append(f"| at high severity {strong} fails too, with its input saturated{reading} | "
-                     f"**{'reproduced' if ok else 'not reproduced'}** | {evidence} | "
-                     f"{'' if ok else 'the sweep does not reach a severity at which it fails'} |")
+        claims.append([f"at high severity {strong} fails too, with its input saturated{reading}",
+                       md_bold("reproduced" if ok else "not reproduced"), evidence,
+                       "" if ok else "the sweep does not reach a severity at which it fails"])
+        lines += ["", md_table(["claim", "verdict", "evidence", "why not"], claims)]
     return "\n".join(lines) + "\n"
 
 

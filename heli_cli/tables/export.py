@@ -4,8 +4,10 @@ Markdown (tabulate) and LaTeX (pandas Styler, booktabs rules) print missing
 values as ``--`` and floats with a fixed number of decimals, except magnitudes
 from 1e6 up and those that would round to zero (``1e30`` -> ``1.000e+30``,
 ``2e-7`` -> ``2.000e-07``), which get scientific notation with as many
-significant digits (``float_text``); LaTeX escapes
-column names and text (``rmse_z1_1`` -> ``rmse\\_z1\\_1``). CSV, JSON and
+significant digits (``float_text``). Every name and text cell is escaped
+(``heli_cli.sinks.markup``): Markdown ``|`` -> ``\\|``, LaTeX ``rmse_z1_1`` ->
+``rmse\\_z1\\_1``, ``&`` -> ``\\&``, ...; a line break inside a cell becomes ``<br>``
+(Markdown) or a space (LaTeX), so every row has the header's number of cells. CSV, JSON and
 Parquet keep full precision; Parquet reads back equal (``pandas.read_parquet``).
 """
 
@@ -17,6 +19,7 @@ from pathlib import Path
 import pandas as pd
 
 from heli_cli.sinks.files import atomic_path
+from heli_cli.sinks.markup import latex_escape, md_escape
 
 FORMATS = ("csv", "parquet", "md", "latex", "json")
 SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".md": "md", ".markdown": "md",
@@ -62,29 +65,30 @@ def _cell(v, precision: int) -> str:
 
 
 def to_markdown(table: pd.DataFrame, precision: int = 4) -> str:
-    """A pipe table; floats with ``precision`` decimals, missing cells ``--``, numbers right-aligned.
+    """A pipe table; floats with ``precision`` decimals, missing cells ``--``, numbers right-aligned,
+    every name and cell escaped (``md_escape``).
 
     Cells are formatted here rather than by tabulate, which would read a hash such as
     ``1e5a...`` as a number and turn an all-numeric frame's ints into floats.
     """
     from tabulate import tabulate
 
-    columns = [str(c) for c in table.columns]
-    cells = [[_cell(v, precision) for v in table[c].astype(object).tolist()] for c in table.columns]
+    columns = [md_escape(c) for c in table.columns]
+    cells = [[md_escape(_cell(v, precision)) for v in table[c].astype(object).tolist()] for c in table.columns]
     rows = [list(r) for r in zip(*cells)] if cells else []
     align = ["right" if _numeric(table[c]) else "left" for c in table.columns]
     return tabulate(rows, headers=columns, tablefmt="pipe", disable_numparse=True, colalign=align or None) + "\n"
 
 
 def to_latex(table: pd.DataFrame, precision: int = 4, caption: str | None = None) -> str:
-    """A booktabs tabular (needs ``\\usepackage{booktabs}``); names and text escaped."""
-    def cell(v):  # after the Styler's escaping; ints and text as the Styler shows them
-        return float_text(float(v), precision) if pd.api.types.is_float(v) else v
+    """A booktabs tabular (needs ``\\usepackage{booktabs}``); names, text and caption escaped (``latex_escape``)."""
+    def cell(v):
+        return float_text(float(v), precision) if pd.api.types.is_float(v) else latex_escape(v)
 
-    styler = (table.style.format(cell, escape="latex", na_rep=MISSING)
-              .format_index(escape="latex", axis=1).hide(axis="index"))
+    styler = (table.style.format(cell, na_rep=MISSING)
+              .format_index(latex_escape, axis=1).hide(axis="index"))
     if caption:
-        styler = styler.set_caption(caption)
+        styler = styler.set_caption(latex_escape(caption))
     align = "".join("r" if _numeric(table[c]) else "l" for c in table.columns)
     return styler.to_latex(hrules=True, column_format=align or None)
 
