@@ -11,8 +11,10 @@ from typing import Optional
 
 import typer
 
+from heli_cli.cli.clean import clean
 from heli_cli.cli.common import HYDRA_ARGS, fail, signals_interrupt
 from heli_cli.cli.experiment import experiment
+from heli_cli.cli.export import export_app
 from heli_cli.cli.plot import plot
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
@@ -95,6 +97,8 @@ app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
+app.command("clean")(clean)
+app.add_typer(export_app, name="export")
 
 
 def main() -> None:
