@@ -1,8 +1,56 @@
-"""``heli export mlflow PATH``: runs and sweeps into a local MLflow store."""
+"""``heli export mlflow PATH ...``: runs and sweeps into a local MLflow store (the optional extra ``heli[mlflow]``)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import List
+
 import typer
 
-export_app = typer.Typer(help="Export runs to other tools.", no_args_is_help=True, add_completion=False,
+export_app = typer.Typer(help="Export runs and sweeps to other tools.", no_args_is_help=True, add_completion=False,
                          pretty_exceptions_enable=False)
+
+
+@export_app.callback()
+def _group() -> None:
+    """Export runs and sweeps to other tools."""
+
+
+@export_app.command("mlflow")
+def mlflow(
+    paths: List[Path] = typer.Argument(..., help="Run folders, sweep folders or folders holding them."),
+    tracking_uri: str = typer.Option(..., "--tracking-uri", "-t", help="A local store: sqlite:///PATH.db (recommended) "
+                                     "or a folder (file:PATH or PATH). Servers are refused."),
+    experiment: str = typer.Option("heli", "--experiment", "-e", help="MLflow experiment name (made if missing)."),
+    timeseries: bool = typer.Option(False, "--timeseries/--no-timeseries", help="Also copy timeseries.parquet "
+                                    "(and a study's mc_*.parquet) as artifacts."),
+    recording: bool = typer.Option(True, "--recording/--no-recording", help="Copy recording.rrd as an artifact."),
+) -> None:
+    """Every finished run as an MLflow run: overrides as params, metrics, status and provenance as tags,
+    metrics.json, the .hydra snapshot, recording.rrd and figures as artifacts; a sweep as a parent run.
+    Runs exported before (same folder, same metrics.json) are skipped."""
+    from heli_cli.cli.common import fail
+    from heli_cli.errors import KeyedError
+    from heli_cli.tables.mlflow_export import MlflowMissing, export_runs, parse_store
+
+    try:
+        store = parse_store(tracking_uri)
+    except KeyedError as exc:
+        fail(str(exc))
+    for path in paths:
+        if not path.exists():
+            fail(f"PATH: no such file or folder: {path}")
+    try:
+        result = export_runs(paths, tracking_uri, experiment, timeseries, recording)
+    except MlflowMissing as exc:
+        fail(str(exc))
+    except KeyedError as exc:
+        fail(str(exc))
+    except Exception as exc:  # the store itself failed (locked, from another MLflow version, disk full)
+        first = str(exc).strip().splitlines()[0][:300] if str(exc).strip() else ""
+        fail(f"export: {store.uri}: {type(exc).__name__}: {first}", code=1)
+    for note in result.skipped:
+        typer.echo(f"heli: note: {note}", err=True)
+    already = f"; {result.already} already there" if result.already else ""
+    typer.echo(f"exported {len(result.exported)} MLflow run(s) into experiment {experiment!r} "
+               f"(id {result.experiment_id}) of {store.uri}{already}")

@@ -1,0 +1,363 @@
+"""Runs and sweeps as MLflow runs in a local store (``heli export mlflow``).
+
+Each finished job folder becomes one MLflow run: its overrides as params (for a
+sweep, every swept key, with the value a job used when it did not override it),
+its numeric metrics and ``wall_time_s`` as metrics, status, error, provenance and
+paths as ``heli.*`` tags (the git commit also as ``mlflow.source.git.commit``),
+and as artifacts ``metrics.json``, the ``.hydra/`` snapshot (under ``hydra/``),
+``recording.rrd``, the figures in the folder (``*.png``, ``*.pdf``, ``*.svg`` and
+``figures/``) and, if asked, the time series. A sweep is a parent run holding
+its table, ``multirun.yaml`` and its study outputs; its jobs are nested under it
+(``mlflow.parentRunId``). heli statuses map to MLflow's: a result (``ok``,
+``diverged``, ``barrier_crossed``, ``solver_failed``) ``FINISHED``, ``error``
+``FAILED``, ``interrupted`` ``KILLED``; unfinished and damaged jobs are skipped.
+
+Exporting again adds only what is new: a run already in the experiment with the
+same path and the same ``metrics.json`` (tag ``heli.record``, a hash of the file)
+is skipped; a job resumed since gets a new run.
+
+Only local stores: ``sqlite:///PATH.db`` or a folder (``file:PATH`` or a plain
+path; MLflow 3 keeps the folder store in maintenance mode, heli opts in for the
+call). Never a server: any other scheme is refused before mlflow is imported,
+MLflow's telemetry is switched off, and logging is synchronous. Artifacts of a
+new experiment in a SQLite store go to ``mlartifacts/`` beside the database
+(MLflow's own default would be ``./mlruns`` in the working directory).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import re
+import stat
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+from heli_cli.errors import KeyedError, overrides_label
+from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
+from heli_cli.tables import run_files
+from heli_cli.tables.collect import (FAILED, SWEEP_MARKER, TABLE_NAMES, effective_value, find_jobs, job_number,
+                                     read_job)
+
+EXTRA = "pip install 'heli[mlflow]'"
+#: heli status -> MLflow run status.
+RUN_STATUS = {"ok": "FINISHED", "diverged": "FINISHED", "barrier_crossed": "FINISHED", "solver_failed": "FINISHED",
+              "error": "FAILED", "interrupted": "KILLED"}
+#: Bare words MLflow reads as remote services, not as folder names.
+_REMOTE_WORDS = ("databricks", "databricks-uc", "uc")
+_NAME = re.compile(r"[^/\w.\- :]")  # what MLflow allows in param and metric names
+_MAX_PARAM, _MAX_TAG, _BATCH = 6000, 8000, 100
+#: Sweep-level files and folders a parent run holds (the study's outputs go into tables/ or figures/).
+_SWEEP_FILES = (*TABLE_NAMES, SWEEP_MARKER)
+_SWEEP_DIRS = ("tables", run_files.FIGURE_DIR)
+
+
+class MlflowMissing(RuntimeError):
+    """The optional dependency is not installed."""
+
+
+@dataclass(frozen=True)
+class Store:
+    uri: str  #: what MLflow is given
+    kind: str  #: "sqlite" or "file"
+    artifact_root: str | None  #: for a new experiment (None: MLflow's default inside a folder store)
+
+
+@dataclass
+class ExportResult:
+    experiment_id: str
+    exported: list[str] = field(default_factory=list)  #: run ids made now (parents included)
+    already: int = 0
+    skipped: list[str] = field(default_factory=list)  #: one line each: what was not exported and why
+
+
+def parse_store(uri: str) -> Store:
+    """``--tracking-uri`` -> a local Store; KeyedError for anything that is not a local file or SQLite store."""
+    key = "--tracking-uri"
+    text = str(uri).strip()
+    allowed = "allowed: sqlite:///PATH.db, file:PATH or a folder path (local stores only, never a server)"
+    if not text:
+        raise KeyedError(key, f"empty; {allowed}")
+    parsed = urlparse(text)
+    scheme = parsed.scheme.lower()
+    if scheme == "sqlite":
+        if parsed.netloc or not text.lower().startswith("sqlite:///"):
+            raise KeyedError(key, f"{text!r}: a SQLite store is sqlite:///relative.db or sqlite:////absolute.db")
+        raw = unquote(text[len("sqlite:///"):])
+        if not raw or raw.startswith(":memory:") or "?" in raw:
+            raise KeyedError(key, f"{text!r}: needs a database file path (no :memory:, no query); {allowed}")
+        db = Path(raw).expanduser().absolute()
+        if db.is_dir():
+            raise KeyedError(key, f"{text!r}: {db} is a folder, not a database file")
+        return Store(f"sqlite:///{db}", "sqlite", (db.parent / "mlartifacts").as_uri())
+    if scheme == "file":
+        if parsed.netloc not in ("", "localhost"):
+            raise KeyedError(key, f"{text!r}: a file store must be on this machine; {allowed}")
+        folder = Path(unquote(parsed.path)).expanduser().absolute()
+    elif text.lower() in _REMOTE_WORDS:
+        raise KeyedError(key, f"{text!r} names a remote MLflow service; {allowed}")
+    elif scheme == "":
+        folder = Path(text).expanduser().absolute()
+    else:
+        raise KeyedError(key, f"{text!r}: scheme {scheme!r} is not a local store; {allowed}")
+    if folder.exists() and not folder.is_dir():
+        raise KeyedError(key, f"{text!r}: {folder} is not a folder")
+    return Store(folder.as_uri(), "file", None)
+
+
+@contextmanager
+def _mlflow_env(store: Store):
+    """MLflow imported and called without telemetry, async logging or chatty INFO logs; a folder store allowed."""
+    import logging
+
+    os.environ["MLFLOW_DISABLE_TELEMETRY"] = "true"  # read when mlflow is imported: no network, ever
+    saved = {k: os.environ.get(k) for k in ("MLFLOW_ALLOW_FILE_STORE", "MLFLOW_ENABLE_ASYNC_LOGGING")}
+    os.environ["MLFLOW_ENABLE_ASYNC_LOGGING"] = "false"
+    if store.kind == "file":
+        os.environ["MLFLOW_ALLOW_FILE_STORE"] = "true"
+    loggers = [logging.getLogger(n) for n in ("mlflow", "alembic")]
+    levels = [lg.level for lg in loggers]
+    try:
+        try:
+            import mlflow  # noqa: F401
+            from mlflow.tracking import MlflowClient  # noqa: F401
+        except ImportError as exc:
+            raise MlflowMissing(f"mlflow is not installed ({exc.name or exc}); {EXTRA}") from None
+        for lg in loggers:  # after the import: mlflow sets its own level when imported
+            lg.setLevel(logging.WARNING)
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _regular(path: Path) -> bool:
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _name(key: str) -> str:
+    """A param or metric name MLflow accepts (``controller/nominal`` stays, other characters become ``_``)."""
+    return _NAME.sub("_", key).strip("/")[:250] or "_"
+
+
+def _text(value, limit: int) -> str:
+    text = "" if value is None else str(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _number(value) -> float | None:
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, (int, float)) and math.isfinite(value):
+        return float(value)
+    return None
+
+
+def _record_hash(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def _time_ms(path: Path) -> int:
+    return int(os.lstat(path).st_mtime * 1000)
+
+
+def _artifacts(folder: Path, timeseries: bool, recording: bool) -> list[tuple[Path, str | None]]:
+    """(local file, artifact folder) for a job folder: regular files only, never through a symlink."""
+    out = [(folder / run_files.METRICS, None)]
+    out += [(folder / run_files.SNAPSHOT_DIR / n, "hydra") for n in run_files.SNAPSHOT]
+    if recording:
+        out.append((folder / run_files.RECORDING, None))
+    out += [(folder / n, None) for n in run_files.STUDY[1:]]  # mc_summary.json: small
+    if timeseries:
+        out += [(folder / n, None) for n in (*run_files.TIMESERIES, *run_files.STUDY[:1])]
+    out += [(p, None) for p in sorted(folder.iterdir()) if p.suffix.lower() in run_files.FIGURE_SUFFIXES]
+    out += _folder_files(folder / run_files.FIGURE_DIR, run_files.FIGURE_DIR)
+    return [(p, where) for p, where in out if _regular(p)]
+
+
+def _folder_files(folder: Path, where: str) -> list[tuple[Path, str]]:
+    if folder.is_symlink() or not folder.is_dir():
+        return []
+    return [(p, where) for p in sorted(folder.iterdir()) if _regular(p)]
+
+
+def _existing(client, experiment_id: str) -> dict[str, tuple[str, str]]:
+    """heli.path -> (heli.record, run id) of the runs heli exported into the experiment before."""
+    found, token = {}, None
+    while True:
+        page = client.search_runs([experiment_id], max_results=1000, page_token=token)
+        for run in page:
+            tags = run.data.tags
+            if "heli.path" in tags:
+                found[tags["heli.path"]] = (tags.get("heli.record", ""), run.info.run_id)
+        token = page.token
+        if not token:
+            return found
+
+
+def _experiment(client, store: Store, name: str) -> str:
+    found = client.get_experiment_by_name(name)
+    if found is None:
+        return client.create_experiment(name, artifact_location=store.artifact_root)
+    if found.lifecycle_stage != "active":
+        raise KeyedError("--experiment", f"{name!r} is deleted in this store; restore it in MLflow or choose another name")
+    return found.experiment_id
+
+
+def _log(client, run_id: str, params: dict, metrics: dict, tags: dict, when: int) -> None:
+    from mlflow.entities import Metric, Param, RunTag
+
+    params = [Param(k, _text(v, _MAX_PARAM)) for k, v in params.items()]
+    metrics = [Metric(k, v, when, 0) for k, v in metrics.items()]
+    tags = [RunTag(k, _text(v, _MAX_TAG)) for k, v in tags.items()]
+    for i in range(0, max(len(params), len(metrics), len(tags)), _BATCH):
+        client.log_batch(run_id, metrics=metrics[i:i + _BATCH], params=params[i:i + _BATCH], tags=tags[i:i + _BATCH],
+                         synchronous=True)
+
+
+def _job_fields(job, payload: dict, swept: list[str], cache: dict) -> tuple[dict, dict, dict, str]:
+    """params, metrics, tags and run name of one finished job."""
+    record = read_job(job)
+    own = record["overrides"]
+    params = {}
+    for key in swept:
+        value = own[key] if key in own else effective_value(job.path, key, cache)
+        if value is not None:
+            params[_name(key)] = value
+    metrics = {}
+    for key, value in record["metrics"].items():
+        number = _number(value)
+        if number is not None:
+            metrics[_name(key)] = number
+    wall = _number(payload.get("wall_time_s"))
+    if wall is not None:
+        metrics["wall_time_s"] = wall
+    tags = {"heli.status": record["status"], "heli.path": str(job.path.resolve()),
+            "heli.record": _record_hash(job.path / run_files.METRICS), "heli.overrides": " ".join(payload.get("overrides") or [])}
+    for key in ("error", "message"):
+        if record.get(key):
+            tags[f"heli.{key}"] = record[key]
+    for key, value in record["provenance"].items():
+        if value is not None and key != "wall_time_s":
+            tags[f"heli.{key}"] = value
+    texts = {k: v for k, v in record["metrics"].items() if isinstance(v, str)}
+    tags.update({f"heli.metric.{_name(k)}": v for k, v in texts.items()})
+    if record["provenance"].get("git_commit"):
+        tags["mlflow.source.git.commit"] = record["provenance"]["git_commit"]
+    if job.sweep is not None:
+        tags["heli.sweep"], tags["heli.job"] = str(job.sweep.resolve()), job_number(job.path)
+    name = payload.get("name") if isinstance(payload.get("name"), str) and payload.get("name") else None
+    user_tags = payload.get("tags")
+    if isinstance(user_tags, list):
+        tags["heli.tags"] = ",".join(map(str, user_tags))
+    elif isinstance(user_tags, dict):
+        tags.update({f"heli.tag.{_name(str(k))}": v for k, v in user_tags.items()})
+    if isinstance(payload.get("notes"), str) and payload["notes"]:
+        tags["mlflow.note.content"] = payload["notes"]
+    if name is None:
+        name = job.path.name if job.sweep is not None else overrides_label(payload.get("overrides") or [])
+    return params, metrics, tags, name
+
+
+def _swept_keys(jobs) -> dict:
+    """Per sweep (None: single runs) the override keys of its jobs, in order."""
+    keys: dict = {}
+    for job in jobs:
+        group = keys.setdefault(job.sweep, {})
+        for key in read_job(job)["overrides"]:
+            group.setdefault(key, None)
+    return {k: list(v) for k, v in keys.items()}
+
+
+def export_runs(paths, tracking_uri: str, experiment: str = "heli", timeseries: bool = False,
+                recording: bool = True) -> ExportResult:
+    """Export every finished job under ``paths`` (run, sweep or outputs folders) into the store.
+
+    Raises KeyedError for a bad ``--tracking-uri`` or ``--experiment`` (before mlflow is
+    imported, for the URI), MlflowMissing if mlflow is not installed, FileNotFoundError
+    for a path that does not exist.
+    """
+    store = parse_store(tracking_uri)
+    if not experiment or len(experiment) > 500:
+        raise KeyedError("--experiment", "needs a name of 1..500 characters")
+    all_jobs = find_jobs(paths)  # with the sweeps' never-started jobs: they count in the parent's n_failed
+    if not all_jobs:
+        raise KeyedError("PATH", f"no runs or sweeps under {', '.join(map(str, paths))}")
+    with _mlflow_env(store):
+        from mlflow.tracking import MlflowClient
+
+        if store.kind == "sqlite":
+            Path(store.uri[len("sqlite:///"):]).parent.mkdir(parents=True, exist_ok=True)
+        client = MlflowClient(tracking_uri=store.uri, registry_uri=store.uri)
+        result = ExportResult(_experiment(client, store, experiment))
+        existing = _existing(client, result.experiment_id)
+        swept = _swept_keys([j for j in all_jobs if j.path.exists()])
+        parents: dict = {}
+        cache: dict = {}
+        for job in all_jobs:
+            if not job.path.exists():
+                result.skipped.append(f"{job.path}: no job folder (never started, or deleted); not exported")
+                continue
+            payload = read_payload(job.path / run_files.METRICS) if _regular(job.path / run_files.METRICS) else {
+                "status": MISSING}
+            if payload["status"] in (MISSING, CORRUPT):
+                why = "not finished" if payload["status"] == MISSING else payload.get("error", "damaged")
+                result.skipped.append(f"{job.path}: {why}; not exported")
+                continue
+            key, digest = str(job.path.resolve()), _record_hash(job.path / run_files.METRICS)
+            if existing.get(key, ("", ""))[0] == digest:
+                result.already += 1
+                continue
+            params, metrics, tags, name = _job_fields(job, payload, swept.get(job.sweep, []), cache)
+            if job.sweep is not None:
+                tags["mlflow.parentRunId"] = _parent(client, result, existing, parents, job.sweep, all_jobs)
+            end = _time_ms(job.path / run_files.METRICS)
+            start = end - int(1000 * (metrics.get("wall_time_s") or 0.0))
+            run = client.create_run(result.experiment_id, start_time=start, run_name=name)
+            _log(client, run.info.run_id, params, metrics, tags, end)
+            for local, where in _artifacts(job.path, timeseries, recording):
+                client.log_artifact(run.info.run_id, str(local), where)
+            client.set_terminated(run.info.run_id, RUN_STATUS.get(payload["status"], "FAILED"), end_time=end)
+            result.exported.append(run.info.run_id)
+    return result
+
+
+def _parent(client, result: ExportResult, existing: dict, parents: dict, sweep: Path, all_jobs) -> str:
+    """The run id of the sweep's parent run: found in the store, or made now with the sweep's files."""
+    key = str(sweep.resolve())
+    if key in parents:
+        return parents[key]
+    if key in existing:
+        parents[key] = existing[key][1]
+        return parents[key]
+    jobs = [j for j in all_jobs if j.sweep == sweep]
+    statuses = [read_payload(j.path / run_files.METRICS)["status"] for j in jobs]
+    marker = sweep / SWEEP_MARKER
+    when = _time_ms(marker) if _regular(marker) else None
+    ends = [_time_ms(j.path / run_files.METRICS) for j in jobs if _regular(j.path / run_files.METRICS)]
+    run = client.create_run(result.experiment_id, start_time=when, run_name="/".join(sweep.resolve().parts[-2:]))
+    tags = {"heli.path": key, "heli.kind": "sweep", "heli.record": "sweep"}
+    _log(client, run.info.run_id, {}, {"n_jobs": float(len(statuses)),
+                                       "n_failed": float(sum(s in FAILED for s in statuses))}, tags,
+         when or 0)
+    for name in _SWEEP_FILES:
+        if _regular(sweep / name):
+            client.log_artifact(run.info.run_id, str(sweep / name))
+    for folder in _SWEEP_DIRS:
+        for local, where in _folder_files(sweep / folder, folder):
+            client.log_artifact(run.info.run_id, str(local), where)
+    client.set_terminated(run.info.run_id, "FINISHED", end_time=max(ends) if ends else None)
+    parents[key] = run.info.run_id
+    result.exported.append(run.info.run_id)
+    return run.info.run_id

@@ -1,0 +1,192 @@
+"""``heli export mlflow``: a real sweep into a real local MLflow store, read back with MLflow's own client.
+
+The values are checked against the run folders read independently (overrides.yaml,
+metrics.json, the files' bytes), not against heli's exporter. mlflow is in the
+``test`` extra; without it only the tests that need no mlflow run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import socket
+import sys
+import threading
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from heli_cli.cli.app import app
+from heli_cli.sinks.files import read_payload, write_json
+
+RUNNER = CliRunner()
+
+
+def heli(*args):
+    return RUNNER.invoke(app, [str(a) for a in args])
+
+
+def needs_mlflow():
+    pytest.importorskip("mlflow")
+    pytest.importorskip("sqlalchemy")
+    os.environ["MLFLOW_DISABLE_TELEMETRY"] = "true"
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient
+
+
+@pytest.fixture(scope="module")
+def made_sweep(tmp_path_factory):
+    base = tmp_path_factory.mktemp("mlflow_sweep")
+    cwd = os.getcwd()
+    os.chdir(base)
+    try:
+        result = heli("run", "-m", "case=1,2", "sim.T=0.05", "disturbance.scale=0.5", f"hydra.sweep.dir={base / 'sw'}")
+        assert result.exit_code == 0, result.output
+        job = sorted((base / "sw").glob("0_*"))[0]
+        plotted = heli("plot", job, "--format", "png")
+        assert plotted.exit_code == 0, plotted.output
+    finally:
+        os.chdir(cwd)
+    return base / "sw"
+
+
+@pytest.fixture
+def sweep(made_sweep, tmp_path):
+    copy = tmp_path / "sw"
+    shutil.copytree(made_sweep, copy)
+    return copy
+
+
+@pytest.fixture(scope="module")
+def empty_db(tmp_path_factory):
+    """A new SQLite store, made once (MLflow's schema migrations take seconds); tests copy it."""
+    MlflowClient = needs_mlflow()
+    db = tmp_path_factory.mktemp("mlflow_db") / "empty.db"
+    MlflowClient(tracking_uri=f"sqlite:///{db}").search_experiments()
+    return db
+
+
+def new_store(empty_db, folder) -> str:
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copy(empty_db, folder / "mlflow.db")
+    return f"sqlite:///{folder / 'mlflow.db'}"
+
+
+def jobs(sweep):
+    return sorted(p for p in sweep.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+def runs_of(client, name):
+    experiment = client.get_experiment_by_name(name)
+    return {r.info.run_name: r for r in client.search_runs([experiment.experiment_id])}
+
+
+def expected_params(job) -> dict:
+    """The job's overrides as written in .hydra/overrides.yaml, quotes dropped."""
+    overrides = yaml.safe_load((job / ".hydra" / "overrides.yaml").read_text())
+    return {k: v.strip('"') for k, v in (o.split("=", 1) for o in overrides)}
+
+
+def test_a_sweep_lands_in_a_sqlite_store_without_any_socket_or_thread(sweep, tmp_path, monkeypatch, empty_db):
+    MlflowClient = needs_mlflow()
+    uri = new_store(empty_db, tmp_path / "store")
+    failing = jobs(sweep)[1]
+    payload = read_payload(failing / "metrics.json")
+    payload.update(status="error", error="OSError: disk full")
+    write_json(failing / "metrics.json", payload)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("heli export opened a network connection or server socket")
+
+    for method in ("bind", "listen", "connect", "connect_ex"):
+        monkeypatch.setattr(socket.socket, method, refuse)
+    threads = {t.ident for t in threading.enumerate()}
+    result = heli("export", "mlflow", sweep, "--tracking-uri", uri, "--experiment", "cases")
+    assert result.exit_code == 0, result.output
+    assert "exported 3 MLflow run(s)" in result.output
+    assert not [t for t in threading.enumerate() if t.ident not in threads and t.is_alive() and not t.daemon]
+    monkeypatch.undo()
+
+    client = MlflowClient(tracking_uri=uri)
+    runs = runs_of(client, "cases")
+    parent = runs.pop("/".join(sweep.parts[-2:]))
+    assert parent.data.tags["heli.kind"] == "sweep" and parent.data.metrics["n_failed"] == 1.0
+    assert {f.path for f in client.list_artifacts(parent.info.run_id)} >= {"metrics.csv", "metrics.parquet", "multirun.yaml"}
+    assert sorted(runs) == [j.name for j in jobs(sweep)]
+    for job in jobs(sweep):
+        run = runs[job.name]
+        recorded = json.loads((job / "metrics.json").read_text())
+        assert run.data.params == expected_params(job)
+        assert run.data.tags["mlflow.parentRunId"] == parent.info.run_id
+        assert run.data.tags["heli.status"] == recorded["status"]
+        assert run.info.status == ("FAILED" if job == failing else "FINISHED")
+        numbers = {k: v for k, v in recorded["metrics"].items()
+                   if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)}
+        assert numbers and all(run.data.metrics[k] == pytest.approx(v, rel=1e-12, abs=0) for k, v in numbers.items())
+        assert run.data.metrics["wall_time_s"] == pytest.approx(recorded["wall_time_s"])
+        assert run.data.tags["mlflow.source.git.commit"] == recorded["provenance"]["git_commit"] or not recorded["provenance"]["git_commit"]
+        files = {f.path: f.file_size for f in client.list_artifacts(run.info.run_id)}
+        assert files["recording.rrd"] == os.path.getsize(job / "recording.rrd")
+        assert "timeseries.parquet" not in files  # only with --timeseries
+        assert {f.path for f in client.list_artifacts(run.info.run_id, "hydra")} == {
+            "hydra/config.yaml", "hydra/hydra.yaml", "hydra/overrides.yaml"}
+    plotted = runs[jobs(sweep)[0].name]
+    local = client.download_artifacts(plotted.info.run_id, "figure2.png", str(tmp_path / "down"))
+    assert open(local, "rb").read() == (jobs(sweep)[0] / "figure2.png").read_bytes()
+    assert not (tmp_path / "mlruns").exists() and (tmp_path / "store" / "mlartifacts").is_dir()
+
+
+def test_exporting_again_adds_only_new_or_changed_runs(sweep, tmp_path, empty_db):
+    MlflowClient = needs_mlflow()
+    uri = new_store(empty_db, tmp_path / "store")
+    unfinished = jobs(sweep)[1]
+    (unfinished / "metrics.json").rename(tmp_path / "held.json")  # as while the job runs
+    first = heli("export", "mlflow", sweep, "-t", uri)
+    assert first.exit_code == 0 and "exported 2 MLflow run(s)" in first.output and "not finished" in first.output
+    (tmp_path / "held.json").rename(unfinished / "metrics.json")  # the job finished since
+    again = heli("export", "mlflow", sweep, "-t", uri)
+    assert again.exit_code == 0, again.output
+    assert "exported 1 MLflow run(s)" in again.output and "1 already there" in again.output
+    runs = runs_of(MlflowClient(tracking_uri=uri), "heli")
+    assert sorted(runs) == sorted([j.name for j in jobs(sweep)] + ["/".join(sweep.parts[-2:])])
+    parent_ids = {r.data.tags.get("mlflow.parentRunId") for r in runs.values() if "heli.job" in r.data.tags}
+    assert len(parent_ids) == 1  # the late job joined the same parent run
+
+
+def test_a_folder_store_and_the_time_series(sweep, tmp_path):
+    MlflowClient = needs_mlflow()
+    store = tmp_path / "mlruns_here"
+    job = jobs(sweep)[0]
+    result = heli("export", "mlflow", job, "--tracking-uri", f"file:{store}", "--timeseries", "--no-recording")
+    assert result.exit_code == 0, result.output
+    assert os.environ.get("MLFLOW_ALLOW_FILE_STORE") is None  # the opt-in does not outlive the call
+    client = MlflowClient(tracking_uri=store.as_uri())
+    run = runs_of(client, "heli")[job.name]
+    files = {f.path: f.file_size for f in client.list_artifacts(run.info.run_id)}
+    assert files["timeseries.parquet"] == os.path.getsize(job / "timeseries.parquet")
+    assert "recording.rrd" not in files
+
+
+@pytest.mark.parametrize("uri", ["http://127.0.0.1:5000", "https://example.org", "databricks", "postgresql://u@h/db",
+                                 "sqlite:///:memory:", "sqlite://host/x.db", "file://otherhost/x", ""])
+def test_anything_but_a_local_store_is_refused_before_mlflow_is_touched(tmp_path, uri, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setitem(sys.modules, "mlflow", None)  # would fail loudly if imported
+    (tmp_path / "runs").mkdir()
+    result = heli("export", "mlflow", tmp_path / "runs", "--tracking-uri", uri)
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith("heli: error: --tracking-uri:") and result.output.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+
+
+def test_without_mlflow_one_line_names_the_extra(sweep, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "mlflow", None)
+    monkeypatch.setitem(sys.modules, "mlflow.tracking", None)
+    result = heli("export", "mlflow", sweep, "--tracking-uri", f"sqlite:///{tmp_path / 'm.db'}")
+    assert result.exit_code == 2
+    assert result.output.count("\n") == 1 and "pip install 'heli[mlflow]'" in result.output
+    assert not (tmp_path / "m.db").exists()
