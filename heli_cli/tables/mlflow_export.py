@@ -7,10 +7,11 @@ paths as ``heli.*`` tags (the git commit also as ``mlflow.source.git.commit``),
 and as artifacts ``metrics.json``, the ``.hydra/`` snapshot (under ``hydra/``),
 ``recording.rrd``, the figures in the folder (``*.png``, ``*.pdf``, ``*.svg`` and
 ``figures/``) and, if asked, the time series. A sweep is a parent run holding
-its table, ``multirun.yaml`` and its study outputs; its jobs are nested under it
-(``mlflow.parentRunId``). heli statuses map to MLflow's: a result (``ok``,
-``diverged``, ``barrier_crossed``, ``solver_failed``) ``FINISHED``, ``error``
-``FAILED``, ``interrupted`` ``KILLED``; unfinished and damaged jobs are skipped.
+its table, ``multirun.yaml``, its figures and its study outputs (``tables/``,
+``figures/``); its jobs are nested under it (``mlflow.parentRunId``). heli
+statuses map to MLflow's: a result (``ok``, ``diverged``, ``barrier_crossed``,
+``solver_failed``) ``FINISHED``, ``error`` ``FAILED``, ``interrupted``
+``KILLED``; unfinished and damaged jobs are skipped.
 
 Exporting again adds only what is new: a run already in the experiment with the
 same path and the same ``metrics.json`` (tag ``heli.record``, a hash of the file)
@@ -42,7 +43,7 @@ from heli_cli.tables import run_files
 from heli_cli.tables.collect import (FAILED, SWEEP_MARKER, TABLE_NAMES, effective_value, find_jobs, job_number,
                                      read_job)
 
-EXTRA = "pip install 'heli[mlflow]'"
+EXTRA = "install the extra: pip install 'heli[mlflow]' (from a checkout: pip install -e '.[mlflow]')"
 #: heli status -> MLflow run status.
 RUN_STATUS = {"ok": "FINISHED", "diverged": "FINISHED", "barrier_crossed": "FINISHED", "solver_failed": "FINISHED",
               "error": "FAILED", "interrupted": "KILLED"}
@@ -50,9 +51,8 @@ RUN_STATUS = {"ok": "FINISHED", "diverged": "FINISHED", "barrier_crossed": "FINI
 _REMOTE_WORDS = ("databricks", "databricks-uc", "uc")
 _NAME = re.compile(r"[^/\w.\- :]")  # what MLflow allows in param and metric names
 _MAX_PARAM, _MAX_TAG, _BATCH = 6000, 8000, 100
-#: Sweep-level files and folders a parent run holds (the study's outputs go into tables/ or figures/).
+#: Sweep-level files a parent run holds, besides its figures and the study folders (run_files.STUDY_DIRS).
 _SWEEP_FILES = (*TABLE_NAMES, SWEEP_MARKER)
-_SWEEP_DIRS = ("tables", run_files.FIGURE_DIR)
 
 
 class MlflowMissing(RuntimeError):
@@ -351,10 +351,12 @@ def _parent(client, result: ExportResult, existing: dict, parents: dict, sweep: 
     _log(client, run.info.run_id, {}, {"n_jobs": float(len(statuses)),
                                        "n_failed": float(sum(s in FAILED for s in statuses))}, tags,
          when or 0)
-    for name in _SWEEP_FILES:
-        if _regular(sweep / name):
-            client.log_artifact(run.info.run_id, str(sweep / name))
-    for folder in _SWEEP_DIRS:
+    files = [sweep / n for n in _SWEEP_FILES]
+    files += [p for p in sorted(sweep.iterdir()) if p.suffix.lower() in run_files.FIGURE_SUFFIXES]
+    for path in files:
+        if _regular(path):
+            client.log_artifact(run.info.run_id, str(path))
+    for folder in run_files.STUDY_DIRS:
         for local, where in _folder_files(sweep / folder, folder):
             client.log_artifact(run.info.run_id, str(local), where)
     client.set_terminated(run.info.run_id, "FINISHED", end_time=max(ends) if ends else None)

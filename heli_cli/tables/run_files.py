@@ -24,5 +24,8 @@ SNAPSHOT = ("config.yaml", "hydra.yaml", "overrides.yaml")
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 FIGURE_DIR = "figures"
 
+#: Folders of a sweep where a study writes its tables and figures.
+STUDY_DIRS = ("tables", FIGURE_DIR)
+
 #: Every file heli (or Hydra for it) writes directly in a job folder.
 JOB_FILES = (METRICS, RECORDING, *TIMESERIES, *STUDY, JOB_LOG)
