@@ -11,7 +11,7 @@ removes what it should not:
 - Only finished jobs: a job folder whose ``metrics.json`` is a regular file with
   the shape heli writes (``read_payload``). A job without it is unfinished
   (running, killed) and a damaged one may not be heli's: both are left alone.
-- Only the files heli writes, by name (``heli_cli.tables.run_files``).
+- Only the files heli writes, by name (``heli_cli.sinks.run_files``).
   ``failed=True`` prunes a job whose status is ``error`` or ``interrupted``: its
   files, its ``.hydra/`` snapshot and then the empty folders; a job folder that
   holds anything else is left whole.
@@ -36,7 +36,7 @@ from pathlib import Path
 
 from heli_cli.errors import KeyedError
 from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
-from heli_cli.tables import run_files
+from heli_cli.sinks import run_files
 from heli_cli.tables.collect import find_jobs
 
 #: Statuses of a finished job that ``failed=True`` prunes (diverged, barrier_crossed, solver_failed are results).

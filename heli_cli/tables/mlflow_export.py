@@ -39,7 +39,7 @@ from urllib.parse import unquote, urlparse
 
 from heli_cli.errors import KeyedError, overrides_label
 from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
-from heli_cli.tables import run_files
+from heli_cli.sinks import run_files
 from heli_cli.tables.collect import (FAILED, SWEEP_MARKER, TABLE_NAMES, effective_value, find_jobs, job_number,
                                      read_job)
 
