@@ -14,6 +14,7 @@ import shutil
 import socket
 import sys
 import threading
+from pathlib import Path
 
 import pytest
 import yaml
@@ -190,3 +191,19 @@ def test_without_mlflow_one_line_names_the_extra(sweep, tmp_path, monkeypatch):
     assert result.exit_code == 2
     assert result.output.count("\n") == 1 and "pip install 'heli[mlflow]'" in result.output
     assert not (tmp_path / "m.db").exists()
+
+
+def test_single_runs_in_a_folder_of_runs_have_no_parent(sweep, tmp_path, empty_db):
+    MlflowClient = needs_mlflow()
+    runs_dir = tmp_path / "outputs" / "runs"
+    for i, job in enumerate(jobs(sweep)):
+        shutil.copytree(job, runs_dir / f"2026-01-01/10-00-0{i}")  # as heli run writes single runs
+    uri = new_store(empty_db, tmp_path / "store")
+    result = heli("export", "mlflow", tmp_path / "outputs", "-t", uri)
+    assert result.exit_code == 0, result.output
+    runs = runs_of(MlflowClient(tracking_uri=uri), "heli")
+    assert sorted(runs) == ["case=1 sim.T=0.05 disturbance.scale=0.5", "case=2 sim.T=0.05 disturbance.scale=0.5"]
+    for run in runs.values():
+        assert "mlflow.parentRunId" not in run.data.tags and "heli.sweep" not in run.data.tags
+        folder = run.data.tags["heli.path"]
+        assert run.data.params == expected_params(Path(folder))
