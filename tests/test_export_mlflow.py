@@ -162,9 +162,10 @@ def test_a_folder_store_and_the_time_series(sweep, tmp_path):
     MlflowClient = needs_mlflow()
     store = tmp_path / "mlruns_here"
     job = jobs(sweep)[0]
+    before = os.environ.get("MLFLOW_ALLOW_FILE_STORE")
     result = heli("export", "mlflow", job, "--tracking-uri", f"file:{store}", "--timeseries", "--no-recording")
     assert result.exit_code == 0, result.output
-    assert os.environ.get("MLFLOW_ALLOW_FILE_STORE") is None  # the opt-in does not outlive the call
+    assert os.environ.get("MLFLOW_ALLOW_FILE_STORE") == before  # the opt-in does not outlive the call
     client = MlflowClient(tracking_uri=store.as_uri())
     run = runs_of(client, "heli")[job.name]
     files = {f.path: f.file_size for f in client.list_artifacts(run.info.run_id)}
