@@ -21,7 +21,8 @@ import yaml
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.sinks.files import read_payload, write_json
+from heli_cli.sinks.files import write_json
+from heli_cli.sinks.run_folder import read_payload
 
 RUNNER = CliRunner()
 

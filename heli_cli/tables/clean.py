@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from heli_cli.errors import KeyedError
-from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
 from heli_cli.sinks import run_folder
+from heli_cli.sinks.run_folder import CORRUPT, MISSING, read_payload
 from heli_cli.tables.collect import find_jobs
 
 #: Statuses of a finished job that ``failed=True`` prunes (diverged, barrier_crossed, solver_failed are results).

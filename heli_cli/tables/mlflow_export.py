@@ -37,11 +37,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from heli_cli.errors import KeyedError, overrides_label
-from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
+from heli_cli.errors import KeyedError
+from heli_cli.overrides import label as overrides_label
 from heli_cli.sinks import run_folder
-from heli_cli.tables.collect import (FAILED, SWEEP_MARKER, TABLE_NAMES, effective_value, find_jobs, job_number,
-                                     read_job)
+from heli_cli.sinks.run_folder import CORRUPT, MISSING, SWEEP_MARKER, TABLE_NAMES, job_number, read_payload
+from heli_cli.tables.collect import FAILED, effective_value, find_jobs, read_job
 
 EXTRA = "install the extra: pip install 'heli[mlflow]' (from a checkout: pip install -e '.[mlflow]')"
 #: heli status -> MLflow run status.
