@@ -26,3 +26,21 @@ def in_tmp(tmp_path, monkeypatch):
     """Run the test in its own empty working directory (heli writes ./outputs there)."""
     monkeypatch.chdir(tmp_path)
     return tmp_path
+
+
+@pytest.fixture
+def fail_variant(monkeypatch):
+    """``fail_variant("no_blf")``: every job whose controller is that variant raises in its simulation (a test hook)."""
+    import heli_cli.launch.job as job
+
+    real = job.simulate_plan
+
+    def install(variant: str) -> None:
+        def flaky(plan, progress=None):
+            if plan.experiment.loop.controller.variant == variant:
+                raise RuntimeError("planned failure (test hook)")
+            return real(plan, progress)
+
+        monkeypatch.setattr(job, "simulate_plan", flaky)
+
+    return install

@@ -7,6 +7,7 @@ unfinished job is made from a copy by writing its metrics.json as heli does
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -30,12 +31,8 @@ def heli(*args: str):
 @pytest.fixture(scope="module")
 def made_sweep(tmp_path_factory):
     base = tmp_path_factory.mktemp("clean_sweep")
-    cwd = os.getcwd()
-    os.chdir(base)
-    try:
+    with contextlib.chdir(base):
         result = heli("run", "-m", "case=1,2,3", "sim.T=0.05", f"hydra.sweep.dir={base / 'sw'}")
-    finally:
-        os.chdir(cwd)
     assert result.exit_code == 0, result.output
     return base / "sw"
 

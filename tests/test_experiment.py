@@ -113,17 +113,8 @@ def test_bad_studies_are_one_line_exit_2(in_tmp):
         load("../etc/passwd")
 
 
-def test_experiment_resume_finishes_a_failed_job_and_writes_the_tables(in_tmp, monkeypatch):
-    import heli_cli.launch.job as job
-
-    real = job.simulate_plan
-
-    def flaky(plan, progress=None):
-        if plan.experiment.loop.controller.variant == "no_sat_comp":  # case 3
-            raise RuntimeError("planned failure (test hook)")
-        return real(plan, progress)
-
-    monkeypatch.setattr(job, "simulate_plan", flaky)
+def test_experiment_resume_finishes_a_failed_job_and_writes_the_tables(in_tmp, monkeypatch, fail_variant):
+    fail_variant("no_sat_comp")  # case 3
     result = heli("experiment", "paper_cases", "sim.T=0.2")
     assert result.exit_code == 1 and "1 of 3 job(s) failed" in result.stderr
     sweep = only_sweep(in_tmp / "outputs")

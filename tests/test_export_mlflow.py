@@ -7,6 +7,7 @@ metrics.json, the files' bytes), not against heli's exporter. mlflow is in the
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -43,16 +44,12 @@ def needs_mlflow():
 @pytest.fixture(scope="module")
 def made_sweep(tmp_path_factory):
     base = tmp_path_factory.mktemp("mlflow_sweep")
-    cwd = os.getcwd()
-    os.chdir(base)
-    try:
+    with contextlib.chdir(base):
         result = heli("run", "-m", "case=1,2", "sim.T=0.05", "disturbance.scale=0.5", f"hydra.sweep.dir={base / 'sw'}")
         assert result.exit_code == 0, result.output
         job = sorted((base / "sw").glob("0_*"))[0]
         plotted = heli("plot", job, "--format", "png")
         assert plotted.exit_code == 0, plotted.output
-    finally:
-        os.chdir(cwd)
     return base / "sw"
 
 

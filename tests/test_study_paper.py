@@ -27,15 +27,11 @@ def test_case_figures_have_the_papers_panels(experiment_for, case, rows):
 
 @pytest.fixture(scope="module")
 def paper_study(tmp_path_factory):
-    root = tmp_path_factory.mktemp("paper")
-    import os
+    import contextlib
 
-    cwd = os.getcwd()
-    os.chdir(root)
-    try:
+    root = tmp_path_factory.mktemp("paper")
+    with contextlib.chdir(root):
         result = CliRunner().invoke(app, ["experiment", "paper", "sim.T=0.5", "rerun.enabled=false", "output.summary=false"])
-    finally:
-        os.chdir(cwd)
     assert result.exit_code == 0, result.output
     (sweep,) = list((root / "outputs" / "experiments" / "paper").glob("*/*"))
     return sweep / "tables", result.output
@@ -55,7 +51,7 @@ def test_paper_study_writes_figures_tables_and_claims(paper_study):
 
 def test_claims_md_has_one_line_per_claim_with_a_verdict(paper_study):
     out, _ = paper_study
-    text = (out / "claims.md").read_text()
+    text = (out / "claims.md").read_text().replace("\\|", "|")  # the cells read back: Markdown escapes | as \|
     lines = [line for line in text.splitlines() if line.startswith("| ") and "---" not in line][1:]
     assert len(lines) == 7  # the claims of heli_cli.studies.claims.check_claims
     assert all(("**reproduced**" in line) != ("**not reproduced**" in line) for line in lines)

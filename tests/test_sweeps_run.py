@@ -142,21 +142,8 @@ def test_launcher_presets_compose():
     assert slurm.submitit_folder == "/x/sw/.submitit/%j"  # inside the sweep folder
 
 
-def _fail_case_2(monkeypatch):
-    import heli_cli.launch.job as job
-
-    real = job.simulate_plan
-
-    def flaky(plan, progress=None):
-        if plan.experiment.loop.controller.variant == "no_blf":  # case 2
-            raise RuntimeError("planned failure (test hook)")
-        return real(plan, progress)
-
-    monkeypatch.setattr(job, "simulate_plan", flaky)
-
-
-def test_a_failing_job_does_not_stop_the_sweep_and_resume_reruns_only_it(in_tmp, monkeypatch):
-    _fail_case_2(monkeypatch)
+def test_a_failing_job_does_not_stop_the_sweep_and_resume_reruns_only_it(in_tmp, monkeypatch, fail_variant):
+    fail_variant("no_blf")  # case 2
     result = heli("run", "-m", "case=1,2,3", SHORT, "hydra.sweep.dir=sw")
     assert result.exit_code == 1
     assert "1 of 3 job(s) failed" in result.output and "planned failure" in result.output

@@ -28,7 +28,7 @@ def clean(
     import sys
 
     from heli_cli.cli.common import fail
-    from heli_cli.tables.clean import CleanError, apply, human, plan_clean
+    from heli_cli.tables.clean import CleanError, apply, human, plan_clean, total_size
 
     if not (recordings or timeseries or failed):
         fail("clean: say what to remove: --recordings, --timeseries and/or --failed (with --dry-run first to see it)")
@@ -60,6 +60,7 @@ def clean(
     for note in result.skipped:
         typer.echo(f"heli: warning: {note}", err=True)
     shown_tables = "".join(f"; rebuilt the table of {_shown(s)}" for s in result.tables)
-    typer.echo(f"removed {len(result.removed)} file(s), {human(result.size)} ({result.size} bytes){shown_tables}")
+    freed = total_size(result.removed)
+    typer.echo(f"removed {len(result.removed)} file(s), {human(freed)} ({freed} bytes){shown_tables}")
     if result.skipped:
         raise typer.Exit(1)

@@ -56,7 +56,9 @@ class DisturbanceTerms:
 
 @dataclass
 class DisturbanceOption(DisturbanceTerms):
-    """The type of ``disturbance``: every disturbance kind extends it."""
+    """The type of ``disturbance``: every disturbance kind extends it; ``scale`` multiplies the whole d."""
+
+    scale: float = 1.0
 
 
 @kind("disturbance", "sinusoid")
@@ -67,7 +69,6 @@ class SinusoidDisturbanceConfig(DisturbanceOption, SinusoidConfig):
     offset: list[float] = two(1.5, 1.8)
     amplitude: list[float] = two(0.3, 0.9)
     phase: list[float] = two(0.0, math.pi / 2)
-    scale: float = 1.0
 
     @staticmethod
     def build(cfg, scale: float):
@@ -78,7 +79,6 @@ class SinusoidDisturbanceConfig(DisturbanceOption, SinusoidConfig):
 @dataclass
 class NoDisturbanceConfig(DisturbanceOption):
     kind: str = "none"
-    scale: float = 1.0
 
     @staticmethod
     def build(cfg, scale: float):
@@ -96,7 +96,6 @@ def _on_off(cfg) -> tuple[float, float]:
 @dataclass
 class PulseDisturbanceConfig(DisturbanceOption):
     kind: str = "pulse"
-    scale: float = 1.0
     amplitude: list[float] = two(2.0, 2.0)
     t_on: float = 5.0
     t_off: float = 6.0
@@ -109,13 +108,11 @@ class PulseDisturbanceConfig(DisturbanceOption):
 
 @kind("disturbance", "noise")
 @dataclass
-class NoiseDisturbanceConfig(DisturbanceOption):
+class NoiseDisturbanceConfig(DisturbanceOption, NoiseTermConfig):
+    """Band-limited noise alone (the fields of ``NoiseTermConfig``), on by default."""
+
     kind: str = "noise"
-    scale: float = 1.0
     std: list[float] = two(0.5, 0.5)
-    cutoff: float = 5.0
-    components: int = 32
-    seed: int = 0
 
     @staticmethod
     def build(cfg, scale: float):

@@ -39,17 +39,22 @@ def _solve(M, v):
     return np.linalg.solve(M, v[..., None])[..., 0]
 
 
+class _Baseline:
+    """What the closed loop asks of a controller without network or barrier, on the numpy RK4 only."""
+
+    nodes = 0
+    uses_barrier = False
+    compiled = False
+
+
 @dataclass(frozen=True)
-class ComputedTorquePD:
+class ComputedTorquePD(_Baseline):
     """PD with model (gravity, coupling) feedforward; gains per axis, kp [1/s^2], kd [1/s]."""
 
     kp: np.ndarray
     kd: np.ndarray
     nominal: PlantParams
     variant: str = "pd"
-    nodes: int = 0
-    uses_barrier: bool = False
-    compiled: bool = False  #: runs on the numpy RK4 only
 
     def evaluate(self, x1, x2, W, Dhat, reference, envelope) -> ControlTerms:
         xd, xd_dot, xd_ddot = reference
@@ -79,15 +84,12 @@ def lqr_gain(A, B, Q, R) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ReferenceLQR:
+class ReferenceLQR(_Baseline):
     """LQR feedback about the reference with model feedforward along it; gain K is 2 x 4 [V/rad, V s/rad]."""
 
     K: np.ndarray
     nominal: PlantParams
     variant: str = "lqr"
-    nodes: int = 0
-    uses_barrier: bool = False
-    compiled: bool = False  #: runs on the numpy RK4 only
 
     @classmethod
     def design(cls, nominal: PlantParams, q: np.ndarray, r: np.ndarray, trim_pitch: float) -> "ReferenceLQR":

@@ -47,6 +47,10 @@ class CleanError(KeyedError):
     """PATH cannot be cleaned (missing, not a folder, or held by a running heli)."""
 
 
+def total_size(removals) -> int:
+    return sum(r.size for r in removals)
+
+
 @dataclass(frozen=True)
 class Removal:
     path: Path
@@ -69,7 +73,8 @@ class CleanPlan:
 
     @property
     def size(self) -> int:
-        return sum(r.size for r in self.files)
+        """Bytes the plan would free."""
+        return total_size(self.files)
 
 
 def _regular(path: Path) -> os.stat_result | None:
@@ -187,10 +192,6 @@ class CleanResult:
     removed: list[Removal] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     tables: list[Path] = field(default_factory=list)
-
-    @property
-    def size(self) -> int:
-        return sum(r.size for r in self.removed)
 
 
 def apply(plan: CleanPlan) -> CleanResult:
