@@ -185,6 +185,7 @@ def profile(quick: bool) -> None:
     from heli_cli.montecarlo.runner import StudySettings, scenarios
     from heli_cli.sim import compiled
     from heli_cli.sim.batch import _shared_tables
+    from heli_cli.sim.step_metrics import reducer_for
 
     e = experiment()
     members, _ = scenarios(e, StudySettings(n=4, seed=0, plant_spread=0.2))
@@ -198,9 +199,10 @@ def profile(quick: bool) -> None:
 
     def kernel():
         rows = np.empty((grid.size + 1, len(compiled.SIGNAL_COLUMNS)))
-        steps = np.empty((n_steps, len(compiled.STEP_COLUMNS)))
+        running = reducer_for(loop, st.dt).running()  # the step metrics, reduced in the kernel
         s = compiled.kernel_state(s0, loop.nodes)
-        return compiled.rk4_chunk(s, n_steps, st.dt, st.log_every, path, dist, index, p, flags, net, rows, True, steps)
+        return compiled.rk4_chunk(s, n_steps, st.dt, st.log_every, path, dist, index, p, flags, net, rows, True,
+                                  running, 0)
 
     kernel()
     traj = compiled.simulate_compiled(loop, s0, st, shared=shared, overlap=False)

@@ -62,7 +62,7 @@ from llvmlite import ir as llvm_ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from heli_cli.sim.step_metrics import STEP_COLUMNS, finish, reducer_for
+from heli_cli.sim.step_metrics import RUNNING_OFFSETS, STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
 from heli_cli.sim.solver import SolverSettings, record, stop_reason
 from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
@@ -90,6 +90,15 @@ _FM = {"contract", "reassoc", "arcp", "nsz"}
 _LOG2E = 1.4426950408889634
 _LN2_HI = 6.93147180369123816490e-01  # fdlibm's split of ln 2: k * _LN2_HI is exact
 _LN2_LO = 1.90821492927058770002e-10
+#: Offsets into the running step reduction (step_metrics.RUNNING_FIELDS), as constants numba can fold
+_R = RUNNING_OFFSETS
+_R_SATURATE, _R_LOW, _R_HIGH, _R_T0 = _R["saturate"], _R["low"], _R["high"], _R["t0"]
+_R_HAS_PREV, _R_PREV_T, _R_PREV = _R["has_prev"], _R["prev_t"], _R["prev"]
+_R_HAS_BEFORE, _R_BEFORE_T, _R_BEFORE = _R["has_before"], _R["before_t"], _R["before"]
+_R_OUT_STEPS, _R_OUT_PART, _R_SAT_STEPS, _R_SAT_PART = (_R["outside_steps"], _R["outside_part"],
+                                                        _R["saturated_steps"], _R["saturated_part"])
+_R_VIOLATIONS, _R_MIN_LOWER, _R_MIN_UPPER, _R_MAX_XI = _R["violations"], _R["min_lower"], _R["min_upper"], _R["max_xi"]
+_R_LAST_SAT, _R_LAST_SAT_NOW = _R["last_sat"], _R["last_sat_now"]
 
 
 def pack_loop(loop: ClosedLoop, threshold: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -214,17 +223,82 @@ def _xi(z1, ka, kb):
     return z1 / kb if z1 > 0 else z1 / ka
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _fraction(a, b):
+    """Where in a step (0..1) a margin, linear from a to b, meets 0 (0.5 if undefined): step_metrics._fraction."""
+    f = a / (a - b)
+    return min(max(f, 0.0), 1.0) if np.isfinite(f) else 0.5
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def reduce_sample(red, t, row):
+    """Feed one step sample (time t [s], row as step_metrics.STEP_COLUMNS) to the running reduction ``red``.
+
+    ``red`` is ``StepReducer.running()``'s vector, updated in place:
+    ``StepReducer.add`` of one row, sample by sample. Compiled without
+    fast-math, so every sum, product and quotient is rounded as numpy rounds
+    it; counts and extremes are exact, NaN propagates as in np.minimum.
+    """
+    first = red[_R_HAS_PREV] == 0.0
+    t_prev = red[_R_PREV_T]
+    if first:
+        red[_R_T0] = t
+    saturate = red[_R_SATURATE] != 0.0
+    for i in range(2):
+        env = np.minimum(row[i], row[2 + i])  # on or outside a bound when <= 0
+        sat_g = np.minimum(red[_R_HIGH + i] - row[6 + i], row[6 + i] - red[_R_LOW + i]) if saturate else np.inf
+        out, sat = env <= 0.0, sat_g < 0.0
+        if first:
+            if out:
+                red[_R_VIOLATIONS + i] += 1.0
+        else:
+            p = _R_PREV
+            env0 = np.minimum(red[p + i], red[p + 2 + i])
+            sat_g0 = (np.minimum(red[_R_HIGH + i] - red[p + 6 + i], red[p + 6 + i] - red[_R_LOW + i])
+                      if saturate else np.inf)
+            out0, sat0 = env0 <= 0.0, sat_g0 < 0.0
+            dt = t - t_prev
+            if out0 and out:
+                red[_R_OUT_STEPS + i] += 1.0
+            elif out0 != out:
+                f = _fraction(env0, env)
+                red[_R_OUT_PART + i] += (f if out0 else 1.0 - f) * dt
+                if out:
+                    red[_R_VIOLATIONS + i] += 1.0
+            if sat0 and sat:
+                red[_R_SAT_STEPS + i] += 1.0
+            elif sat0 != sat:
+                f = _fraction(sat_g0, sat_g)
+                red[_R_SAT_PART + i] += (f if sat0 else 1.0 - f) * dt
+                if sat0:  # a saturated episode ended within this step
+                    red[_R_LAST_SAT + i] = np.maximum(red[_R_LAST_SAT + i], t_prev + f * (t - t_prev))
+        red[_R_MIN_LOWER + i] = np.minimum(red[_R_MIN_LOWER + i], row[i])
+        red[_R_MIN_UPPER + i] = np.minimum(red[_R_MIN_UPPER + i], row[2 + i])
+        red[_R_MAX_XI + i] = np.maximum(red[_R_MAX_XI + i], abs(row[4 + i]))
+        red[_R_LAST_SAT_NOW + i] = 1.0 if sat else 0.0
+    if not first:
+        red[_R_HAS_BEFORE] = 1.0
+        red[_R_BEFORE_T] = t_prev
+        for c in range(8):
+            red[_R_BEFORE + c] = red[_R_PREV + c]
+    red[_R_HAS_PREV] = 1.0
+    red[_R_PREV_T] = t
+    for c in range(8):
+        red[_R_PREV + c] = row[c]
+
+
 # One function with no calls that take arrays: numba increfs every array argument of a call on
 # entry and decrefs it on exit, atomic operations on counters that the batch threads share (the
 # path table) and that were a third of the previous kernel's time. The helpers above take scalars.
 @njit(cache=True, nogil=True, fastmath=_FM, error_model="numpy")
-def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, log_first, steps):
+def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, log_first, red, k0):
     """Advance s (kernel order, see kernel_state) in place by up to n_steps RK4 steps on a chunk's tables.
 
     Step k's stages (times k dt, k dt + dt/2, k dt + dt) read rows
     ``index[k]`` of ``path`` and ``dist``. Writes a row of ``sig`` for the initial state if ``log_first``,
-    after every ``log_every``-th step, and for a finite stopping state. Writes row k of ``steps``
-    (step_metrics.STEP_COLUMNS) for the state at the start of step k.
+    after every ``log_every``-th step, and for a finite stopping state. Feeds the step sample
+    (step_metrics.STEP_COLUMNS) of the state at the start of every step, at time (k0 + k) dt for the
+    chunk's step k, to the running reduction ``red`` (``reduce_sample``; k0: the chunk's first step).
     Returns (status code, steps taken, rows written).
 
     Every evaluation of the closed loop (four RK4 stages per step, and the
@@ -237,6 +311,7 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
     if n_steps == 0:
         return 0, 0, 0
     tmp = s.copy()  # the state a stage evaluates
+    sample = np.empty(len(STEP_COLUMNS))
     acc = s.copy()  # s + sum of w f over the stages so far: the next state
     rowc = np.empty(m)  # time-only part of the exponent of (31) per node, at table row cached_row
     cached_row = -1
@@ -395,11 +470,12 @@ def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, 
                 sig[rows, 32] = v1 + 0.5 * (z21**2 + z22**2)
                 rows += 1
                 continue
-            if j == 1:  # row k of steps: the state at the step's start (tmp is s here)
-                steps[k, 0], steps[k, 1] = x11 - lo1, x12 - lo2
-                steps[k, 2], steps[k, 3] = up1 - x11, up2 - x12
-                steps[k, 4], steps[k, 5] = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
-                steps[k, 6], steps[k, 7] = u01, u02
+            if j == 1:  # the step sample of the state at the step's start (tmp is s here)
+                sample[0], sample[1] = x11 - lo1, x12 - lo2
+                sample[2], sample[3] = up1 - x11, up2 - x12
+                sample[4], sample[5] = _xi(z11, ka1, kb1), _xi(z12, ka2, kb2)
+                sample[6], sample[7] = u01, u02
+                reduce_sample(red, (k0 + k) * dt, sample)
             # the rest of ds/dt (ClosedLoop.rhs): x1' = x2, x2' of (1)-(4), Dhat' of (35)
             acc[0] += w * x21
             acc[1] += w * x22
@@ -575,7 +651,7 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
 
         helper = ThreadPoolExecutor(max_workers=1, thread_name_prefix="heli-tables")
     status, t_end, row = "ok", float(grid[-1]), 0
-    reductions = []
+    running = reducer.running()  # carried from chunk to chunk by the kernel
     try:
         upcoming = None if shared is not None else _tables(loop, dt, *bounds[0])
         for c, (k0, k1) in enumerate(bounds):
@@ -586,25 +662,19 @@ def simulate_compiled(loop: ClosedLoop, s0: np.ndarray, settings: SolverSettings
                 if c + 1 < len(bounds):
                     upcoming = (helper.submit(_tables, loop, dt, *bounds[c + 1]) if helper is not None
                                 else _tables(loop, dt, *bounds[c + 1]))
-            steps = np.empty((k1 - k0, len(STEP_COLUMNS)))
             with np.errstate(all="ignore"):
-                code, taken, written = _run_kernel(s, k1 - k0, dt, log_every, pa, dd, ix, p, flags, net, rows[row:], k0 == 0, steps)
-            step_t = np.arange(k0, k0 + taken, dtype=float) * dt
-            if helper is not None:  # reduced on the helper thread (in chunk order) while the kernel runs on
-                reductions.append(helper.submit(reducer.add, step_t, steps[:taken]))
-            else:
-                reducer.add(step_t, steps[:taken])
+                code, taken, written = _run_kernel(s, k1 - k0, dt, log_every, pa, dd, ix, p, flags, net, rows[row:],
+                                                   k0 == 0, running, k0)
             row += written
             if code != 0:
                 status, t_end = STATUS_NAMES[code], (k0 + taken) * dt
                 break
             if progress is not None:
                 progress(k1 * dt)
-        for done in reductions:
-            done.result()
     finally:
         if helper is not None:
             helper.shutdown(wait=True, cancel_futures=True)
+    reducer.load(running)
     t = grid[:row].copy()
     if status != "ok" and row > 0 and np.all(np.isfinite(s)):
         t[-1] = t_end

@@ -1,10 +1,15 @@
 """Envelope, barrier and saturation metrics from every integration step, not the output grid.
 
-Both RK4 paths hand every step's sample to a ``StepReducer``: at step start
-``t_k = k dt`` the envelope margins ``x1 - lower`` and ``upper - x1`` [rad],
-the barrier variable ``xi`` of (23) [-] and the controller output ``u0`` [V]
-(see ``STEP_COLUMNS``), then the run's last recorded state. The reducer keeps
-running sums and extremes, so memory does not grow with the horizon.
+Every step's sample is reduced: at step start ``t_k = k dt`` the envelope
+margins ``x1 - lower`` and ``upper - x1`` [rad], the barrier variable ``xi`` of
+(23) [-] and the controller output ``u0`` [V] (see ``STEP_COLUMNS``), then the
+run's last recorded state. The numpy path (the reference) hands blocks of
+samples to a ``StepReducer``; the compiled kernel reduces each sample as it
+makes it (``compiled.reduce_sample``, the same arithmetic on one row) into the
+reducer's state as one float vector (``StepReducer.running``, layout
+``RUNNING_FIELDS``) and hands it back (``StepReducer.load``); the run's last
+state is then fed here as on the numpy path. Both keep running sums and
+extremes, so memory does not grow with the horizon.
 
 Resolution, at step ``dt`` (1 ms by default):
 
@@ -32,6 +37,24 @@ import numpy as np
 #: Columns of a step sample row.
 STEP_COLUMNS = ("margin_lower_1", "margin_lower_2", "margin_upper_1", "margin_upper_2", "xi_1", "xi_2", "u0_1", "u0_2")
 AXIS_NAMES = ("pitch", "yaw")
+#: The reducer's state as one float vector (``StepReducer.running``): (name, length), in order.
+#: Flags are 0.0/1.0, counts are whole floats (exact below 2^53).
+RUNNING_FIELDS = (("saturate", 1), ("low", 2), ("high", 2), ("t0", 1), ("has_prev", 1), ("prev_t", 1), ("prev", 8),
+                  ("has_before", 1), ("before_t", 1), ("before", 8), ("outside_steps", 2), ("outside_part", 2),
+                  ("saturated_steps", 2), ("saturated_part", 2), ("violations", 2), ("min_lower", 2),
+                  ("min_upper", 2), ("max_xi", 2), ("last_sat", 2), ("last_sat_now", 2))
+
+
+def _offsets(fields) -> tuple[dict[str, int], int]:
+    out, at = {}, 0
+    for name, size in fields:
+        out[name] = at
+        at += size
+    return out, at
+
+
+#: Where each field of RUNNING_FIELDS starts, and the vector's length.
+RUNNING_OFFSETS, RUNNING_SIZE = _offsets(RUNNING_FIELDS)
 
 
 def step_samples(loop, t: np.ndarray, states: np.ndarray) -> np.ndarray:
@@ -178,6 +201,50 @@ class StepReducer:
         return StepMetrics(self.outside_steps * self.dt + self.outside_part, self.violations.copy(), self.min_lower.copy(),
                            self.min_upper.copy(), self.max_xi.copy(), self.saturated_steps * self.dt + self.saturated_part, np.where(np.isfinite(last), last, np.nan),
                            self.prev[0] - self.t0, self.dt, self._crossing())
+
+    def running(self) -> np.ndarray:
+        """The reducer's state as a float vector (layout RUNNING_FIELDS), for ``compiled.reduce_sample``."""
+        v = np.zeros(RUNNING_SIZE)
+
+        def put(name, value):
+            at = RUNNING_OFFSETS[name]
+            value = np.atleast_1d(np.asarray(value, dtype=float))
+            v[at:at + value.size] = value
+
+        put("saturate", self.low is not None)
+        if self.low is not None:
+            put("low", self.low)
+            put("high", self.high)
+        put("t0", np.nan if self.t0 is None else self.t0)
+        for name, sample in (("prev", self.prev), ("before", self.before)):
+            put(f"has_{name}", sample is not None)
+            if sample is not None:
+                put(f"{name}_t", sample[0])
+                put(name, sample[1])
+        for name, value in (("outside_steps", self.outside_steps), ("outside_part", self.outside_part),
+                            ("saturated_steps", self.saturated_steps), ("saturated_part", self.saturated_part),
+                            ("violations", self.violations), ("min_lower", self.min_lower),
+                            ("min_upper", self.min_upper), ("max_xi", self.max_xi), ("last_sat", self.last_sat),
+                            ("last_sat_now", self._last_sat_now)):
+            put(name, value)
+        return v
+
+    def load(self, v: np.ndarray) -> None:
+        """Take the state ``running`` gave, after ``compiled.reduce_sample`` fed it more samples."""
+        def get(name, size=2):
+            at = RUNNING_OFFSETS[name]
+            return v[at:at + size].copy()
+
+        if v[RUNNING_OFFSETS["has_prev"]]:
+            self.t0 = float(v[RUNNING_OFFSETS["t0"]])
+            self.prev = (float(v[RUNNING_OFFSETS["prev_t"]]), get("prev", len(STEP_COLUMNS)))
+        if v[RUNNING_OFFSETS["has_before"]]:
+            self.before = (float(v[RUNNING_OFFSETS["before_t"]]), get("before", len(STEP_COLUMNS)))
+        for name in ("outside_steps", "saturated_steps", "violations"):
+            setattr(self, name, get(name).astype(np.int64))
+        self.outside_part, self.saturated_part = get("outside_part"), get("saturated_part")
+        self.min_lower, self.min_upper, self.max_xi = get("min_lower"), get("min_upper"), get("max_xi")
+        self.last_sat, self._last_sat_now = get("last_sat"), get("last_sat_now") != 0.0
 
 
 def reducer_for(loop, dt: float) -> StepReducer:
