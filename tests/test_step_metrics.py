@@ -111,3 +111,115 @@ def test_the_table_marks_a_crossed_run_as_truncated(tmp_path, monkeypatch):
     assert table["envelope_truncated"].tolist() == [False, True]
     assert math.isnan(table["barrier_crossing_axis"].iloc[0]) and table["barrier_crossing_axis"].iloc[1] == 2  # yaw
     assert math.isnan(table["barrier_crossing_side"].iloc[0]) and table["barrier_crossing_side"].iloc[1] == 1  # upper
+
+
+STEP_FIELDS = ("time_outside", "violations", "min_margin_lower", "min_margin_upper", "max_abs_xi", "saturated_time",
+               "last_saturated", "span", "dt")
+
+
+def assert_same_steps(a, b, tol):
+    """Two runs' step metrics: counts and crossing axis/side exactly, the rest within tol [s, rad, -]."""
+    sa, sb = a.info["step_metrics"], b.info["step_metrics"]
+    np.testing.assert_array_equal(sa.violations, sb.violations)
+    for name in STEP_FIELDS:
+        np.testing.assert_allclose(getattr(sa, name), getattr(sb, name), rtol=0, atol=tol, err_msg=name)
+    assert (sa.crossing is None) == (sb.crossing is None)
+    if sa.crossing is not None:
+        assert sa.crossing[1:] == sb.crossing[1:]
+        assert sa.crossing[0] == pytest.approx(sb.crossing[0], abs=tol, rel=0)
+
+
+def hand_samples():
+    """Step samples with every kind of event: margins crossing 0 between steps and landing on 0 at a step,
+    u0 entering and leaving saturation (limits -1..1), xi through 1, a NaN xi; 1 ms steps."""
+    t = np.arange(400) * 1e-3
+    rows = np.empty((t.size, 8))
+    rows[:, 0] = np.sin(40 * t) + 0.3            # lower margin, pitch: out ~3 times
+    rows[:, 1] = np.where(t < 0.2, 1.0, 0.0)      # lower margin, yaw: on the bound from a step on
+    rows[:, 2] = 0.5 - t                          # upper margin, pitch
+    rows[:, 3] = np.cos(25 * t) + 0.9
+    rows[:, 4], rows[:, 5] = 3 * t, -np.sin(30 * t)
+    rows[250, 5] = np.nan
+    rows[:, 6], rows[:, 7] = 1.5 * np.cos(33 * t), 2 * t - 0.3
+    return t, rows
+
+
+@pytest.mark.parametrize("saturation", [None, ([-1.0, -1.0], [1.0, 1.0])])
+def test_the_kernels_reduction_gives_the_reducers_numbers_on_the_same_samples(saturation):
+    from heli_cli.sim.compiled import reduce_sample
+
+    t, rows = hand_samples()
+    limits = () if saturation is None else saturation
+    reference = StepReducer(1e-3, *limits)
+    for sl in (slice(0, 1), slice(1, 137), slice(137, 138), slice(138, None)):
+        reference.add(t[sl], rows[sl])
+    ref = reference.result()
+    # the kernel's path: numpy for the first samples, the compiled reduction for the rest, numpy for a last one
+    # (the state handed over both ways, as simulate_compiled and step_metrics.finish do)
+    mixed = StepReducer(1e-3, *limits)
+    mixed.add(t[:50], rows[:50])
+    running = mixed.running()
+    for k in range(50, t.size - 1):
+        reduce_sample(running, t[k], rows[k])
+    mixed.load(running)
+    mixed.add(t[-1:], rows[-1:])
+    out = mixed.result()
+    for name in STEP_FIELDS:
+        np.testing.assert_array_equal(getattr(out, name), getattr(ref, name), err_msg=name)  # the same rounding
+    assert out.crossing == ref.crossing and ref.crossing is not None and ref.crossing[1] == "pitch"
+    assert np.all(ref.violations >= 1) and np.isnan(ref.max_abs_xi[1])
+    assert (ref.saturated_time[0] > 0) == (saturation is not None)
+    # from the very first sample on, in the kernel
+    fresh = StepReducer(1e-3, *limits)
+    running = fresh.running()
+    for k in range(t.size):
+        reduce_sample(running, t[k], rows[k])
+    fresh.load(running)
+    for name in STEP_FIELDS:
+        np.testing.assert_array_equal(getattr(fresh.result(), name), getattr(ref, name), err_msg=name)
+
+
+#: Case 2 in a tube around the reference shrinking from 1 to 0.05 rad (tau 0.1 s): it starts inside, leaves the
+#: tube and comes back twice on both axes, and leaves, enters and leaves saturation
+TUBE = ('case="2"', "envelope=tube", "envelope.final_lower_width=[0.05,0.05]",
+        "envelope.final_upper_width=[0.05,0.05]", "envelope.tau=0.1")
+RUNS = {
+    "case 1 (saturating)": ('case="1"', "sim.T=1"),
+    "case 2": ('case="2"', "sim.T=1"),
+    "case 3": ('case="3"', "sim.T=1"),
+    "barrier crossing": ('case="3"', "disturbance=pulse", "disturbance.amplitude=[400,400]", "disturbance.t_on=0.2",
+                         "sim.T=0.5", "sim.log_every=7"),
+    "crossings between steps": TUBE + ("sim.T=1", "sim.log_every=7"),
+}
+
+
+@pytest.mark.parametrize("name", RUNS)
+def test_compiled_step_metrics_are_the_numpy_references_to_1e_12(experiment_for, name):
+    e = experiment_for(*RUNS[name])
+    a, b = simulate_compiled(e.loop, e.initial_state, e.solver), simulate_rk4(e.loop, e.initial_state, e.solver)
+    assert_same_steps(a, b, 1e-12)
+    steps = b.info["step_metrics"]
+    if name == "barrier crossing":
+        assert b.status == "barrier_crossed" and steps.crossing is not None
+    if "saturating" in name or name == "crossings between steps":
+        assert np.all(steps.saturated_time > 0)
+    if name == "crossings between steps":
+        assert_crossings_within_steps(steps)
+
+
+def assert_crossings_within_steps(steps):
+    """Both axes left the envelope and came back, and the time outside is not a whole number of steps."""
+    assert np.all(steps.violations >= 2)
+    whole = steps.time_outside / steps.dt
+    assert np.all(np.abs(whole - np.round(whole)) > 1e-3)
+
+
+def test_a_crossing_that_spans_a_chunk_boundary_is_located_as_in_one_chunk(experiment_for):
+    # one step per chunk: every crossing (out of the envelope, back in, into and out of saturation) spans a boundary
+    e = experiment_for(*TUBE, "sim.T=1", "sim.log_every=1")
+    whole = simulate_compiled(e.loop, e.initial_state, e.solver, chunk_steps=10_000, overlap=False)
+    for chunked in (simulate_compiled(e.loop, e.initial_state, e.solver, chunk_steps=1, overlap=False),
+                    simulate_compiled(e.loop, e.initial_state, e.solver, chunk_steps=1)):
+        assert_same_steps(chunked, whole, 0.0)
+    assert_crossings_within_steps(whole.info["step_metrics"])
+    assert_same_steps(whole, simulate_rk4(e.loop, e.initial_state, e.solver), 1e-12)
