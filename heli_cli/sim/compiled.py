@@ -16,15 +16,26 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
   (evaluated at the stage time ``k dt + dt``, equal to the output-grid time up
   to rounding). Memory is bounded by the output grid and one chunk, never by
   the number of steps.
+- The step metrics (sim/step_metrics.py: envelope, barrier and saturation
+  from every step's sample) are reduced in the kernel as it makes each
+  sample (``reduce_sample``, compiled without fast-math: numpy's rounding, so
+  the same numbers as ``StepReducer`` on the same samples, tested bit for
+  bit), into ``StepReducer.running()``'s vector, which carries the running
+  sums, extremes and the last two samples from chunk to chunk. No step rows
+  are stored (they cost the previous kernel ~10 ms of numpy and ~1300 page
+  faults per 40 s run).
 - The RBF activations use ``_exp_nonpositive``, a branch-free, call-free exp
   (libm's exp is a call per node and was half the run time); its relative
   error is below 2 ulp + 5e-17 |v| (tested; reassociation may merge the two
   parts of ln 2 of the reduction, hence the |v| term).
-- The kernel is one function whose hot loop calls no function that takes an
-  array: numba increfs every array argument of such a call on entry and
+- The kernel is one function whose hot loop calls no function that takes a
+  shared array: numba increfs every array argument of such a call on entry and
   decrefs it on exit, atomic operations on counters that the batch threads
   share (the path table), which were a third of the time of the previous
-  kernel (a stage function called four times a step). A step evaluates the
+  kernel (a stage function called four times a step). The one array-taking
+  call, ``reduce_sample`` once a step, takes the run's own vectors (no other
+  thread touches their counters) and LLVM inlines it (no call in the
+  kernel's assembly). A step evaluates the
   closed loop four times (RK4 stages) and, on a recorded step, once more for
   the signals, all through the same code, so the compiled code stays small.
 - Per stage, one pass over the nodes (vectorised, 4 doubles per
@@ -287,9 +298,10 @@ def reduce_sample(red, t, row):
         red[_R_PREV + c] = row[c]
 
 
-# One function with no calls that take arrays: numba increfs every array argument of a call on
+# One function with no calls that take shared arrays: numba increfs every array argument of a call on
 # entry and decrefs it on exit, atomic operations on counters that the batch threads share (the
-# path table) and that were a third of the previous kernel's time. The helpers above take scalars.
+# path table) and that were a third of the previous kernel's time. The helpers above take scalars,
+# except reduce_sample (once a step, on this run's own vectors; LLVM inlines it).
 @njit(cache=True, nogil=True, fastmath=_FM, error_model="numpy")
 def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, log_first, red, k0):
     """Advance s (kernel order, see kernel_state) in place by up to n_steps RK4 steps on a chunk's tables.
