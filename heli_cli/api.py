@@ -24,8 +24,9 @@ def compose_config(*overrides: str, config_name: str = "config"):
     ``compose_config("case=2", "sim.T=5")``: the case needs no quotes (``case="2"`` works too).
     Raises ``KeyedError`` naming the key for an unknown key or option.
     """
-    from heli_cli.config.build import ConfigError
-    from heli_cli.config.compose import compose_config as compose, one_line, quote_case
+    from heli_cli.errors import ConfigError
+    from heli_cli.config.compose import compose_config as compose, one_line
+    from heli_cli.overrides import quote_case
 
     try:
         return compose(*quote_case(list(overrides)), config_name=config_name)
@@ -68,12 +69,10 @@ class Run:
     @property
     def timeseries(self):
         """``timeseries.parquet`` as a pandas DataFrame (columns ``t``, ``x1_1``, ...); None if the run has none."""
-        if self._timeseries is None:
-            path = self.path / "timeseries.parquet"
-            if path.is_file():
-                import pandas as pd
+        from heli_cli.sinks.run_folder import has_timeseries, read_timeseries
 
-                self._timeseries = pd.read_parquet(path)
+        if self._timeseries is None and has_timeseries(self.path):
+            self._timeseries = read_timeseries(self.path)
         return self._timeseries
 
     def trajectory(self):
@@ -86,17 +85,15 @@ class Run:
 
 def load_run(path) -> Run:
     """A run folder (or one job folder of a sweep) read back; raises ``KeyedError`` if it is not one."""
-    from omegaconf import OmegaConf
-
     from heli_cli.errors import KeyedError
-    from heli_cli.sinks.files import read_payload
+    from heli_cli.sinks.run_folder import CONFIG_SNAPSHOT, METRICS, load_config_snapshot, read_metrics
 
     folder = Path(path).expanduser()
-    snapshot = folder / ".hydra" / "config.yaml"
-    if not (folder / "metrics.json").is_file() and not snapshot.is_file():
-        raise KeyedError("path", f"{folder} is not a heli run folder (no metrics.json, no .hydra/config.yaml)")
-    config = OmegaConf.load(snapshot) if snapshot.is_file() else None
-    return Run(folder, config, read_payload(folder / "metrics.json"))
+    has_snapshot = (folder / CONFIG_SNAPSHOT).is_file()
+    if not (folder / METRICS).is_file() and not has_snapshot:
+        raise KeyedError("path", f"{folder} is not a heli run folder (no {METRICS}, no {CONFIG_SNAPSHOT})")
+    config = load_config_snapshot(folder) if has_snapshot else None
+    return Run(folder, config, read_metrics(folder))
 
 
 def runs(*paths, fill: bool = True):

@@ -11,6 +11,7 @@ import pytest
 
 from heli_cli.studies.rig_gains import compare_frontiers, gain_keys, gain_rows, gains_claims, main, select_gains
 from heli_cli.studies.spec import load
+from test_markup import assert_rectangular
 
 MARGINS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 
@@ -54,7 +55,8 @@ def test_selection_picks_the_kept_largest_margin_ties_by_rmse_and_tunes_at_the_l
                                         ("rig_gains_pd", ["controller.kp", "controller.kd"]),
                                         ("rig_gains_lqr", ["controller.q"])])
 def test_gain_study_files_load_and_their_sweeps_pass_validation(name, keys):
-    from heli_cli.config.compose import check_overrides, quote_case
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.overrides import quote_case
 
     study = load(name)
     assert study.tables and study.description and study.post == ("rig_gains",)
@@ -95,6 +97,7 @@ def test_the_tuned_frontier_against_the_printed_one(tmp_path):
     assert same["moved"].item() == "no"
     text = gains_claims(pts, fr)
     assert "| full | -- | 20 ms | 30 ms (barrier_crossed) | 40 ms | 50 ms (barrier_crossed) | larger |" in text
+    assert_rectangular(text, 2)
     frontier_table(0.03).to_csv(tmp_path / "printed.csv", index=False)
     frontier_table(0.05).to_csv(tmp_path / "tuned.csv", index=False)
     assert main(["--printed", str(tmp_path / "printed.csv"), "--tuned", str(tmp_path / "tuned.csv"),

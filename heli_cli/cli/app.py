@@ -11,13 +11,16 @@ from typing import List, Optional
 
 import typer
 
+from heli_cli.cli.clean import clean
 from heli_cli.cli.common import HYDRA_ARGS, fail, signals_interrupt
 from heli_cli.cli.experiment import experiment
+from heli_cli.cli.export import export_app
 from heli_cli.cli.plot import plot
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.view import view
+from heli_cli.sinks.run_folder import METRICS
 
 app = typer.Typer(
     help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
@@ -112,7 +115,7 @@ def _run_single(args: list[str]) -> None:
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
     except KeyboardInterrupt:
-        fail("interrupted; the run folder holds metrics.json with status 'interrupted'", code=130)
+        fail(f"interrupted; the run folder holds {METRICS} with status 'interrupted'", code=130)
     if outcome.result is None:
         fail("the run ended without a result (see the lines above)", code=1)
     if outcome.result["status"] == "error":
@@ -125,6 +128,8 @@ app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
+app.command("clean")(clean)
+app.add_typer(export_app, name="export")
 
 
 def main() -> None:

@@ -22,9 +22,6 @@ import numpy as np
 from heli_cli.sim.step_metrics import AXIS_NAMES
 from heli_cli.sim.trajectory import Trajectory
 
-#: Headline metrics for terminal summaries and run listings.
-HEADLINE = ("rmse_z1", "max_abs_z1", "time_outside", "max_abs_u0", "saturated_fraction")
-
 
 def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     if t.size < 2:
@@ -104,7 +101,12 @@ def grid_crossing(traj):
     return reducer.result().crossing
 
 
-def compute_metrics(traj: Trajectory, settle_window: float = 10.0, settle_tol: float = 0.05) -> dict:
+#: Default settling criterion: |z1| within SETTLE_TOL [rad] over the last SETTLE_WINDOW [s] (``metrics`` config).
+SETTLE_WINDOW = 10.0
+SETTLE_TOL = 0.05
+
+
+def compute_metrics(traj: Trajectory, settle_window: float = SETTLE_WINDOW, settle_tol: float = SETTLE_TOL) -> dict:
     """Every metric of a run as a flat dict of Python floats/ints/strings."""
     t = traj.t
     z1, x1, lower, upper = traj["z1"], traj["x1"], traj["lower"], traj["upper"]

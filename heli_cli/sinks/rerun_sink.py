@@ -22,15 +22,15 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_cli.errors import overrides_label
+from heli_cli.overrides import label
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.files import atomic_path
+from heli_cli.sinks.run_folder import RECORDING
 
-RECORDING_FILE = "recording.rrd"
 FLUSH_TIMEOUT_S = 120.0  #: bound on encoding a stream in memory (no I/O; takes ~0.5 s for 20 000 samples)
 
 
-recording_name = overrides_label  #: a recording's display name: ``['case="2"']`` -> ``case=2``
+recording_name = label  #: a recording's display name: ``['case="2"']`` -> ``case=2``
 
 
 def recording_id(overrides: list[str] | tuple[str, ...]) -> str:
@@ -43,11 +43,11 @@ def recording_id(overrides: list[str] | tuple[str, ...]) -> str:
 
 def metrics_markdown(metrics: dict) -> str:
     """The metrics as a two-column markdown table (NaN shown as ``nan``)."""
-    lines = ["| metric | value |", "|---|---|"]
-    for key, value in metrics.items():
-        text = f"{value:.6g}" if isinstance(value, float) and math.isfinite(value) else str(value)
-        lines.append(f"| {key} | {text} |")
-    return "\n".join(lines) + "\n"
+    from heli_cli.sinks.markup import md_table
+
+    rows = [[key, f"{value:.6g}" if isinstance(value, float) and math.isfinite(value) else str(value)]
+            for key, value in metrics.items()]
+    return md_table(["metric", "value"], rows) + "\n"
 
 
 def _line_style(rr, name: str, color, width: float):
@@ -213,5 +213,5 @@ def write_run_recording(settings, saturation, run_dir: Path, traj, overrides: li
     all scenarios (not one line per scenario).
     """
     limits = None if saturation is None else ([float(v) for v in saturation.low], [float(v) for v in saturation.high])
-    return write_recording(Path(run_dir) / RECORDING_FILE, decimate(traj, settings.max_points), overrides=list(overrides),
+    return write_recording(Path(run_dir) / RECORDING, decimate(traj, settings.max_points), overrides=list(overrides),
                            config_yaml=settings.config_yaml, metrics=metrics, limits=limits, bands=bands)

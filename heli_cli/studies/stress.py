@@ -30,9 +30,12 @@ from pathlib import Path
 
 import numpy as np
 
+from heli_cli.overrides import key_of, value_of
+from heli_cli.sinks.markup import md_bold, md_table
+from heli_cli.sinks.run_folder import load_config_snapshot
+
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 VARIANT_KEY = "controller"
-DPI = 100
 #: Width [severity units, rad/s^2 for a pulse] to which bisection narrows each frontier bracket.
 BISECTION_TOL = 0.05
 #: At most this many bisection runs per variant (a bracket of 1e3 tolerances needs 10).
@@ -53,9 +56,8 @@ def swept_keys(overrides) -> list[str]:
         pass
     keys = []
     for text in overrides:
-        key, _, value = text.partition("=")
         depth, commas = 0, 0
-        for ch in value:
+        for ch in value_of(text) or "":
             if ch in "[(":
                 depth += 1
             elif ch in "])":
@@ -63,7 +65,7 @@ def swept_keys(overrides) -> list[str]:
             elif ch == "," and depth == 0:
                 commas += 1
         if commas:
-            keys.append(key.lstrip("+~"))
+            keys.append(key_of(text))
     return keys
 
 
@@ -151,17 +153,14 @@ def bisect(cfg, key: str, low: float, high: float, tol: float = BISECTION_TOL, f
 
 def bisect_frontiers(table, pts, fr, severity_key: str, tol: float = BISECTION_TOL):
     """``fr`` with columns ``bisect_low``, ``bisect_high`` (the located frontier bracket) and ``bisect_runs``."""
-    from omegaconf import OmegaConf
-
     fr = fr.copy()
     fr["bisect_low"], fr["bisect_high"], fr["bisect_runs"] = math.nan, math.nan, 0
     for i, r in fr.iterrows():
         if not (math.isfinite(r.first_failure) and math.isfinite(r.last_inside)):
             continue
         hit = ((pts["variant"] == r.variant) & (pts["severity"] == r.first_failure)).to_numpy()
-        path = Path(str(table[hit]["path"].iloc[0])) / ".hydra" / "config.yaml"
         try:
-            cfg = OmegaConf.load(path)
+            cfg = load_config_snapshot(Path(str(table[hit]["path"].iloc[0])))
         except OSError:
             continue
         low, high, runs = bisect(cfg, severity_key, r.last_inside, r.first_failure, tol)
@@ -193,13 +192,11 @@ def pulse_feasibility_bound(plant, reference, base_disturbance, direction, t, lo
 
 def _bound_from_job(job_dir: Path):
     """The feasibility bound of the job's scenario, if it is a sinusoid-plus-pulse disturbance."""
-    from omegaconf import OmegaConf
-
     from heli_cli.config.build import build_experiment
     from heli_cli.scenario.disturbance import Pulse, Sum
 
     try:
-        exp = build_experiment(OmegaConf.load(Path(job_dir) / ".hydra" / "config.yaml"))
+        exp = build_experiment(load_config_snapshot(job_dir))
     except Exception:  # a missing or changed config: the bound is a check, not the result
         return None
     loop = exp.loop
@@ -228,33 +225,32 @@ def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak:
     """claims.md of the stress study: the frontier of every variant and the two claims of the study."""
     lines = ["# Envelope stress study: frontier and claims", "",
              f"Severity: `{severity_key}`. A run fails when it leaves the envelope or does not reach the horizon "
-             "(a barrier controller stops with barrier_crossed); the frontier is the smallest failing severity.", "",
-             "| variant | frontier | last inside | first failure | status there | bisected frontier |",
-             "|---|---|---|---|---|---|"]
+             "(a barrier controller stops with barrier_crossed); the frontier is the smallest failing severity.", ""]
     bisected = "bisect_high" in fr.columns
     if bisected:
-        lines[4:4] = [f"Bisection then narrows each bracket of the swept grid to at most {BISECTION_TOL:g} wide "
+        lines += [f"Bisection then narrows each bracket of the swept grid to at most {BISECTION_TOL:g} wide "
                       "(the failing job's config with only the severity changed).", ""]
+    rows = []
     for _, r in fr.iterrows():
         span = (f"({r.last_inside:g}, {r.first_failure:g}]" if math.isfinite(r.first_failure)
                 else f"> {r.last_inside:g} (never failed)")
         note = "" if r.monotone else " (not monotone: passes again above it)"
         located = (f"({r.bisect_low:.4g}, {r.bisect_high:.4g}] after {int(r.bisect_runs)} runs"
                    if bisected and math.isfinite(r.bisect_high) else "--")
-        lines.append(f"| {r.variant} | {span}{note} | {r.last_inside:g} | {r.first_failure:g} | {r.failure_status or '--'} | "
-                     f"{located} |")
+        rows.append([r.variant, f"{span}{note}", f"{r.last_inside:g}", f"{r.first_failure:g}", r.failure_status or "--", located])
+    lines.append(md_table(["variant", "frontier", "last inside", "first failure", "status there", "bisected frontier"], rows))
     by = {r.variant: r for _, r in fr.iterrows()}
     if bound is not None:
         lines += ["", f"Plant-and-limits bound for holding the reference (no controller): {bound[0]:.2f} at t = {bound[1]:.2f} s "
                   f"(pulse direction {bound[2]})."]
     if strong in by and weak in by:
-        lines += ["", "| claim | verdict | evidence | why not |", "|---|---|---|---|"]
+        claims = []
         s, w = by[strong], by[weak]
         ok = math.isfinite(w.first_failure) and (not math.isfinite(s.first_failure) or w.first_failure < s.first_failure)
-        lines.append(f"| {weak} leaves the envelope at a severity where {strong} stays inside | "
-                     f"**{'reproduced' if ok else 'not reproduced'}** | {weak} fails at {w.first_failure:g}, "
-                     f"{strong} is inside up to {s.last_inside:g} | "
-                     f"{'' if ok else 'both fail at the same swept severity: the barrier gains nothing here'} |")
+        claims.append([f"{weak} leaves the envelope at a severity where {strong} stays inside",
+                       md_bold("reproduced" if ok else "not reproduced"),
+                       f"{weak} fails at {w.first_failure:g}, {strong} is inside up to {s.last_inside:g}",
+                       "" if ok else "both fail at the same swept severity: the barrier gains nothing here"])
         ok = math.isfinite(s.first_failure) and (saturated_at_failure is None or saturated_at_failure > 0)
         failure = (float(s.bisect_high) if bisected and math.isfinite(s.get("bisect_high", math.nan))
                    else float(s.first_failure))
@@ -275,9 +271,10 @@ def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak:
             elif math.isfinite(s.first_failure):
                 evidence += f": the failure lies at or above it ({100 * failure / bound[0]:.0f} %)"
                 reading = ", at or beyond the plant-and-limits bound: no admissible input holds the reference there"
-        lines.append(f"| at high severity {strong} fails too, with its input saturated{reading} | "
-                     f"**{'reproduced' if ok else 'not reproduced'}** | {evidence} | "
-                     f"{'' if ok else 'the sweep does not reach a severity at which it fails'} |")
+        claims.append([f"at high severity {strong} fails too, with its input saturated{reading}",
+                       md_bold("reproduced" if ok else "not reproduced"), evidence,
+                       "" if ok else "the sweep does not reach a severity at which it fails"])
+        lines += ["", md_table(["claim", "verdict", "evidence", "why not"], claims)]
     return "\n".join(lines) + "\n"
 
 
@@ -294,7 +291,8 @@ def _saturation_at_failure(table, pts, fr, strong: str = "full"):
 
 
 def stress(context) -> None:
-    """Write ``margin_vs_severity`` (PNG, PDF), ``frontier.{csv,md}`` and ``claims.md``."""
+    """Write ``margin_vs_severity`` (PNG, PDF) into ``<sweep>/figures``, ``frontier.{csv,md}`` and
+    ``claims.md`` into ``<sweep>/tables``."""
     import typer
 
     from heli_cli.plots.paper import margin_figure
@@ -320,7 +318,7 @@ def stress(context) -> None:
     fr = bisect_frontiers(table, pts, frontier(pts), keys[0])
     out = context.out_dir
     written = save_figure(margin_figure(pts, keys[0] + " [rad/s^2]" if keys[0].endswith("pulse_magnitude") else keys[0], fr),
-                          out / "margin_vs_severity", ("png", "pdf"), dpi=DPI)
+                          context.figures_dir / "margin_vs_severity", ("png", "pdf"))
     for fmt in ("md", "csv"):
         export.write(fr, out / f"frontier.{fmt}", fmt, 4)
     bound = next((b for p in table["path"] if (b := _bound_from_job(Path(str(p)))) is not None), None)

@@ -15,18 +15,14 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from heli_cli.errors import overrides_label
-from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
-from heli_cli.tables.collect import SWEEP_MARKER, is_job, is_sweep, job_number, read_overrides
+from heli_cli.metrics.labels import HEADLINE as HEADLINE_METRICS
+from heli_cli.metrics.labels import LABELS
+from heli_cli.overrides import label
+from heli_cli.sinks.run_folder import (MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
+                                       sweep_task_overrides, usable)
 
-#: (metric, header, format): the headline metrics of ``heli_cli.metrics.core.HEADLINE``, pitch/yaw.
-HEADLINE = (
-    ("rmse_z1", "rmse z1 [rad]", "{:.3g}"),
-    ("max_abs_z1", "max |z1| [rad]", "{:.3g}"),
-    ("time_outside", "time outside [s]", "{:.3g}"),
-    ("max_abs_u0", "max |u0| [V]", "{:.3g}"),
-    ("saturated_fraction", "sat. fraction", "{:.2f}"),
-)
+#: (metric, header, format): the headline metrics (``heli_cli.metrics.labels``), pitch/yaw.
+HEADLINE = tuple((name, LABELS[name].short_header, LABELS[name].narrow_fmt) for name in HEADLINE_METRICS)
 HEADERS = ("time", "kind", "status", "overrides", *(h for _, h, _ in HEADLINE), "path")
 _STAMP = re.compile(r"(\d{4}-\d{2}-\d{2})[/\\](\d{2}-\d{2}-\d{2})(?:-(\d{1,6}))?$")
 
@@ -46,7 +42,7 @@ class Entry:
             values = [self.metrics.get(f"{key}_{i}") for i in (1, 2)]
             pairs.append("" if all(_absent(v) for v in values) else
                          "/".join(_shown(v, fmt) for v in values))
-        shown = overrides_label(self.overrides) if self.overrides else ""
+        shown = label(self.overrides) if self.overrides else ""
         return [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status, shown, *pairs, str(self.path)]
 
 
@@ -73,8 +69,8 @@ def _shown(value, fmt: str) -> str:
 
 
 def _run_entry(folder: Path) -> Entry:
-    payload = read_payload(folder / "metrics.json")
-    if payload["status"] in (MISSING, CORRUPT):
+    payload = read_metrics(folder)
+    if not usable(payload):
         return Entry("run", folder, folder_time(folder), payload["status"], read_overrides(folder, None))
     return Entry("run", folder, folder_time(folder), payload["status"], list(payload.get("overrides") or []),
                  dict(payload.get("metrics") or {}))
@@ -87,27 +83,19 @@ def status_counts(counts: dict[str, int]) -> str:
 
 
 def _sweep_entry(folder: Path) -> Entry:
-    import yaml
-
     from heli_cli.tables.expected import sweep_jobs
 
     counts: dict[str, int] = {}
     numbers = set()
     for child in sorted(folder.iterdir(), key=lambda p: (job_number(p) or 0, p.name)):
         if child.is_dir() and not child.name.startswith(".") and is_job(child):
-            status = read_payload(child / "metrics.json")["status"]
+            status = read_metrics(child)["status"]
             counts[status] = counts.get(status, 0) + 1
             numbers.add(job_number(child))
     never = [job for job in sweep_jobs(folder) or [] if job.num not in numbers]
     if never:
         counts[MISSING] = counts.get(MISSING, 0) + len(never)
-    try:
-        recorded = yaml.safe_load((folder / SWEEP_MARKER).read_text())
-        task = recorded["hydra"]["overrides"]["task"] or []
-        overrides = [str(o) for o in task] if isinstance(task, list) else []
-    except (OSError, ValueError, yaml.YAMLError, KeyError, TypeError):
-        overrides = []
-    return Entry("sweep", folder, folder_time(folder), status_counts(counts), overrides)
+    return Entry("sweep", folder, folder_time(folder), status_counts(counts), sweep_task_overrides(folder))
 
 
 def list_entries(root: Path) -> list[Entry]:
