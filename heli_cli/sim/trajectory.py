@@ -64,10 +64,19 @@ class Trajectory:
         return pd.DataFrame(self.columns())
 
     def to_arrow(self):
-        """Arrow table of ``columns()`` (what a run writes: pyarrow alone, without importing pandas)."""
+        """Arrow table of ``columns()``: what a run writes, with pyarrow alone.
+
+        Built from the arrays' buffers: ``pa.array`` on a numpy array would import
+        pandas (pyarrow checks for pandas types), ~0.35 s of a run's start-up.
+        """
         import pyarrow as pa
 
-        return pa.table(self.columns())
+        arrays, names = [], []
+        for name, values in self.columns().items():
+            values = np.ascontiguousarray(values)
+            arrays.append(pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values), [None, pa.py_buffer(values)]))
+            names.append(name)
+        return pa.Table.from_arrays(arrays, names=names)
 
     @classmethod
     def from_pandas(cls, frame, status: str = "ok", t_end: float | None = None) -> "Trajectory":
