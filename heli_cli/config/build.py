@@ -15,6 +15,7 @@ from heli_cli.config.controller import build_controller
 from heli_cli.config.disturbance import build_disturbance
 from heli_cli.config.envelope import build_envelope
 from heli_cli.config.experiment import Experiment
+from heli_cli.config.identity import KEYS as LABEL_KEYS, labels_of
 from heli_cli.config.plant import build_plant
 from heli_cli.config.reference import build_reference
 from heli_cli.config.values import choice, pair, positive
@@ -154,7 +155,7 @@ def build_experiment(cfg, check_keys: bool = True) -> Experiment:
     unknown = [k for k in cfg.keys() if k not in allowed and k != "hydra"]
     if unknown:
         raise ConfigError(str(unknown[0]), f"unknown key; allowed keys: {', '.join(allowed)}")
-    missing = [k for k in allowed if k not in cfg]
+    missing = [k for k in allowed if k not in cfg and k not in LABEL_KEYS]  # a snapshot from before the labels
     if missing:
         raise ConfigError(missing[0], "missing: every node of heli's config is required")
     if check_keys:
@@ -166,6 +167,7 @@ def build_experiment(cfg, check_keys: bool = True) -> Experiment:
         key = getattr(exc, "full_key", None) or "config"
         raise ConfigError(key, str(exc).splitlines()[0]) from exc
     check_values(values)
+    labels_of(values)
     plant = build_plant(cfg.plant)
     reference = build_reference(cfg.reference)
     envelope = build_envelope(cfg.envelope, reference)

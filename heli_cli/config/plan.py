@@ -8,7 +8,8 @@ Monte Carlo runner and the sinks take its parts and never read the config again:
 - ``study``: the Monte Carlo settings, or None for a single run;
 - ``output``: what the run folder gets (time series, recording and its settings,
   the terminal summary);
-- ``identity``: the config hash and the seeds, for provenance and resume.
+- ``identity``: the config hash and the seeds, for provenance and resume, and the
+  run's labels (name, tags, notes: ``config/identity.py``), which the hash leaves out.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from dataclasses import dataclass
 from omegaconf import OmegaConf
 
 from heli_cli.config.build import Experiment, build_experiment
+from heli_cli.config.identity import KEYS as LABEL_KEYS
+from heli_cli.config.identity import RunLabels, labels_of
 from heli_cli.errors import ConfigError
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
@@ -42,8 +45,9 @@ class OutputSettings:
 
 @dataclass(frozen=True)
 class RunIdentity:
-    config_hash: str  #: sha256 of the resolved job config without its ``hydra`` node, 16 hex digits
+    config_hash: str  #: sha256 of the resolved job config without its ``hydra`` node and labels, 16 hex digits
     seeds: dict  #: the seeds of the run: ``rbf``, ``disturbance``, ``sensors`` where they apply
+    labels: RunLabels = RunLabels()  #: name, tags, notes
 
 
 @dataclass(frozen=True)
@@ -55,7 +59,15 @@ class RunPlan:
 
 
 def config_hash(cfg) -> str:
-    """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits."""
+    """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits.
+
+    The run's labels (``name``, ``tags``, ``notes``) are left out: they name the
+    experiment, they are not part of it. A config without them (a run made before
+    they existed) hashes as it did then.
+    """
+    kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
+    if len(kept) != len(cfg):
+        cfg = OmegaConf.masked_copy(cfg, kept)
     text = OmegaConf.to_yaml(cfg, resolve=True, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -88,7 +100,7 @@ def build_plan(cfg, check_keys: bool = True) -> RunPlan:
     """
     experiment = build_experiment(cfg, check_keys=check_keys)
     study = build_study(cfg.mc, experiment)
-    return RunPlan(experiment, study, build_output(cfg), RunIdentity(config_hash(cfg), _seeds(cfg)))
+    return RunPlan(experiment, study, build_output(cfg), RunIdentity(config_hash(cfg), _seeds(cfg), labels_of(cfg)))
 
 
 def check_plan(cfg, check_keys: bool = True) -> None:

@@ -134,6 +134,10 @@ class MCConfig:
 
 @dataclass
 class HeliConfig:
+    #: the run's labels (config/identity.py): not physics, not in the config hash
+    name: Optional[str] = None
+    tags: list[str] = field(default_factory=list)
+    notes: str = ""
     plant: PlantConfig = MISSING
     controller: ControllerOption = MISSING
     reference: ReferenceOption = MISSING

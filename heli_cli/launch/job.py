@@ -98,6 +98,7 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
     notes_before = len(_cache_warnings())
     try:
         plan = build_plan(cfg) if plan is None else plan
+        payload.update(plan.identity.labels.payload())
         payload["provenance"] = provenance(plan)
         if plan.study is not None:
             _run_study(plan, run_dir, payload)

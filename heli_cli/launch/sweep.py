@@ -31,7 +31,9 @@ def with_folder(args: list[str], key: str, root: Path) -> tuple[list[str], Path]
     """The arguments with an explicit, absolute ``key`` (``hydra.sweep.dir`` or ``hydra.run.dir``) and that folder.
 
     A folder given by the user wins; otherwise it is ``<root>/<date>/<time with
-    microseconds>`` (the pattern of ``conf/config.yaml``). Absolute, because a worker
+    microseconds>`` (the pattern of ``conf/config.yaml``), followed by ``-<name>``
+    when the command line names the run (``name=baseline``, one value: a sweep over
+    names has them in its job folders). Absolute, because a worker
     process (joblib reuses its workers within one Python process, Slurm starts
     elsewhere) may not share the caller's working directory.
     """
@@ -45,9 +47,20 @@ def with_folder(args: list[str], key: str, root: Path) -> tuple[list[str], Path]
             rest.append(arg)
     if folder is None:
         now = datetime.now()
-        folder = root / now.strftime("%Y-%m-%d") / now.strftime("%H-%M-%S-%f")
+        folder = root / now.strftime("%Y-%m-%d") / (now.strftime("%H-%M-%S-%f") + _name_suffix(args))
     folder = folder.expanduser().absolute()
     return [*rest, f"{key}={quote_value(str(folder))}"], folder
+
+
+def _name_suffix(args: list[str]) -> str:
+    """``-baseline`` for a command line with ``name=baseline`` (checked: ``config.identity.SAFE``), else empty."""
+    from heli_cli.config.identity import check_name
+    from heli_cli.overrides import key_of, split_args, unquote, value_of
+
+    names = [unquote(value_of(o) or "") for o in split_args(args)[0] if key_of(o) == "name" and not o.startswith("~")]
+    if not names or "," in names[-1] or names[-1] in ("null", ""):
+        return ""
+    return "-" + check_name(names[-1])
 
 
 def with_sweep_dir(args: list[str], root: Path = SWEEP_ROOT) -> tuple[list[str], Path]:

@@ -10,7 +10,9 @@ folder at all (deleted, or never started) is a ``missing`` row too, with its job
 number, overrides and the path it would have (``heli_cli.tables.expected``).
 
 Columns, in order: ``sweep`` (the sweep folder, empty for a single run), ``job``
-(the sweep's job number), one column per overridden key (``case``,
+(the sweep's job number), the run's labels ``name``, ``tags`` (comma-joined:
+``paper,case2``) and ``notes`` when any job has one (``config/identity.py``), one
+column per overridden key (``case``,
 ``disturbance.scale``, ``controller/nominal``, ...), ``status``, ``error``,
 ``message``, every metric of ``heli_cli.metrics.core.compute_metrics`` (per-axis
 ones end in ``_1`` pitch / ``_2`` yaw), then provenance (``wall_time_s``,
@@ -32,6 +34,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from heli_cli.config.identity import KEYS as LABEL_KEYS
+from heli_cli.config.identity import joined
 from heli_cli.overrides import split_override
 from heli_cli.sinks.run_folder import (is_job, is_sweep, job_number, read_metrics, read_overrides, snapshot_choices,
                                        snapshot_config, usable)
@@ -40,6 +44,8 @@ from heli_cli.sinks.run_folder import (is_job, is_sweep, job_number, read_metric
 FAILED = ("error", "missing", "corrupt", "interrupted")
 
 META_FRONT = ("sweep", "job")
+#: Columns holding a comma-joined list (``--where tags=paper`` is membership).
+LIST_COLUMNS = ("tags",)
 OUTCOME = ("status", "error", "message")
 _VERSIONS = ("heli_version", "python", "numpy", "scipy", "hydra")
 _NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
@@ -176,9 +182,11 @@ def read_job(job: JobFolder) -> dict:
     payload = read_metrics(job.path)
     status = payload["status"]
     readable = usable(payload)
+    overrides = dict(split_override(o) for o in read_overrides(job.path, payload if readable else None, job.expected))
     record = {
         "sweep": _display(job.sweep), "job": job_number(job.path) if job.sweep is not None else None,
-        "overrides": dict(split_override(o) for o in read_overrides(job.path, payload if readable else None, job.expected)),
+        "labels": _labels(payload if readable else {}, overrides),
+        "overrides": {k: v for k, v in overrides.items() if k not in LABEL_KEYS},
         "path": _display(job.path), "folder": job.path,
     }
     if not readable:
@@ -200,6 +208,20 @@ def read_job(job: JobFolder) -> dict:
     return record
 
 
+def _labels(payload: dict, overrides: dict) -> dict:
+    """name, tags (one cell), notes from metrics.json, else (a job that never finished) from its overrides."""
+    def text(value):
+        return value if isinstance(value, str) and value else None
+
+    if any(k in payload for k in LABEL_KEYS):
+        tags = payload.get("tags")
+        return {"name": text(payload.get("name")), "notes": text(payload.get("notes")),
+                "tags": text(joined(tags)) if isinstance(tags, list) else None}
+    tags = (overrides.get("tags") or "").strip("[]")
+    return {"name": text(overrides.get("name")) if overrides.get("name") != "null" else None,
+            "tags": text(",".join(t.strip() for t in tags.split(",") if t.strip())), "notes": text(overrides.get("notes"))}
+
+
 def frame(records: list[dict], fill: bool = True) -> pd.DataFrame:
     """Records of ``read_job`` -> the tidy table (see the module docstring for its columns)."""
     override_keys = _ordered(r["overrides"] for r in records)
@@ -210,6 +232,10 @@ def frame(records: list[dict], fill: bool = True) -> pd.DataFrame:
         "sweep": _typed([r["sweep"] for r in records], "sweep"),
         "job": pd.Series([r["job"] for r in records], name="job", dtype="Int64"),
     }
+    for key in LABEL_KEYS:  # only when some job has one: a table of unlabelled runs stays as it was
+        values = [r.get("labels", {}).get(key) for r in records]
+        if any(v is not None for v in values):
+            columns[key] = pd.Series(values, name=key)  # text always (a name "2" stays "2"): not _typed
     for key in override_keys:
         values = []
         for r in records:
@@ -244,9 +270,10 @@ def collect(paths, fill: bool = True) -> pd.DataFrame:
 
 
 def override_columns(table: pd.DataFrame) -> list[str]:
-    """The columns that came from overrides (between ``job`` and ``status``)."""
+    """The columns that came from overrides (between ``job`` and ``status``, the labels left out)."""
     cols = list(table.columns)
-    return cols[cols.index("job") + 1: cols.index("status")] if "job" in cols and "status" in cols else []
+    between = cols[cols.index("job") + 1: cols.index("status")] if "job" in cols and "status" in cols else []
+    return [c for c in between if c not in LABEL_KEYS]
 
 
 def metric_columns(table: pd.DataFrame) -> list[str]:

@@ -3,7 +3,9 @@
 Reads only ``metrics.json`` and ``multirun.yaml`` (no pandas): a sweep is one
 entry with its jobs' status counts (``3 ok, 1 error, 1 missing``; every job the
 sweep was launched with counts, a job without a folder as ``missing``), a run is
-one entry with its headline metrics. A damaged ``metrics.json`` is ``corrupt``.
+one entry with its headline metrics and, when it has them, its name and tags
+(``config/identity.py``: the ``name`` column, ``baseline [paper,case2]``). A damaged
+``metrics.json`` is ``corrupt``.
 """
 
 from __future__ import annotations
@@ -15,16 +17,18 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.metrics.labels import HEADLINE as HEADLINE_METRICS
 from heli_cli.metrics.labels import LABELS
-from heli_cli.overrides import label
+from heli_cli.overrides import key_of, label
 from heli_cli.sinks.run_folder import (MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
                                        sweep_task_overrides, usable)
 
 #: (metric, header, format): the headline metrics (``heli_cli.metrics.labels``), pitch/yaw.
 HEADLINE = tuple((name, LABELS[name].short_header, LABELS[name].narrow_fmt) for name in HEADLINE_METRICS)
 HEADERS = ("time", "kind", "status", "overrides", *(h for _, h, _ in HEADLINE), "path")
-_STAMP = re.compile(r"(\d{4}-\d{2}-\d{2})[/\\](\d{2}-\d{2}-\d{2})(?:-(\d{1,6}))?$")
+#: the folder's ``<date>/<time>[-<micro>][-<name>]``
+_STAMP = re.compile(r"(\d{4}-\d{2}-\d{2})[/\\](\d{2}-\d{2}-\d{2})(?:-(\d{1,6}))?(?:-[A-Za-z0-9_+][A-Za-z0-9_.+-]*)?$")
 
 
 @dataclass
@@ -35,15 +39,34 @@ class Entry:
     status: str
     overrides: list[str] = field(default_factory=list)
     metrics: dict = field(default_factory=dict)
+    name: str | None = None
+    tags: tuple[str, ...] = ()
 
-    def cells(self) -> list[str]:
+    @property
+    def labelled(self) -> bool:
+        return bool(self.name or self.tags)
+
+    def label_cell(self) -> str:
+        """``baseline [paper,case2]``: the name, then the tags."""
+        tags = f"[{','.join(self.tags)}]" if self.tags else ""
+        return " ".join(p for p in (self.name or "", tags) if p)
+
+    def cells(self, labels: bool = False) -> list[str]:
+        """The row of ``headers(labels)``; ``labels``: with the ``name`` column (and without those overrides)."""
         pairs = []
         for key, _, fmt in HEADLINE:
             values = [self.metrics.get(f"{key}_{i}") for i in (1, 2)]
             pairs.append("" if all(_absent(v) for v in values) else
                          "/".join(_shown(v, fmt) for v in values))
-        shown = label(self.overrides) if self.overrides else ""
-        return [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status, shown, *pairs, str(self.path)]
+        overrides = [o for o in self.overrides if not (labels and self.kind == "run" and key_of(o) in LABEL_KEYS)]
+        shown = label(overrides) if overrides else ""
+        front = [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status]
+        return [*front, *([self.label_cell()] if labels else []), shown, *pairs, str(self.path)]
+
+
+def headers(labels: bool = False) -> tuple[str, ...]:
+    """The listing's column headers; ``labels``: with the ``name`` column (some entry has a name or tags)."""
+    return (*HEADERS[:3], "name", *HEADERS[3:]) if labels else HEADERS
 
 
 def folder_time(folder: Path) -> datetime:
@@ -72,8 +95,10 @@ def _run_entry(folder: Path) -> Entry:
     payload = read_metrics(folder)
     if not usable(payload):
         return Entry("run", folder, folder_time(folder), payload["status"], read_overrides(folder, None))
+    name = payload.get("name") if isinstance(payload.get("name"), str) else None
+    tags = payload.get("tags") if isinstance(payload.get("tags"), list) else []
     return Entry("run", folder, folder_time(folder), payload["status"], list(payload.get("overrides") or []),
-                 dict(payload.get("metrics") or {}))
+                 dict(payload.get("metrics") or {}), name, tuple(str(t) for t in tags))
 
 
 def status_counts(counts: dict[str, int]) -> str:

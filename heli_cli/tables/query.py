@@ -2,7 +2,9 @@
 
 ``where``: ``key=value``, ``key!=value``, ``key<value``, ``key<=value``,
 ``key>value``, ``key>=value``; several conditions all have to hold. A numeric
-column compares numbers, a text column compares text (only ``=`` and ``!=``).
+column compares numbers, a text column compares text (only ``=`` and ``!=``);
+on ``tags`` (a comma-joined list), ``tags=paper`` holds when ``paper`` is one of
+the tags and ``tags!=paper`` when it is not.
 ``columns``: names or shell-style patterns (``rmse_*``). ``group_by``: keys whose
 rows are pooled (e.g. over seeds) with ``mean``, ``std`` (sample, ddof 1),
 ``min``, ``max``, ``median``, ``count``; the result has the keys, ``n`` (rows in
@@ -22,7 +24,7 @@ import pandas as pd
 
 from heli_cli.errors import KeyedError
 from heli_cli.overrides import unquote
-from heli_cli.tables.collect import FAILED, metric_columns
+from heli_cli.tables.collect import FAILED, LIST_COLUMNS, metric_columns
 
 OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
 AGGREGATES = ("mean", "std", "min", "max", "median", "count")
@@ -64,6 +66,11 @@ def _mask(table: pd.DataFrame, cond: Condition) -> pd.Series:
     if cond.column not in table.columns:
         raise QueryError("--where", f"unknown column {cond.column!r}; columns: {', '.join(map(str, table.columns))}")
     col = table[cond.column]
+    if cond.column in LIST_COLUMNS:
+        if cond.op not in ("=", "!="):
+            raise QueryError("--where", f"{cond}: {cond.column} is a list; only = (one of them) and != (none of them) apply")
+        has = col.astype(object).map(lambda v: isinstance(v, str) and cond.value in v.split(",")).astype(bool)
+        return has if cond.op == "=" else ~has
     numeric = pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)
     if numeric:
         value = _number(cond.value, cond)
