@@ -21,14 +21,21 @@ def table(
     fmt: Optional[str] = typer.Option(None, "--format", "-f", help="csv, parquet, md, latex or json [default: from --out, else md]."),
     out: Optional[Path] = typer.Option(None, "--out", "-o", help="Write to FILE (atomically) instead of stdout: a new path "
                                        "or a regular file (a symlink: the file it points to)."),
-    columns: Optional[List[str]] = typer.Option(None, "--columns", "-c", help="Columns to keep, comma-separated; globs allowed (rmse_*)."),
+    columns: Optional[List[str]] = typer.Option(None, "--columns", "-c", help="default (overrides, status, headline metrics), all, "
+                                                "or names, comma-separated, globs allowed (rmse_*) [default: default for md "
+                                                "and latex, all for csv, parquet, json]."),
     where: Optional[List[str]] = typer.Option(None, "--where", "-w", help="Row filter KEY=V, KEY!=V, KEY<V, KEY<=V, KEY>V, KEY>=V; repeat for AND."),
     group_by: Optional[List[str]] = typer.Option(None, "--group-by", "-g", help="Pool rows by these keys (e.g. over seeds)."),
     agg: str = typer.Option("mean,std", "--agg", help="Aggregates for --group-by: mean, std, min, max, median, count."),
+    sort: Optional[List[str]] = typer.Option(None, "--sort", "-s", help="Sort rows by these columns, comma-separated (ascending; missing last)."),
+    desc: bool = typer.Option(False, "--desc", help="With --sort: descending."),
     precision: int = typer.Option(4, "--precision", help="Decimals in md and latex."),
     save: bool = typer.Option(False, "--save", help=f"Also rewrite {' and '.join(TABLE_NAMES)} in every sweep folder found."),
 ) -> None:
-    """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw)."""
+    """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw).
+
+    Markdown and LaTeX show the default columns with units in the headers; CSV, Parquet and JSON every column.
+    """
     from heli_cli.cli.common import fail
     from heli_cli.tables import export
     from heli_cli.tables.query import QueryError, shape, split_list
@@ -65,18 +72,22 @@ def table(
                 write_sweep_table(sweep_dir)
             except (KeyedError, OSError) as exc:
                 fail(f"--save: {sweep_dir}: {exc}")
+    human = fmt in ("md", "latex")  # for people: the default columns, units in the headers; the rest is data
+    chosen = _joined(columns) or (["default"] if human else [])
+    if desc and not sort:
+        fail("--desc: needs --sort KEY")
     full = frame([read_job(j) for j in jobs])
     try:
-        result = shape(full, list(where or []), _joined(columns), _joined(group_by), split_list(agg))
+        result = shape(full, list(where or []), chosen, _joined(group_by), split_list(agg), _joined(sort), desc)
     except QueryError as exc:
         fail(str(exc))
     if out is not None:
         try:
-            export.write(result, out, fmt, precision)
+            export.write(result, out, fmt, precision, units=human)
         except KeyedError as exc:  # the target changed since it was checked
             fail(str(exc))
         except OSError as exc:
             fail(f"--out: cannot write {out}: {exc.strerror or exc}")
         typer.echo(f"{len(result)} row(s) -> {out}", err=True)
     else:
-        typer.echo(export.render(result, fmt, precision), nl=False)
+        typer.echo(export.render(result, fmt, precision, units=human), nl=False)

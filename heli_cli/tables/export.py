@@ -98,8 +98,16 @@ def to_csv(table: pd.DataFrame) -> str:
     return table.to_csv(index=False)
 
 
-def render(table: pd.DataFrame, fmt: str, precision: int = 4) -> str:
-    """The table as text in ``fmt`` (not ``parquet``, which is binary)."""
+def render(table: pd.DataFrame, fmt: str, precision: int = 4, units: bool = False) -> str:
+    """The table as text in ``fmt`` (not ``parquet``, which is binary).
+
+    ``units``: Markdown and LaTeX headers carry the metrics' units (``rmse_z1_1 [rad]``,
+    ``tables.columns.header``); CSV and JSON keep the bare names (they are data).
+    """
+    if units and fmt in ("md", "latex"):
+        from heli_cli.tables.columns import with_units
+
+        table = with_units(table)
     if fmt == "md":
         return to_markdown(table, precision)
     if fmt == "latex":
@@ -111,7 +119,8 @@ def render(table: pd.DataFrame, fmt: str, precision: int = 4) -> str:
     raise ValueError(f"format {fmt!r} has no text form; allowed: csv, md, latex, json")
 
 
-def write(table: pd.DataFrame, path: str | Path, fmt: str, precision: int = 4, key: str = "--out") -> Path:
+def write(table: pd.DataFrame, path: str | Path, fmt: str, precision: int = 4, key: str = "--out",
+          units: bool = False) -> Path:
     """Write atomically (temporary file, then rename) onto ``heli_cli.sinks.files.output_target(path)``:
     a new file or a regular one, through a symlink; raises KeyedError(key, ...) for anything else."""
     path = Path(path)
@@ -119,5 +128,5 @@ def write(table: pd.DataFrame, path: str | Path, fmt: str, precision: int = 4, k
         if fmt == "parquet":
             table.to_parquet(tmp, index=False)
         else:
-            tmp.write_text(render(table, fmt, precision))
+            tmp.write_text(render(table, fmt, precision, units))
     return path

@@ -141,10 +141,35 @@ def group(table: pd.DataFrame, keys, aggregates, metrics=None) -> pd.DataFrame:
     return out.reset_index()
 
 
-def shape(table: pd.DataFrame, conditions=(), columns=(), group_by=(), aggregates=("mean", "std")) -> pd.DataFrame:
-    """where -> (group-by) -> columns: the one pipeline behind ``heli table`` and studies."""
+def order(table: pd.DataFrame, keys, descending: bool = False) -> pd.DataFrame:
+    """Rows sorted by ``keys`` (ascending, or all descending), stable, missing values last."""
+    keys = list(keys)
+    for key in keys:
+        if key not in table.columns:
+            raise QueryError("--sort", f"unknown column {key!r}; columns: {', '.join(map(str, table.columns))}")
+    if not keys:
+        return table
+    return table.sort_values(keys, ascending=not descending, na_position="last", kind="mergesort").reset_index(drop=True)
+
+
+def shape(table: pd.DataFrame, conditions=(), columns=(), group_by=(), aggregates=("mean", "std"),
+          sort=(), descending: bool = False) -> pd.DataFrame:
+    """where -> (group-by) -> sort -> columns: the one pipeline behind ``heli table`` and studies.
+
+    ``columns``: names and globs, or ``["default"]`` / ``["all"]`` (``tables.columns``);
+    empty is all. ``sort`` may name a column that ``columns`` leaves out.
+    """
+    from heli_cli.tables.columns import ALL, DEFAULT, default_columns, headline_metrics
+
     rows = where(table, conditions)
+    columns = [] if list(columns) == [ALL] else list(columns)
     if group_by:
-        chosen = select(rows, columns) if columns else None
-        return group(rows, group_by, list(aggregates), chosen)
+        if columns == [DEFAULT]:
+            chosen = headline_metrics(rows)
+        else:
+            chosen = select(rows, columns) if columns else None
+        return order(group(rows, group_by, list(aggregates), chosen), sort, descending)
+    rows = order(rows, sort, descending)
+    if columns == [DEFAULT]:
+        return rows[default_columns(rows)]
     return rows[select(rows, columns)] if columns else rows
