@@ -12,6 +12,7 @@ from typing import List, Optional
 import typer
 
 from heli_cli.cli.common import HYDRA_ARGS, fail, signals_interrupt
+from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
 from heli_cli.cli.plot import plot
 from heli_cli.cli.runs import runs
@@ -125,6 +126,7 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
+app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 
 

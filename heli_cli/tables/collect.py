@@ -118,16 +118,16 @@ def _order(job: JobFolder):
     return (str(job.sweep if job.sweep is not None else job.path), job_number(job.path) or 0, job.path.name)
 
 
-def _text(value) -> str | None:
+def config_text(value) -> str | None:
     """A config value written as an override would write it: ``[0.5,0.8]``, ``true``, ``paper``."""
     if value is None:
         return None
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_text(v) or "null" for v in value) + "]"
+        return "[" + ",".join(config_text(v) or "null" for v in value) + "]"
     if isinstance(value, dict):
-        return "{" + ",".join(f"{k}:{_text(v)}" for k, v in value.items()) + "}"
+        return "{" + ",".join(f"{k}:{config_text(v)}" for k, v in value.items()) + "}"
     return str(value)
 
 
@@ -137,13 +137,13 @@ def effective_value(folder: Path, key: str, cache: dict) -> str | None:
         cache[folder] = (snapshot_choices(folder), snapshot_config(folder))
     choices, config = cache[folder]
     if key in choices:
-        return _text(choices[key])
+        return config_text(choices[key])
     node = config
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
             return None
         node = node[part]
-    return _text(node)
+    return config_text(node)
 
 
 def _typed(values: list, name: str, empty: str = "object") -> pd.Series:
