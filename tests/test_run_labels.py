@@ -111,7 +111,8 @@ def test_a_study_file_names_and_tags_its_runs(in_tmp):
     (in_tmp / "experiments").mkdir()
     (in_tmp / "experiments" / "labelled.yaml").write_text(
         "description: labels from a study file\noverrides:\n  - sim.T=0.1\n  - rerun.enabled=false\n"
-        "  - name=from_study,other\n  - tags=[study,paper]\n")
+        "  - name=from_study,other\n  - tags=[study,paper]\n"
+        "tables:\n  - {name: by_name, columns: [name, tags], sort: [name], desc: true, formats: [csv]}\n")
     result = heli("experiment", "labelled")
     assert result.exit_code == 0, result.output
     payloads = [json.loads(p.read_text()) for p in sorted(in_tmp.glob("outputs/experiments/labelled/*/*/*/metrics.json"))]
@@ -119,3 +120,14 @@ def test_a_study_file_names_and_tags_its_runs(in_tmp):
     assert all(p["tags"] == ["study", "paper"] for p in payloads)
     result = heli("table", "outputs", "-f", "csv", "-c", "name", "--where", "tags=study", "--sort", "name")
     assert result.stdout.splitlines() == ["name", "from_study", "other"]
+    (table,) = in_tmp.glob("outputs/experiments/labelled/*/*/tables/by_name.csv")
+    assert table.read_text().splitlines() == ["name,tags", 'other,"study,paper"', 'from_study,"study,paper"']
+
+
+def test_a_study_table_sort_is_checked():
+    from pathlib import Path
+
+    from heli_cli.studies.spec import StudyError, parse
+
+    with pytest.raises(StudyError, match=r"^tables\[0\]\.desc: must be true or false"):
+        parse({"overrides": ["case=1"], "tables": [{"name": "t", "sort": ["x"], "desc": "yes"}]}, "s", Path("s.yaml"))

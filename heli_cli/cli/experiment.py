@@ -29,7 +29,7 @@ def write_tables(study, sweep_dir: Path):
     out_dir = sweep_dir / "tables"
     context = StudyContext(study, sweep_dir, full, out_dir=out_dir)
     for spec in study.tables:
-        shaped = shape(full, spec.where, spec.columns, spec.group_by, spec.agg)
+        shaped = shape(full, spec.where, spec.columns, spec.group_by, spec.agg, spec.sort, spec.desc)
         context.tables[spec.name] = shaped
         context.files[spec.name] = [export.write(shaped, out_dir / f"{spec.name}{export.EXTENSIONS[fmt]}", fmt, spec.precision)
                                     for fmt in spec.formats]

@@ -6,9 +6,11 @@ overrides:                                       # Hydra overrides of the sweep 
   - case=1,2,3                                   #   one per line: YAML would split [case=1,2,3] at commas
 tables:                                          # tables written into <sweep>/tables/
   - name: paper_cases                            # file stem: paper_cases.csv, .md, .tex, ...
-    columns: [case, status, rmse_z1_*]           # names or globs (default: all)
+    columns: [case, status, rmse_z1_*]           # names or globs, or [default] (as heli table's md) (default: all)
     where: [status=ok]                           # as `heli table --where` (default: none)
     group_by: []                                 # as `heli table --group-by` (default: none)
+    sort: [rmse_z1_1]                            # as `heli table --sort` (default: job order)
+    desc: false                                  # as `heli table --desc`
     agg: [mean, std]                             # with group_by
     formats: [csv, md, latex]                    # any of csv, parquet, md, latex, json
     precision: 4                                 # decimals in md and latex
@@ -33,7 +35,7 @@ from heli_cli.tables.query import AGGREGATES
 LOCAL_DIR = Path("experiments")
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 STUDY_KEYS = ("description", "overrides", "tables", "post")
-TABLE_KEYS = ("name", "columns", "where", "group_by", "agg", "formats", "precision")
+TABLE_KEYS = ("name", "columns", "where", "group_by", "agg", "formats", "precision", "sort", "desc")
 
 
 class StudyError(KeyedError):
@@ -49,6 +51,8 @@ class TableSpec:
     agg: tuple[str, ...] = ("mean", "std")
     formats: tuple[str, ...] = ("csv", "md", "latex")
     precision: int = 4
+    sort: tuple[str, ...] = ()
+    desc: bool = False
 
 
 @dataclass(frozen=True)
@@ -98,8 +102,12 @@ def _table(data, index: int) -> TableSpec:
     precision = data.get("precision", 4)
     if not isinstance(precision, int) or isinstance(precision, bool) or not 0 <= precision <= 15:
         raise StudyError(f"{key}.precision", f"must be an integer in 0..15, got {precision!r}")
+    desc = data.get("desc", False)
+    if not isinstance(desc, bool):
+        raise StudyError(f"{key}.desc", f"must be true or false, got {desc!r}")
     return TableSpec(name, _strings(data.get("columns"), f"{key}.columns"), _strings(data.get("where"), f"{key}.where"),
-                     _strings(data.get("group_by"), f"{key}.group_by"), agg, formats, precision)
+                     _strings(data.get("group_by"), f"{key}.group_by"), agg, formats, precision,
+                     _strings(data.get("sort"), f"{key}.sort"), desc)
 
 
 def parse(data, name: str, path: Path) -> Study:

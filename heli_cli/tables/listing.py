@@ -120,7 +120,10 @@ def _sweep_entry(folder: Path) -> Entry:
     never = [job for job in sweep_jobs(folder) or [] if job.num not in numbers]
     if never:
         counts[MISSING] = counts.get(MISSING, 0) + len(never)
-    return Entry("sweep", folder, folder_time(folder), status_counts(counts), sweep_task_overrides(folder))
+    overrides = sweep_task_overrides(folder)
+    names = [o.split("=", 1)[1] for o in overrides if key_of(o) == "name" and "=" in o]
+    name = names[-1] if names and "," not in names[-1] else None  # one name for the whole sweep
+    return Entry("sweep", folder, folder_time(folder), status_counts(counts), overrides, name=name)
 
 
 def list_entries(root: Path) -> list[Entry]:
