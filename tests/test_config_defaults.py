@@ -38,9 +38,20 @@ def test_snapshot_covers_every_option():
 
 
 def test_every_option_composes_as_before(composer):
-    """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first."""
-    changed = [key for key, before in SNAPSHOT.items() if composer(key.split(" ")) != yaml.safe_load(before)]
-    assert changed == []
+    """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first.
+
+    The run labels (``name``, ``tags``, ``notes``, issue 16) came later: every option leaves them at their defaults.
+    """
+    from heli_cli.config.identity import KEYS
+
+    changed, labelled = [], []
+    for key, before in SNAPSHOT.items():
+        now = composer(key.split(" "))
+        if {k: now.pop(k) for k in KEYS} != {"name": None, "tags": [], "notes": ""}:
+            labelled.append(key)
+        if now != yaml.safe_load(before):
+            changed.append(key)
+    assert changed == [] and labelled == []
 
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
