@@ -50,6 +50,19 @@ SWEEP_MARKER = "multirun.yaml"
 TABLE_NAMES = ("metrics.parquet", "metrics.csv")
 #: Files ``heli verify`` compares bit for bit when either folder has them (besides metrics.json).
 ARTEFACTS = (TIMESERIES, MC_METRICS, MC_WORST_TIMESERIES, MC_SUMMARY)
+#: Hydra's job log, written only under ``hydra/job_logging=default`` (``hydra.job.name`` is ``heli``).
+JOB_LOG = "heli.log"
+#: The files of the ``.hydra/`` snapshot folder.
+SNAPSHOT_FILES = ("config.yaml", "hydra.yaml", "overrides.yaml")
+#: A job's time series (a single run's; a Monte Carlo study's worst scenario) and a study's own results.
+TIMESERIES_FILES = (TIMESERIES, MC_WORST_TIMESERIES)
+STUDY_FILES = (MC_METRICS, MC_SUMMARY)
+#: Figures ``heli plot`` writes into a run folder, by suffix; the folders of a sweep a study writes into.
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+FIGURE_DIR, TABLE_DIR = "figures", "tables"
+STUDY_DIRS = (TABLE_DIR, FIGURE_DIR)
+#: Every file heli (or Hydra for it) writes directly in a job folder: ``heli clean`` removes no other.
+JOB_FILES = (METRICS, RECORDING, *TIMESERIES_FILES, *STUDY_FILES, JOB_LOG)
 
 #: Statuses ``read_payload`` gives a job folder whose metrics.json it cannot use.
 MISSING, CORRUPT = "missing", "corrupt"
