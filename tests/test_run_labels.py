@@ -131,3 +131,30 @@ def test_a_study_table_sort_is_checked():
 
     with pytest.raises(StudyError, match=r"^tables\[0\]\.desc: must be true or false"):
         parse({"overrides": ["case=1"], "tables": [{"name": "t", "sort": ["x"], "desc": "yes"}]}, "s", Path("s.yaml"))
+
+
+def test_the_folder_of_a_named_run_or_sweep(tmp_path):
+    from heli_cli.launch.sweep import with_run_dir, with_sweep_dir
+
+    assert with_run_dir(["case=2", "name=baseline"], tmp_path)[1].name.endswith("-baseline")
+    assert with_sweep_dir(["-m", "case=1,2", "name=cmp"], tmp_path)[1].name.endswith("-cmp")
+    for args in (["-m", "name=a,b"], ["case=2"], ["name=null"]):  # a sweep over names: they name the job folders
+        folder = with_sweep_dir(args, tmp_path)[1]
+        assert len(folder.name) == len("10-00-00-000000"), args
+    given = with_run_dir(["name=x", f"hydra.run.dir={tmp_path / 'mine'}"], tmp_path)[1]
+    assert given == tmp_path / "mine"  # a folder the user gives wins
+
+
+def test_heli_runs_names_a_sweep_run_under_one_name(in_tmp):
+    import yaml
+
+    for stamp, task in (("10-00-00-000000-cmp", ["case=1,2", "name=cmp"]), ("11-00-00-000000", ["name=a,b"])):
+        sweep = in_tmp / "outputs" / "sweeps" / "2026-01-02" / stamp
+        sweep.mkdir(parents=True)
+        (sweep / "multirun.yaml").write_text(yaml.safe_dump({"hydra": {"overrides": {"task": task}}}))
+    result = heli("runs")
+    assert result.exit_code == 0, result.output
+    header, newer, older = result.stdout.splitlines()
+    assert header.split()[3] == "name"
+    assert "2026-01-02 11:00:00" in newer and " cmp " not in newer
+    assert "2026-01-02 10:00:00" in older and " cmp " in older
