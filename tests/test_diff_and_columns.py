@@ -126,6 +126,12 @@ def test_sort_ascending_and_descending_missing_last(sweep):
         assert result.exit_code == 2 and result.stderr.startswith(f"heli: error: {word}"), args
 
 
+def test_a_label_filter_on_unlabelled_runs_finds_none(sweep):
+    assert csv_of("--where", "tags=paper", "-c", "job,status").empty
+    assert csv_of("--where", "name!=x", "-c", "job")["job"].tolist() == [0, 1, 2, 3]
+    assert heli("table", "sw", "--where", "nope=1").exit_code == 2  # any other unknown column stays an error
+
+
 def test_column_sets_default_for_people_all_for_data(sweep):
     md = heli("table", "sw").stdout
     head = md_rows(md, "sweep")[0]

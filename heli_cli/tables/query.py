@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.errors import KeyedError
 from heli_cli.overrides import unquote
 from heli_cli.tables.collect import FAILED, LIST_COLUMNS, metric_columns
@@ -63,6 +64,8 @@ def _number(text: str, cond: Condition) -> float:
 
 
 def _mask(table: pd.DataFrame, cond: Condition) -> pd.Series:
+    if cond.column in LABEL_KEYS and cond.column not in table.columns:  # no run is labelled: every label is empty
+        table = table.assign(**{cond.column: pd.Series([None] * len(table), index=table.index, dtype=object)})
     if cond.column not in table.columns:
         raise QueryError("--where", f"unknown column {cond.column!r}; columns: {', '.join(map(str, table.columns))}")
     col = table[cond.column]
