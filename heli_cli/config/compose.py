@@ -121,6 +121,19 @@ def one_line(exc: BaseException) -> str:
     return " ".join(lines[:2]) if lines else type(exc).__name__
 
 
+def check_allowed(args: list[str], study: bool = False) -> None:
+    """The guard alone (``heli_cli.config.guard``), on the override strings: raise ConfigError naming the key."""
+    from heli_cli.config.guard import GuardError, check_overrides_allowed
+
+    overrides, _, info = split_args(args)
+    if info:
+        return
+    try:
+        check_overrides_allowed(overrides, study=study)
+    except GuardError as exc:
+        raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
+
+
 def check_overrides(args: list[str], study: bool = False) -> None:
     """Check every job the arguments describe before anything runs; raise ConfigError on the first bad one.
 
@@ -131,16 +144,13 @@ def check_overrides(args: list[str], study: bool = False) -> None:
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
-    from heli_cli.config.guard import GuardError, check_overrides_allowed
+    from heli_cli.config.guard import GuardError
     from heli_cli.config.schema import register
 
     overrides, flags, info = split_args(args)
     if info:
         return
-    try:
-        check_overrides_allowed(overrides, study=study)
-    except GuardError as exc:
-        raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
+    check_allowed(args, study=study)
     register()
     config_name = flags.get("--config-name") or flags.get("-cn") or "config"
     config_dir = flags.get("--config-dir") or flags.get("-cd")

@@ -16,7 +16,7 @@ def prepare(args: list[str], resume: Path | None = None) -> list[str]:
 
     Raises KeyedError (bad value, bad Hydra setting) or ResumeError.
     """
-    from heli_cli.config.compose import check_overrides
+    from heli_cli.config.compose import check_allowed, check_overrides
     from heli_cli.overrides import quote_case, split_args
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import resume_args
@@ -24,9 +24,13 @@ def prepare(args: list[str], resume: Path | None = None) -> list[str]:
     args = quote_case(list(args))
     if resume is not None:
         args = resume_args(resume, [a for a in args if a not in sweep.MULTIRUN_FLAGS])
-    if not split_args(args)[2]:  # --cfg, --help, ...: Hydra prints and runs nothing, so nothing to check
+    if split_args(args)[2]:  # --cfg, --help, ...: Hydra prints and runs nothing, so nothing to check
+        return args
+    if sweep.is_multirun(args):
         check_overrides(args)  # every combination, before any folder is made or any job starts
         sweep.check_hydra(args)
+    else:  # a single run is composed and checked once, by run_single (task.SingleRun), before its folder
+        check_allowed(args)
     return args
 
 
@@ -51,16 +55,17 @@ def run_single(args: list[str]) -> RunOutcome:
     """
     from heli_cli.launch import sweep
     from heli_cli.launch.job import mark_interrupted
-    from heli_cli.launch.task import launch
+    from heli_cli.launch.task import SingleRun
     from heli_cli.sinks.folders import claim
 
     args, run_dir = sweep.with_run_dir(args)
-    with claim(run_dir, "hydra.run.dir"):  # removed again only if this process made it and nothing was written
-        try:
-            result = _launch_one(launch, args)
-        except KeyboardInterrupt:
-            mark_interrupted(run_dir)
-            raise
+    with SingleRun(args) as single:  # composed, its Hydra node checked and its plan built: bad input stops here
+        with claim(run_dir, "hydra.run.dir"):  # removed again only if this process made it and nothing was written
+            try:
+                result = single.run()
+            except KeyboardInterrupt:
+                mark_interrupted(run_dir)
+                raise
     return RunOutcome(run_dir, result)
 
 

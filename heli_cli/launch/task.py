@@ -9,6 +9,7 @@ the task's return value.
 
 from __future__ import annotations
 
+import copy
 import os
 import sys
 from contextlib import nullcontext
@@ -101,8 +102,7 @@ def launch(args: list[str]):
     for a multirun, or None for the flags that only print (``--cfg``, ``--help``,
     ``--info``, ``-sc``). Composition errors and launcher failures are raised.
     """
-    from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import _run_hydra, create_automatic_config_search_path, get_args_parser
+    from hydra._internal.utils import _run_hydra, get_args_parser
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser  # noqa: F401  (loads the grammar)
     from hydra.core.utils import JobStatus
@@ -120,6 +120,22 @@ def launch(args: list[str]):
             if exc.code not in (0, None):
                 raise
         return None
+    app, config_name = _hydra(parsed)
+    try:
+        if parsed.multirun:
+            return app.multirun(config_name=config_name, task_function=run_job,
+                                overrides=[*parsed.overrides, "hydra.mode=MULTIRUN"])
+        job = app.run(config_name=config_name, task_function=run_job, overrides=[*parsed.overrides, "hydra.mode=RUN"])
+        return job.return_value if job.status == JobStatus.COMPLETED else None
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def _hydra(parsed):
+    """Hydra's app object for heli's config (and ``--config-dir``), and the config name."""
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_automatic_config_search_path
+
     search_path = create_automatic_config_search_path(None, None, CONFIG_PATH)
     if parsed.config_dir is not None:
         from hydra.core.config_search_path import SearchPathQuery
@@ -128,16 +144,74 @@ def launch(args: list[str]):
         if not os.path.isdir(config_dir):
             raise ValueError(f"--config-dir: {config_dir} is not a folder")
         search_path.prepend(provider="command-line", path=f"file://{config_dir}", anchor=SearchPathQuery(provider="schema"))
-    config_name = parsed.config_name or CONFIG_NAME
-    try:
-        app = Hydra.create_main_hydra2(task_name="heli", config_search_path=search_path)
-        if parsed.multirun:
-            return app.multirun(config_name=config_name, task_function=run_job,
-                                overrides=[*parsed.overrides, "hydra.mode=MULTIRUN"])
-        job = app.run(config_name=config_name, task_function=run_job, overrides=[*parsed.overrides, "hydra.mode=RUN"])
-        return job.return_value if job.status == JobStatus.COMPLETED else None
-    finally:
+    return Hydra.create_main_hydra2(task_name="heli", config_search_path=search_path), parsed.config_name or CONFIG_NAME
+
+
+class SingleRun:
+    """One run composed and checked once: ``heli run`` composes its config a single time.
+
+    ``SingleRun(args)`` composes the config with its ``hydra`` node (what Hydra's
+    ``Hydra.run`` composes), checks the Hydra node (``guard.check_hydra_node``) and
+    builds the run plan, raising ConfigError before any folder exists. ``run()``
+    then does the rest of ``Hydra.run`` on that same config: logging, callbacks,
+    Hydra's ``run_job`` with ``run_job`` as the task. Use it as a context manager
+    (Hydra's global state is cleared on leaving).
+    """
+
+    def __init__(self, args: list[str]):
+        from hydra._internal.utils import get_args_parser
+        from hydra.core.global_hydra import GlobalHydra
+        from hydra.types import RunMode
+        from omegaconf import open_dict, read_write
+
+        from heli_cli.config.compose import one_line
+        from heli_cli.config.guard import GuardError, check_hydra_node
+        from heli_cli.config.plan import build_plan
+        from heli_cli.errors import ConfigError
+
+        parsed = get_args_parser().parse_args(args)
+        try:
+            self.app, self.config_name = _hydra(parsed)
+            self.cfg = self.app.compose_config(config_name=self.config_name, overrides=[*parsed.overrides, "hydra.mode=RUN"],
+                                               with_log_configuration=False, run_mode=RunMode.RUN)
+            check_hydra_node(self.cfg.hydra)
+            job_cfg = copy.deepcopy(self.cfg)  # what Hydra's run_job hands the task: the config without hydra
+            with read_write(job_cfg), open_dict(job_cfg):
+                del job_cfg["hydra"]
+            self.plan = build_plan(job_cfg)
+        except GuardError as exc:
+            GlobalHydra.instance().clear()
+            raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
+        except ConfigError:
+            GlobalHydra.instance().clear()
+            raise
+        except Exception as exc:  # composition: an unknown option, key or type
+            GlobalHydra.instance().clear()
+            raise ConfigError("override", one_line(exc)) from exc
+
+    def __enter__(self) -> "SingleRun":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        from hydra.core.global_hydra import GlobalHydra
+
         GlobalHydra.instance().clear()
+
+    def run(self) -> dict | None:
+        """The job (``run_job``'s result dict), as ``Hydra.run`` runs it; None if the task raised."""
+        from hydra.core.utils import JobStatus, configure_log, run_job as hydra_run_job
+        from hydra.types import HydraContext
+        from hydra._internal.callbacks import Callbacks
+
+        cfg = self.cfg
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        callbacks = Callbacks(cfg)
+        callbacks.on_run_start(config=cfg, config_name=self.config_name)
+        ret = hydra_run_job(hydra_context=HydraContext(config_loader=self.app.config_loader, callbacks=callbacks),
+                            task_function=run_job, config=cfg, job_dir_key="hydra.run.dir", job_subdir_key=None,
+                            configure_logging=True)
+        callbacks.on_run_end(config=cfg, config_name=self.config_name, job_return=ret)
+        return ret.return_value if ret.status == JobStatus.COMPLETED else None
 
 
 def _shell_completion(parsed) -> None:
