@@ -2,7 +2,9 @@
 
 ``where``: ``key=value``, ``key!=value``, ``key<value``, ``key<=value``,
 ``key>value``, ``key>=value``; several conditions all have to hold. A numeric
-column compares numbers, a text column compares text (only ``=`` and ``!=``).
+column compares numbers, a text column compares text (only ``=`` and ``!=``);
+on ``tags`` (a comma-joined list), ``tags=paper`` holds when ``paper`` is one of
+the tags and ``tags!=paper`` when it is not.
 ``columns``: names or shell-style patterns (``rmse_*``). ``group_by``: keys whose
 rows are pooled (e.g. over seeds) with ``mean``, ``std`` (sample, ddof 1),
 ``min``, ``max``, ``median``, ``count``; the result has the keys, ``n`` (rows in
@@ -20,9 +22,10 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.errors import KeyedError
 from heli_cli.overrides import unquote
-from heli_cli.tables.collect import FAILED, metric_columns
+from heli_cli.tables.collect import FAILED, LIST_COLUMNS, metric_columns
 
 OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
 AGGREGATES = ("mean", "std", "min", "max", "median", "count")
@@ -61,9 +64,16 @@ def _number(text: str, cond: Condition) -> float:
 
 
 def _mask(table: pd.DataFrame, cond: Condition) -> pd.Series:
+    if cond.column in LABEL_KEYS and cond.column not in table.columns:  # no run is labelled: every label is empty
+        table = table.assign(**{cond.column: pd.Series([None] * len(table), index=table.index, dtype=object)})
     if cond.column not in table.columns:
         raise QueryError("--where", f"unknown column {cond.column!r}; columns: {', '.join(map(str, table.columns))}")
     col = table[cond.column]
+    if cond.column in LIST_COLUMNS:
+        if cond.op not in ("=", "!="):
+            raise QueryError("--where", f"{cond}: {cond.column} is a list; only = (one of them) and != (none of them) apply")
+        has = col.astype(object).map(lambda v: isinstance(v, str) and cond.value in v.split(",")).astype(bool)
+        return has if cond.op == "=" else ~has
     numeric = pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)
     if numeric:
         value = _number(cond.value, cond)
@@ -134,10 +144,35 @@ def group(table: pd.DataFrame, keys, aggregates, metrics=None) -> pd.DataFrame:
     return out.reset_index()
 
 
-def shape(table: pd.DataFrame, conditions=(), columns=(), group_by=(), aggregates=("mean", "std")) -> pd.DataFrame:
-    """where -> (group-by) -> columns: the one pipeline behind ``heli table`` and studies."""
+def order(table: pd.DataFrame, keys, descending: bool = False) -> pd.DataFrame:
+    """Rows sorted by ``keys`` (ascending, or all descending), stable, missing values last."""
+    keys = list(keys)
+    for key in keys:
+        if key not in table.columns:
+            raise QueryError("--sort", f"unknown column {key!r}; columns: {', '.join(map(str, table.columns))}")
+    if not keys:
+        return table
+    return table.sort_values(keys, ascending=not descending, na_position="last", kind="mergesort").reset_index(drop=True)
+
+
+def shape(table: pd.DataFrame, conditions=(), columns=(), group_by=(), aggregates=("mean", "std"),
+          sort=(), descending: bool = False) -> pd.DataFrame:
+    """where -> (group-by) -> sort -> columns: the one pipeline behind ``heli table`` and studies.
+
+    ``columns``: names and globs, or ``["default"]`` / ``["all"]`` (``tables.columns``);
+    empty is all. ``sort`` may name a column that ``columns`` leaves out.
+    """
+    from heli_cli.tables.columns import ALL, DEFAULT, default_columns, headline_metrics
+
     rows = where(table, conditions)
+    columns = [] if list(columns) == [ALL] else list(columns)
     if group_by:
-        chosen = select(rows, columns) if columns else None
-        return group(rows, group_by, list(aggregates), chosen)
+        if columns == [DEFAULT]:
+            chosen = headline_metrics(rows)
+        else:
+            chosen = select(rows, columns) if columns else None
+        return order(group(rows, group_by, list(aggregates), chosen), sort, descending)
+    rows = order(rows, sort, descending)
+    if columns == [DEFAULT]:
+        return rows[default_columns(rows)]
     return rows[select(rows, columns)] if columns else rows
