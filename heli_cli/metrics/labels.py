@@ -54,18 +54,17 @@ LABELS: dict[str, MetricLabel] = {
     "saturated_fraction": MetricLabel("saturated fraction", "-", "{:.3g}", short="sat. fraction", short_fmt="{:.2f}"),
 }
 
-#: Units of the metrics without a label of their own (``metrics/core.py``'s docstrings), for table headers.
+#: Units of the metrics in neither ``LABELS`` nor ``RUN_LABELS`` (from ``metrics/core.py``'s docstrings), for table headers.
 UNITS: dict[str, str] = {
-    "iae_z1": "rad s", "itae_z1": "rad s^2", "settling_time": "s", "last_saturated": "s", "t_end": "s",
-    "metrics_dt": "s", "barrier_crossing_time": "s", "wall_time_s": "s",
+    "iae_z1": "rad s", "itae_z1": "rad s^2", "settling_time": "s", "last_saturated": "s",
+    "metrics_dt": "s", "barrier_crossing_time": "s",
 }
 
 
 def unit(metric: str) -> str | None:
     """The unit of a metric name without its axis suffix (``rmse_z1`` -> ``rad``; ``-`` dimensionless); None if unknown."""
-    if metric in LABELS:
-        return LABELS[metric].unit
-    return UNITS.get(metric)
+    label = LABELS.get(metric) or RUN_LABELS.get(metric)
+    return label.unit if label is not None else UNITS.get(metric)
 
 
 #: Headline metrics for terminal summaries, Monte Carlo tables and run listings.
