@@ -15,6 +15,9 @@ defaults:
   - rig: none
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
+  # sweeps run in this process with their simulations batched on every core (heli's plugin,
+  # hydra_plugins/heli_batched_launcher); hydra/launcher=basic, joblib, local_parallel stay selectable
+  - override hydra/launcher: batched
   - _self_
 
 hydra:

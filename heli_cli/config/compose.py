@@ -135,6 +135,79 @@ class _Composer:
         self.keys_checked.add(choices)
 
 
+class SweepComposer(_Composer):
+    """Hydra's ``load_sweep_config`` (a sweep job's config with its ``hydra`` node) at the cost of one
+    composition per distinct set of group choices.
+
+    ``ConfigLoaderImpl.load_sweep_config`` composes the primary config with the sweep's Hydra overrides
+    and the job's overrides (``RunMode.RUN``). What differs between two jobs with the same group choices
+    is only: the value overrides applied to the merged config (in order, in struct mode), the job's
+    ``hydra.overrides.task`` and ``hydra.job.override_dirname``. So the config is composed once per set
+    of choices (with Hydra's loader, so ``hydra.runtime.choices``, ``config_sources``, ... are Hydra's)
+    and each job gets a copy with its values applied and those two keys set as Hydra sets them.
+    ``tests/test_batched_launcher.py`` checks the result against ``load_sweep_config`` key for key.
+    Job lists with a Hydra override (never made by the basic sweeper) go to Hydra's own loader.
+    """
+
+    def __init__(self, config_loader, master_config):
+        from omegaconf import OmegaConf
+
+        self.master = master_config
+        self.loader = config_loader
+        self.config_name = master_config.hydra.job.config_name
+        self.hydra_overrides = list(OmegaConf.to_container(master_config.hydra.overrides.hydra))
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        self.parser = OverridesParser.create()
+        self.repo = self.loader._parse_overrides_and_create_caching_repo(self.config_name, self.hydra_overrides)[1]
+        self.groups, self.parsed, self.bases = {}, {}, {}
+
+    def sweep_config(self, overrides: list[str]):
+        """``(sweep config, job config)``: what ``load_sweep_config(master, overrides)`` gives, and the same
+        without its ``hydra`` node (what the task function receives), as two independent objects."""
+        import pickle
+
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
+        from hydra.types import RunMode
+        from omegaconf import OmegaConf, open_dict, read_write
+
+        parsed = [self._parse(line) for line in overrides]
+        if any(o.is_hydra_override() or o.is_sweep_override() for o in parsed):
+            full = self.loader.load_sweep_config(self.master, list(overrides))
+            return full, _without_hydra(full)
+        choices = tuple(o.input_line for o in parsed if self._is_group(o))
+        values = [o for o in parsed if not self._is_group(o)]
+        if choices not in self.bases:
+            base = self.loader.load_configuration(config_name=self.config_name, overrides=[*self.hydra_overrides, *choices],
+                                                  run_mode=RunMode.RUN)
+            self.bases[choices] = (pickle.dumps(base), pickle.dumps(_without_hydra(base)))
+        full_bytes, job_bytes = self.bases[choices]
+        full, job = pickle.loads(full_bytes), pickle.loads(job_bytes)
+        ConfigLoaderImpl._apply_overrides_to_config(values, full)
+        ConfigLoaderImpl._apply_overrides_to_config(values, job)
+        hydra = full.hydra
+        with read_write(hydra), open_dict(hydra):
+            hydra.overrides.task = list(overrides)
+            naming = hydra.job.config.override_dirname
+            hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
+                                                               item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
+        OmegaConf.copy_cache(from_config=self.master, to_config=full)
+        OmegaConf.copy_cache(from_config=self.master, to_config=job)
+        return full, job
+
+
+def _without_hydra(cfg):
+    """A deep copy of ``cfg`` without its ``hydra`` node (as Hydra's ``run_job`` hands it to the task)."""
+    import copy
+
+    from omegaconf import open_dict, read_write
+
+    out = copy.deepcopy(cfg)
+    with read_write(out), open_dict(out):
+        del out["hydra"]
+    return out
+
+
 def one_line(exc: BaseException) -> str:
     """A Hydra / OmegaConf composition error as one line naming the key."""
     from hydra.errors import MissingConfigException

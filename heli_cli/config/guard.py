@@ -25,7 +25,7 @@ from heli_cli.errors import KeyedError
 
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
 HYDRA_GROUPS = {
-    "hydra/launcher": ("basic", "joblib", "local_parallel", "slurm", "submitit_local", "submitit_slurm"),
+    "hydra/launcher": ("batched", "basic", "joblib", "local_parallel", "slurm", "submitit_local", "submitit_slurm"),
     "hydra/sweeper": ("basic",),
     "hydra/job_logging": ("none", "disabled", "default"),
     "hydra/hydra_logging": ("none", "disabled", "default"),
@@ -139,6 +139,7 @@ def check_overrides_allowed(overrides, study: bool = False) -> None:
 
 #: The ``_target_`` of every launcher and sweeper heli allows (the presets of HYDRA_GROUPS).
 LAUNCHER_TARGETS = (
+    "hydra_plugins.heli_batched_launcher.batched_launcher.BatchedLauncher",
     "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
     "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher",

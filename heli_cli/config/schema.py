@@ -454,3 +454,18 @@ def register() -> None:
     for group, schemas in _GROUP_SCHEMAS.items():
         for name, node in schemas.items():
             cs.store(group=group, name=name, node=node)
+    register_launcher()
+
+
+def register_launcher() -> None:
+    """Make heli's launcher plugin known to Hydra: ``hydra/launcher=batched`` and its class (idempotent).
+
+    Hydra finds plugins by walking the ``hydra_plugins`` namespace package, which
+    misses a package installed in editable mode (``pip install -e .`` maps it
+    through an import hook); registering it here works for every kind of install.
+    """
+    from hydra.core.plugins import Plugins
+
+    from hydra_plugins.heli_batched_launcher.batched_launcher import BatchedLauncher  # also stores the config
+
+    Plugins.instance().register(BatchedLauncher)

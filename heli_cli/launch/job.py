@@ -87,11 +87,14 @@ def _cache_warnings() -> list[str]:
     return compiled.cache_warnings() if compiled is not None else []
 
 
-def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None) -> dict:
+def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None,
+            result: tuple | None = None) -> dict:
     """Run one job and write its folder; an exception becomes status ``error``.
 
     The job's plan is built here from ``cfg`` (a bad value is the job's ``error``),
-    unless the caller built it already (``plan``). ``metrics.json`` is written last,
+    unless the caller built it already (``plan``); likewise its simulation, unless
+    the caller ran it already (``result`` = ``(trajectory, metrics)`` of the plan's
+    experiment: the batched launcher). ``metrics.json`` is written last,
     so its presence marks a finished job. A KeyboardInterrupt (Ctrl-C, or SIGTERM
     turned into it by the CLI) marks the job ``interrupted`` and is raised again.
     """
@@ -104,7 +107,7 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
         if plan.study is not None:
             _run_study(plan, run_dir, payload)
         else:
-            _run_single(plan, run_dir, overrides, payload, progress)
+            _run_single(plan, run_dir, overrides, payload, progress, result)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         # whatever the simulation said, a run whose files could not all be written is not ok
         payload.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
@@ -134,9 +137,10 @@ def mark_interrupted(run_dir: Path) -> None:
                                               "error": "interrupted by a signal before the run started"})
 
 
-def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
-    """One simulation: recording.rrd, then timeseries.parquet; the payload gets status and metrics."""
-    traj, metrics = simulate_plan(plan, progress)
+def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress, result=None) -> None:
+    """One simulation (or its ``result``, computed ahead): recording.rrd, then timeseries.parquet;
+    the payload gets status and metrics."""
+    traj, metrics = simulate_plan(plan, progress) if result is None else result
     payload.update(status=traj.status, message=traj.message, metrics=metrics)
     simulation = {k: v for k, v in traj.info.items() if k != "step_metrics"}  # step_metrics: read by compute_metrics
     if simulation:  # e.g. a digital controller: which loop and backend ran (heli_cli/sim/digital.py)

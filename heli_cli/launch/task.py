@@ -51,10 +51,14 @@ def run_job(cfg) -> dict:
             if cfg.output.summary:
                 _job_line(done, run_dir, skipped=True)
             return {"status": done["status"], "error": done.get("error"), "run_dir": str(run_dir), "skipped": True}
-    plan = _plan_or_none(cfg)
+    from heli_cli.launch.handoff import take
+
+    handed = take(run_dir)  # the batched launcher built the plan and ran the simulation already
+    plan = handed.plan if handed is not None else _plan_or_none(cfg)
+    result = handed.result if handed is not None else None
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
-    in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith("BasicLauncher")
-    show = in_process and plan is not None and sys.stderr.isatty()
+    in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith(("BasicLauncher", "BatchedLauncher"))
+    show = in_process and plan is not None and result is None and sys.stderr.isatty()
     solver = plan.experiment.solver if plan is not None else None
     if show and solver.method == "rk4" and solver.backend == "numba" and plan.experiment.loop.controller.compiled:
         from heli_cli.sim.compiled import kernel_is_cached
@@ -66,7 +70,7 @@ def run_job(cfg) -> dict:
         from heli_cli.sinks.terminal import progress_bar
 
         with progress_bar(solver.horizon, "simulating") if show else nullcontext() as progress:
-            payload = execute(cfg, run_dir, overrides, progress, plan=plan)
+            payload = execute(cfg, run_dir, overrides, progress, plan=plan, result=result)
     except KeyboardInterrupt:
         from heli_cli.launch.job import mark_interrupted
 

@@ -1,0 +1,42 @@
+"""The Hydra launcher plugin: jobs run in this process, in order, their simulations batched on every core.
+
+The work is ``heli_cli.launch.batched.run_jobs``; this class is the Hydra side
+(what ``hydra._internal.core_plugins.basic_launcher.BasicLauncher`` does around
+its job loop: globals, logging, the sweep folder).
+"""
+
+import logging
+from pathlib import Path
+from typing import Optional, Sequence
+
+from hydra.core.utils import JobReturn, configure_log, setup_globals
+from hydra.plugins.launcher import Launcher
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig
+
+from hydra_plugins.heli_batched_launcher import config as _config  # noqa: F401  (registers hydra/launcher=batched)
+
+log = logging.getLogger(__name__)
+
+
+class BatchedLauncher(Launcher):
+    def __init__(self, window: int = 32, threads: Optional[int] = None) -> None:
+        super().__init__()
+        self.window, self.threads = window, threads
+        self.config: Optional[DictConfig] = None
+        self.task_function: Optional[TaskFunction] = None
+        self.hydra_context: Optional[HydraContext] = None
+
+    def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig) -> None:
+        self.config, self.hydra_context, self.task_function = config, hydra_context, task_function
+
+    def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
+        from heli_cli.launch.batched import run_jobs
+
+        setup_globals()
+        assert self.config is not None and self.hydra_context is not None and self.task_function is not None
+        configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
+        Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
+        log.info(f"Launching {len(job_overrides)} jobs locally, batched")
+        return run_jobs(self.hydra_context, self.task_function, self.config, job_overrides, initial_job_idx,
+                        window=self.window, threads=self.threads)
