@@ -16,8 +16,10 @@ defaults:
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   # sweeps run in this process with their simulations batched on every core (heli's plugin,
-  # hydra_plugins/heli_batched_launcher); hydra/launcher=basic, joblib, local_parallel stay selectable
+  # hydra_plugins/heli_plugins); hydra/launcher=basic, joblib, local_parallel stay selectable
   - override hydra/launcher: batched
+  # Hydra's basic sweeper, checking every job's config at one composition per set of group choices
+  - override hydra/sweeper: heli
   - _self_
 
 hydra:

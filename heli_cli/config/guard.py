@@ -26,7 +26,7 @@ from heli_cli.errors import KeyedError
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
 HYDRA_GROUPS = {
     "hydra/launcher": ("batched", "basic", "joblib", "local_parallel", "slurm", "submitit_local", "submitit_slurm"),
-    "hydra/sweeper": ("basic",),
+    "hydra/sweeper": ("heli", "basic"),
     "hydra/job_logging": ("none", "disabled", "default"),
     "hydra/hydra_logging": ("none", "disabled", "default"),
 }
@@ -139,13 +139,13 @@ def check_overrides_allowed(overrides, study: bool = False) -> None:
 
 #: The ``_target_`` of every launcher and sweeper heli allows (the presets of HYDRA_GROUPS).
 LAUNCHER_TARGETS = (
-    "hydra_plugins.heli_batched_launcher.batched_launcher.BatchedLauncher",
+    "hydra_plugins.heli_plugins.batched_launcher.BatchedLauncher",
     "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
     "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher",
 )
-SWEEPER_TARGETS = ("hydra._internal.core_plugins.basic_sweeper.BasicSweeper",)
+SWEEPER_TARGETS = ("hydra_plugins.heli_plugins.sweeper.HeliSweeper", "hydra._internal.core_plugins.basic_sweeper.BasicSweeper")
 CALLBACKS = {"sweep_table": "heli_cli.launch.callbacks.SweepTable",
              "release_job_configs": "heli_cli.launch.callbacks.ReleaseJobConfigs"}
 
@@ -176,7 +176,7 @@ def check_hydra_node(hydra_cfg) -> None:
             raise GuardError(f"hydra.launcher.{field}", "runs shell commands, which heli does not take from a config")
     sweeper = (node.get("sweeper") or {}).get("_target_")
     if sweeper not in SWEEPER_TARGETS:
-        raise GuardError("hydra.sweeper._target_", f"{sweeper!r} is not a sweeper heli allows; allowed: hydra/sweeper=basic")
+        raise GuardError("hydra.sweeper._target_", f"{sweeper!r} is not a sweeper heli allows; allowed: hydra/sweeper=heli|basic")
     for name, callback in (node.get("callbacks") or {}).items():
         if CALLBACKS.get(name) != (callback or {}).get("_target_"):
             raise GuardError(f"hydra.callbacks.{name}", f"heli runs only its own callbacks ({', '.join(CALLBACKS)})")

@@ -458,7 +458,7 @@ def register() -> None:
 
 
 def register_launcher() -> None:
-    """Make heli's launcher plugin known to Hydra: ``hydra/launcher=batched`` and its class (idempotent).
+    """Make heli's plugins known to Hydra: ``hydra/launcher=batched``, ``hydra/sweeper=heli`` and their classes (idempotent).
 
     Hydra finds plugins by walking the ``hydra_plugins`` namespace package, which
     misses a package installed in editable mode (``pip install -e .`` maps it
@@ -466,6 +466,11 @@ def register_launcher() -> None:
     """
     from hydra.core.plugins import Plugins
 
-    from hydra_plugins.heli_batched_launcher.batched_launcher import BatchedLauncher  # also stores the config
+    # scan first: the scan re-executes modules already imported (basic_sweeper among them), and
+    # HeliSweeper must subclass the BasicSweeper that remains
+    plugins = Plugins.instance()
+    from hydra_plugins.heli_plugins.batched_launcher import BatchedLauncher  # also stores the configs
+    from hydra_plugins.heli_plugins.sweeper import HeliSweeper
 
-    Plugins.instance().register(BatchedLauncher)
+    plugins.register(BatchedLauncher)
+    plugins.register(HeliSweeper)

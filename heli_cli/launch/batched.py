@@ -2,7 +2,7 @@
 
 ``run_jobs`` takes what a Hydra launcher gets (the sweep's config, the jobs'
 override lists, the first job's number) and returns Hydra's ``JobReturn`` list,
-so the local launcher plugin (``hydra_plugins/heli_batched_launcher``) and a
+so the local launcher plugin (``hydra_plugins/heli_plugins``) and a
 Slurm task that runs several jobs can both call it. For each job, in order:
 
 1. its sweep config (``SweepComposer``: Hydra's ``load_sweep_config``, composed

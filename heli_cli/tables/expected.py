@@ -80,13 +80,13 @@ def sweep_jobs(sweep_dir: str | Path) -> list[ExpectedJob] | None:
     """Every job of the sweep in ``sweep_dir``, or None when that cannot be told.
 
     None for a sweep without a readable ``multirun.yaml``, another sweeper than
-    Hydra's basic one, a ``hydra.sweep.subdir`` other than heli's, or overrides
+    Hydra's basic one or heli's (the basic one with a faster check), a ``hydra.sweep.subdir`` other than heli's, or overrides
     this parser cannot split (e.g. a glob, which needs the config search path).
     """
     try:
         hydra = _load(Path(sweep_dir) / MARKER).get("hydra") or {}
         sweeper = hydra.get("sweeper") or {}
-        if "BasicSweeper" not in str(sweeper.get("_target_", "")) or (hydra.get("sweep") or {}).get("subdir") != HELI_SUBDIR:
+        if str(sweeper.get("_target_", "")).rsplit(".", 1)[-1] not in ("BasicSweeper", "HeliSweeper") or (hydra.get("sweep") or {}).get("subdir") != HELI_SUBDIR:
             return None
         params = [f"{k}={v}" for k, v in (sweeper.get("params") or {}).items()]
         task = [str(o) for o in (hydra.get("overrides") or {}).get("task") or []]

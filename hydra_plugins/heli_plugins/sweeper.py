@@ -1,0 +1,24 @@
+"""Hydra's basic sweeper, with the check of every job's config at the cost of one composition per set of group choices.
+
+``BasicSweeper.validate_batch_is_legal`` composes every job's sweep config with
+Hydra's loader (~0.1 s a job, half of a sweep job's cost besides its simulation)
+before the launcher composes it again. This sweeper checks the same jobs with
+``heli_cli.config.compose.SweepComposer`` (Hydra's result, composed once per set
+of group choices); everything else is the basic sweeper's.
+"""
+
+from typing import Sequence
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+from hydra_plugins.heli_plugins import config as _config  # noqa: F401  (registers hydra/sweeper=heli)
+
+
+class HeliSweeper(BasicSweeper):
+    def validate_batch_is_legal(self, batch: Sequence[Sequence[str]]) -> None:
+        from heli_cli.config.compose import SweepComposer
+
+        assert self.config is not None and self.hydra_context is not None
+        composer = SweepComposer(self.hydra_context.config_loader, self.config)
+        for overrides in batch:
+            composer.sweep_config(list(overrides))
