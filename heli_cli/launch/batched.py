@@ -8,8 +8,8 @@ Slurm task that runs several jobs can both call it. For each job, in order:
 1. its sweep config (``SweepComposer``: Hydra's ``load_sweep_config``, composed
    once per set of group choices) and its run plan (``build_plan``);
 2. if the compiled kernel can take the plan (``kernel_can_take``), its
-   simulation and metrics, in a batch of the next jobs on every core
-   (``sim.batch.iter_batch`` on a background thread, ``window`` jobs ahead);
+   simulation and metrics on a pool of worker threads, one per core, up to
+   ``2 * window`` jobs ahead (the kernel releases the GIL);
 3. Hydra's own ``run_job`` with heli's task, which finds the plan and the result
    (``launch.handoff``) and writes the folder exactly as for any launcher:
    ``.hydra/`` snapshot, recording, time series, ``metrics.json`` last.
@@ -27,10 +27,8 @@ from __future__ import annotations
 
 import logging
 import os
-import queue
-import threading
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.launch import handoff
@@ -58,64 +56,56 @@ class _Job:
     num: int
     overrides: list[str]
     config: object  #: the sweep config (with ``hydra``), as the basic launcher hands it to ``run_job``
+    task_cfg: object  #: the same without ``hydra``: what the task gets
     run_dir: str
     plan: object = None
-    result: object = None  #: (trajectory, metrics), or None: the task simulates
-    done: threading.Event = field(default_factory=threading.Event)
+    future: object = None  #: the batched simulation, or None: the task simulates
 
 
 class _Batcher:
-    """A background thread that simulates groups of jobs with ``iter_batch`` and sets each job's result."""
+    """Simulates jobs on ``threads`` worker threads, the next ``window`` ahead of the one being written.
+
+    Each job runs ``launch.job.simulate_plan`` (the task's own simulation, so the
+    same result and the same test hooks); the compiled kernel releases the GIL, so
+    the workers use every core while this thread writes folders. A simulation that
+    raised leaves its job without a result: the task simulates it again and records
+    the error as any launcher does.
+    """
 
     def __init__(self, threads: int | None):
-        self.threads = threads
-        self.todo: queue.Queue = queue.Queue()
-        self.stop = threading.Event()
-        self.thread = threading.Thread(target=self._loop, name="heli-batched", daemon=True)
-        self.thread.start()
+        from concurrent.futures import ThreadPoolExecutor
 
-    def submit(self, jobs: list[_Job]) -> None:
-        self.todo.put(jobs)
+        from heli_cli.sim.batch import default_threads
 
-    def close(self, timeout: float = 60.0) -> None:
-        self.stop.set()
-        self.todo.put(None)
-        self.thread.join(timeout)
+        self.pool = ThreadPoolExecutor(max_workers=default_threads() if threads is None else max(1, int(threads)),
+                                       thread_name_prefix="heli-batched")
 
-    def _loop(self) -> None:
-        while True:
-            jobs = self.todo.get()
-            if jobs is None:
-                return
+    def submit(self, job: _Job) -> None:
+        from heli_cli.launch import job as job_module
+
+        job.future = self.pool.submit(job_module.simulate_plan, job.plan)
+
+    def result(self, job: _Job):
+        """The job's (trajectory, metrics), or None (not batched, raised, or not done within RESULT_TIMEOUT_S)."""
+        from concurrent.futures import TimeoutError as FutureTimeout
+
+        if job.future is None:
+            return None
+        waited = 0.0
+        while waited < RESULT_TIMEOUT_S:  # short waits: a signal reaches this thread between them
             try:
-                if not self.stop.is_set():
-                    self._simulate(jobs)
-            finally:
-                for job in jobs:  # a job left without a result is simulated by the task
-                    job.done.set()
+                return job.future.result(timeout=POLL_S)
+            except FutureTimeout:
+                waited += POLL_S
+            except Exception:  # noqa: BLE001  the task simulates it again and records the error
+                log.debug("batched simulation raised; the task runs it again", exc_info=True)
+                return None
+        job.future.cancel()
+        return None
 
-    def _simulate(self, jobs: list[_Job]) -> None:
-        from heli_cli.metrics.core import compute_metrics
-        from heli_cli.sim.batch import iter_batch
-
-        by_settings: dict = {}
-        for job in jobs:  # iter_batch shares one SolverSettings per call
-            by_settings.setdefault(job.plan.experiment.solver, []).append(job)
-        for settings, group in by_settings.items():
-            members = [(j.plan.experiment.loop, j.plan.experiment.initial_state) for j in group]
-
-            def reduce(i, traj, group=group):
-                e = group[i].plan.experiment
-                return traj, compute_metrics(traj, e.settle_window, e.settle_tol)
-
-            try:
-                for i, result in iter_batch(members, settings, self.threads, reduce=reduce):
-                    group[i].result = result
-                    group[i].done.set()
-                    if self.stop.is_set():
-                        return
-            except Exception:  # noqa: BLE001  the failing member (and any not finished) runs in the task, which records the error
-                log.debug("batch simulation raised; its unfinished jobs run on the task's path", exc_info=True)
+    def close(self) -> None:
+        """Cancel what has not started; a simulation in progress finishes on its own (one run each)."""
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _run_dir(config) -> str:
@@ -124,6 +114,68 @@ def _run_dir(config) -> str:
 
     return os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
                                         str(OmegaConf.select(config, "hydra.sweep.subdir"))))
+
+
+def _run_job(hydra_context, task_function, config, task_cfg) -> object:
+    """``hydra.core.utils.run_job`` for one sweep job, without its two deep copies of the config.
+
+    Hydra's ``run_job`` deep-copies the job's config (the task's copy, without the
+    ``hydra`` node) and the Hydra config (to keep in the JobReturn), ~40 % of a
+    batched job's cost. Here the task's copy is ``task_cfg``, made by
+    ``SweepComposer`` with the config; the rest is Hydra's sequence: the folder, the
+    ``.hydra/`` snapshot (the same ``OmegaConf.to_yaml`` of the same nodes, so the
+    same bytes), the job's logging and environment, the callbacks, the working
+    directory. The JobReturn holds the Hydra config itself (``ReleaseJobConfigs``
+    drops both configs at the job's end).
+    """
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, _save_config, configure_log, env_override
+    from omegaconf import OmegaConf, open_dict, read_write
+
+    callbacks = hydra_context.callbacks
+    old_cwd = os.getcwd()
+    orig_hydra_cfg = HydraConfig.instance().cfg
+    HydraConfig.instance().set_config(config)
+    output_dir = os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")), str(OmegaConf.select(config, "hydra.sweep.subdir")))
+    with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
+        config.hydra.runtime.output_dir = os.path.abspath(output_dir)
+    HydraConfig.instance().set_config(config)
+    chdir = False
+    try:
+        ret = JobReturn()
+        ret.cfg = task_cfg
+        hydra_cfg = HydraConfig.instance().cfg
+        ret.hydra_cfg = hydra_cfg
+        ret.overrides = OmegaConf.to_container(config.hydra.overrides.task)
+        Path(output_dir).mkdir(parents=True, exist_ok=True)
+        chdir = bool(config.hydra.job.chdir)  # version_base 1.3: None means False
+        if chdir:
+            os.chdir(output_dir)
+            ret.working_dir = output_dir
+        else:
+            ret.working_dir = os.getcwd()
+        configure_log(config.hydra.job_logging, config.hydra.verbose)
+        if config.hydra.output_subdir is not None:
+            hydra_output = Path(config.hydra.runtime.output_dir) / Path(config.hydra.output_subdir)
+            _save_config(task_cfg, "config.yaml", hydra_output)
+            _save_config(hydra_cfg, "hydra.yaml", hydra_output)
+            _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
+        with env_override(hydra_cfg.hydra.job.env_set):
+            callbacks.on_job_start(config=config, task_function=task_function)
+            try:
+                ret.return_value = task_function(task_cfg)
+                ret.status = JobStatus.COMPLETED
+            except Exception as exc:
+                ret.return_value = exc
+                ret.status = JobStatus.FAILED
+        ret.task_name = JobRuntime.instance().get("name")
+        _flush_loggers()
+        callbacks.on_job_end(config=config, job_return=ret)
+        return ret
+    finally:
+        HydraConfig.instance().cfg = orig_hydra_cfg
+        if chdir:
+            os.chdir(old_cwd)
 
 
 def _already_done(job_config, run_dir: str) -> bool:
@@ -145,7 +197,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     grows with it, not with the sweep); ``threads``: cores for the batch (None:
     every core this process may use).
     """
-    from hydra.core.utils import configure_log, run_job
+    from hydra.core.utils import configure_log
     from omegaconf import open_dict
 
     from heli_cli.config.compose import SweepComposer
@@ -165,44 +217,35 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         with open_dict(full):
             full.hydra.job.id = num
             full.hydra.job.num = num
-        job = _Job(num, overrides, full, _run_dir(full))
+        job = _Job(num, overrides, full, job_config, _run_dir(full))
         try:
             job.plan = build_plan(job_config)
         except Exception:  # noqa: BLE001  the task builds it again and records the error as the job's status
             job.plan = None
-        if not kernel_can_take(job.plan) or _already_done(job_config, job.run_dir):
-            job.done.set()
+        if kernel_can_take(job.plan) and not _already_done(job_config, job.run_dir):
+            batcher.submit(job)
         return job
 
     def fill() -> None:
         nonlocal next_job
-        fresh = []
         while next_job < len(job_overrides) and len(pending) < 2 * window:
-            job = prepare(next_job)
+            pending.append(prepare(next_job))
             next_job += 1
-            pending.append(job)
-            if not job.done.is_set():
-                fresh.append(job)
-        if fresh:
-            batcher.submit(fresh)
 
     try:
         fill()
         while pending:
             job = pending.pop(0)
-            if len(pending) < window:  # the next group simulates while this one is written
+            if len(pending) < window:  # the next ones simulate while this one is written
                 fill()
-            waited = 0.0
-            while not job.done.wait(POLL_S):  # bounded, and a signal still reaches this thread
-                waited += POLL_S
-                if waited >= RESULT_TIMEOUT_S or not batcher.thread.is_alive():
-                    break
+            result = batcher.result(job)
+            job.future = None
             if job.plan is not None:
-                handoff.hand(job.run_dir, job.plan, job.result)
-            job.result = None
+                handoff.hand(job.run_dir, job.plan, result)
+            del result
             log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
-            ret = run_job(hydra_context=hydra_context, task_function=task_function, config=job.config,
-                          job_dir_key="hydra.sweep.dir", job_subdir_key="hydra.sweep.subdir")
+            ret = _run_job(hydra_context, task_function, job.config, job.task_cfg)
+            job.config = job.task_cfg = None
             handoff.take(job.run_dir)  # not taken when the task skipped the job
             runs.append(ret)
             configure_log(config.hydra.hydra_logging, config.hydra.verbose)
