@@ -160,7 +160,20 @@ class SweepComposer(_Composer):
 
         self.parser = OverridesParser.create()
         self.repo = self.loader._parse_overrides_and_create_caching_repo(self.config_name, self.hydra_overrides)[1]
-        self.groups, self.parsed, self.bases = {}, {}, {}
+        self.groups, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}
+
+    def reads_hydra(self, overrides: list[str]) -> bool:
+        """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""
+        from omegaconf import OmegaConf
+
+        parsed = [self._parse(line) for line in overrides]
+        choices = tuple(o.input_line for o in parsed if self._is_group(o))
+        if choices not in self.bases:
+            self.sweep_config(overrides)
+        if choices not in self.hydra_refs:
+            job = pickle_loads(self.bases[choices][1])
+            self.hydra_refs[choices] = "${hydra:" in str(OmegaConf.to_container(job, resolve=False))
+        return self.hydra_refs[choices] or any("hydra:" in line for line in overrides)
 
     def sweep_config(self, overrides: list[str]):
         """``(sweep config, job config)``: what ``load_sweep_config(master, overrides)`` gives, and the same
@@ -194,6 +207,12 @@ class SweepComposer(_Composer):
         OmegaConf.copy_cache(from_config=self.master, to_config=full)
         OmegaConf.copy_cache(from_config=self.master, to_config=job)
         return full, job
+
+
+def pickle_loads(data: bytes):
+    import pickle
+
+    return pickle.loads(data)
 
 
 def _without_hydra(cfg):

@@ -16,9 +16,9 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass
 
-from omegaconf import OmegaConf
 
 from heli_cli.config.build import ConfigError, Experiment, build_experiment
+from heli_cli.config.yaml_text import to_yaml
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
 
@@ -55,7 +55,7 @@ class RunPlan:
 
 def config_hash(cfg) -> str:
     """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits."""
-    text = OmegaConf.to_yaml(cfg, resolve=True, sort_keys=True)
+    text = to_yaml(cfg, resolve=True, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -76,7 +76,7 @@ def _max_points(cfg) -> int:
 
 
 def build_output(cfg) -> OutputSettings:
-    recording = RecordingSettings(_max_points(cfg), OmegaConf.to_yaml(cfg, resolve=True)) if cfg.rerun.enabled else None
+    recording = RecordingSettings(_max_points(cfg), to_yaml(cfg, resolve=True)) if cfg.rerun.enabled else None
     return OutputSettings(timeseries=bool(cfg.output.timeseries), summary=bool(cfg.output.summary), recording=recording)
 
 

@@ -108,9 +108,22 @@ class _Batcher:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+def _save_config(cfg, filename: str, output_dir: Path) -> None:
+    """``hydra.core.utils._save_config`` with the faster emitter (the same text)."""
+    from heli_cli.config.yaml_text import to_yaml
+
+    output_dir.mkdir(parents=True, exist_ok=True)
+    with open(output_dir / filename, "w", encoding="utf-8") as file:
+        file.write(to_yaml(cfg))
+
+
 def _run_dir(config) -> str:
     """The job folder Hydra's ``run_job`` will make (``hydra.sweep.dir`` / ``hydra.sweep.subdir``)."""
+    from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
+
+    if "${hydra:" in str(OmegaConf.to_container(config.hydra.sweep, resolve=False)):  # e.g. from a --config-dir
+        HydraConfig.instance().set_config(config)
 
     return os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
                                         str(OmegaConf.select(config, "hydra.sweep.subdir"))))
@@ -123,22 +136,22 @@ def _run_job(hydra_context, task_function, config, task_cfg) -> object:
     ``hydra`` node) and the Hydra config (to keep in the JobReturn), ~40 % of a
     batched job's cost. Here the task's copy is ``task_cfg``, made by
     ``SweepComposer`` with the config; the rest is Hydra's sequence: the folder, the
-    ``.hydra/`` snapshot (the same ``OmegaConf.to_yaml`` of the same nodes, so the
-    same bytes), the job's logging and environment, the callbacks, the working
+    ``.hydra/`` snapshot (the same nodes, dumped by ``config.yaml_text``: the same
+    bytes), the Hydra config set once (heli's sweep folders are plain paths, so the
+    folder needs no Hydra config to resolve), the job's logging and environment, the callbacks, the working
     directory. The JobReturn holds the Hydra config itself (``ReleaseJobConfigs``
     drops both configs at the job's end).
     """
     from hydra.core.hydra_config import HydraConfig
-    from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, _save_config, configure_log, env_override
+    from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, configure_log, env_override
     from omegaconf import OmegaConf, open_dict, read_write
 
     callbacks = hydra_context.callbacks
     old_cwd = os.getcwd()
     orig_hydra_cfg = HydraConfig.instance().cfg
-    HydraConfig.instance().set_config(config)
-    output_dir = os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")), str(OmegaConf.select(config, "hydra.sweep.subdir")))
+    output_dir = _run_dir(config)  # Hydra sets the Hydra config first, needed only by a ${hydra:...} in the folder
     with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
-        config.hydra.runtime.output_dir = os.path.abspath(output_dir)
+        config.hydra.runtime.output_dir = output_dir
     HydraConfig.instance().set_config(config)
     chdir = False
     try:
@@ -202,6 +215,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
 
     from heli_cli.config.compose import SweepComposer
     from heli_cli.config.plan import build_plan
+    from heli_cli.launch.job import git_state_once
 
     composer = SweepComposer(hydra_context.config_loader, config)
     window = max(1, int(window))
@@ -218,6 +232,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
             full.hydra.job.id = num
             full.hydra.job.num = num
         job = _Job(num, overrides, full, job_config, _run_dir(full))
+        if composer.reads_hydra(overrides):  # its values depend on the Hydra config of its own run: the task builds it
+            return job
         try:
             job.plan = build_plan(job_config)
         except Exception:  # noqa: BLE001  the task builds it again and records the error as the job's status
@@ -233,22 +249,23 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
             next_job += 1
 
     try:
-        fill()
-        while pending:
-            job = pending.pop(0)
-            if len(pending) < window:  # the next ones simulate while this one is written
-                fill()
-            result = batcher.result(job)
-            job.future = None
-            if job.plan is not None:
-                handoff.hand(job.run_dir, job.plan, result)
-            del result
-            log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
-            ret = _run_job(hydra_context, task_function, job.config, job.task_cfg)
-            job.config = job.task_cfg = None
-            handoff.take(job.run_dir)  # not taken when the task skipped the job
-            runs.append(ret)
-            configure_log(config.hydra.hydra_logging, config.hydra.verbose)
+        with git_state_once():  # one reading of the git state for these jobs' provenance
+            fill()
+            while pending:
+                job = pending.pop(0)
+                if len(pending) < window:  # the next ones simulate while this one is written
+                    fill()
+                result = batcher.result(job)
+                job.future = None
+                if job.plan is not None:
+                    handoff.hand(job.run_dir, job.plan, result)
+                del result
+                log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
+                ret = _run_job(hydra_context, task_function, job.config, job.task_cfg)
+                job.config = job.task_cfg = None
+                handoff.take(job.run_dir)  # not taken when the task skipped the job
+                runs.append(ret)
+                configure_log(config.hydra.hydra_logging, config.hydra.verbose)
     finally:
         batcher.close()
         handoff.clear()

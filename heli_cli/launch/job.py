@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 import traceback
+from contextlib import contextmanager
 from pathlib import Path
 
 import heli_cli
@@ -37,14 +38,30 @@ def _git_dirty() -> bool | None:
         return None
 
 
+#: (commit, dirty) while ``git_state_once`` holds: a batched sweep asks git once, not twice a job (~10 ms each).
+_GIT_STATE: tuple | None = None
+
+
+@contextmanager
+def git_state_once():
+    """Within this block every job's provenance reuses one reading of the git state (a sweep's jobs share it)."""
+    global _GIT_STATE
+    _GIT_STATE = (_git_commit(), _git_dirty())
+    try:
+        yield
+    finally:
+        _GIT_STATE = None
+
+
 def provenance(plan: RunPlan) -> dict:
     import hydra
     import numpy
     import scipy
 
+    commit, dirty = _GIT_STATE if _GIT_STATE is not None else (_git_commit(), _git_dirty())
     return {
         "config_hash": plan.identity.config_hash, "seeds": dict(plan.identity.seeds), "heli_version": heli_cli.__version__,
-        "git_commit": _git_commit(), "git_dirty": _git_dirty(), "python": platform.python_version(),
+        "git_commit": commit, "git_dirty": dirty, "python": platform.python_version(),
         "numpy": numpy.__version__, "scipy": scipy.__version__, "hydra": hydra.__version__,
     }
 
