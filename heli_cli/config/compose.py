@@ -164,6 +164,8 @@ class SweepComposer(_Composer):
 
     def reads_hydra(self, overrides: list[str]) -> bool:
         """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""
+        import pickle
+
         from omegaconf import OmegaConf
 
         parsed = [self._parse(line) for line in overrides]
@@ -171,7 +173,7 @@ class SweepComposer(_Composer):
         if choices not in self.bases:
             self.sweep_config(overrides)
         if choices not in self.hydra_refs:
-            job = pickle_loads(self.bases[choices][1])
+            job = pickle.loads(self.bases[choices][1])
             self.hydra_refs[choices] = "${hydra:" in str(OmegaConf.to_container(job, resolve=False))
         return self.hydra_refs[choices] or any("hydra:" in line for line in overrides)
 
@@ -207,12 +209,6 @@ class SweepComposer(_Composer):
         OmegaConf.copy_cache(from_config=self.master, to_config=full)
         OmegaConf.copy_cache(from_config=self.master, to_config=job)
         return full, job
-
-
-def pickle_loads(data: bytes):
-    import pickle
-
-    return pickle.loads(data)
 
 
 def _without_hydra(cfg):

@@ -1,0 +1,243 @@
+"""The batched launcher (``hydra/launcher=batched``, heli's default for sweeps): the same job folders as the basic one.
+
+Its two shortcuts are checked against Hydra itself: the sweep config composed once
+per set of group choices (``SweepComposer``) against ``load_sweep_config``, key for
+key with the ``hydra`` node; the snapshot's emitter (``config.yaml_text``) against
+``OmegaConf.to_yaml``, byte for byte. Then whole sweeps: the folders of a batched
+sweep against those of a basic-launcher sweep.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from heli_cli.cli.app import app
+
+GROUPS = {"case": ['"1"', '"2"', '"3"'], "controller": ["full", "no_blf", "no_sat_comp", "pd", "lqr"],
+          "reference": ["paper", "constant", "smooth_step", "multisine"], "envelope": ["paper", "constant", "tube"],
+          "disturbance": ["paper", "none", "pulse", "noise", "paper_plus_pulse"], "sim": ["rk4", "ivp"],
+          "mc": ["none", "robust"], "scenario": ["paper", "stress"], "controller/nominal": ["same", "paper"],
+          "plant": ["paper", "quanser"], "sensors": ["ideal", "encoder"]}
+VALUES = ["sim.T=2.5", "sim.dt=0.002", "controller.c1=[3,4]", "controller.rbf.seed=7", "plant.M_o=1.2",
+          "disturbance.scale=0.5", "initial.x1=[0.1,0.2]", "saturation.enabled=false", "sim.log_every=5",
+          "metrics.settle_tol=0.01", "rerun.enabled=false", "+controller.nominal.M_o=1.1", "sim.T=${sim.dt}",
+          "output.timeseries=false", "sim.backend=numpy", "rerun.max_points=7", "sim.T=nope"]
+
+
+def heli(*args: str):
+    return CliRunner().invoke(app, list(args))
+
+
+@pytest.fixture
+def sweep_loader(tmp_path):
+    """(Hydra's config loader, a sweep's master config) as a launcher receives them."""
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.types import RunMode
+
+    from heli_cli.config.schema import register
+    from heli_cli.launch.task import CONFIG_PATH
+
+    register()
+    GlobalHydra.instance().clear()
+    app_ = Hydra.create_main_hydra2(task_name="heli", config_search_path=create_automatic_config_search_path(None, None, CONFIG_PATH))
+    master = app_.compose_config("config", [f"hydra.sweep.dir={tmp_path / 'sw'}", "hydra.mode=MULTIRUN"],
+                                 run_mode=RunMode.MULTIRUN)
+    try:
+        yield app_.config_loader, master
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(sweep_loader):
+    """Random override lists from the real groups and keys: ``SweepComposer.sweep_config`` is Hydra's
+    ``load_sweep_config``, key for key, unresolved (interpolations as written), ``hydra`` node included;
+    its job config is the same without ``hydra``; a list Hydra refuses is refused with the same error type."""
+    import hypothesis.strategies as st
+    from hypothesis import given, settings
+    from omegaconf import OmegaConf
+
+    from heli_cli.config.compose import SweepComposer
+
+    loader, master = sweep_loader
+    composer = SweepComposer(loader, master)
+    group = st.sampled_from(sorted(GROUPS)).flatmap(lambda g: st.sampled_from(GROUPS[g]).map(lambda o: f"{g}={o}"))
+    overrides = st.lists(st.one_of(group, st.sampled_from(VALUES)), max_size=5)
+
+    @settings(max_examples=15, deadline=None)
+    @given(overrides)
+    def same(combo):
+        try:
+            expected = loader.load_sweep_config(master, list(combo))
+        except Exception as exc:
+            with pytest.raises(type(exc)):
+                composer.sweep_config(list(combo))
+            return
+        full, job = composer.sweep_config(list(combo))
+        want = OmegaConf.to_container(expected, resolve=False)
+        assert OmegaConf.to_container(full, resolve=False) == want
+        want.pop("hydra")
+        assert OmegaConf.to_container(job, resolve=False) == want
+        assert OmegaConf.select(full, "hydra.job.override_dirname") == expected.hydra.job.override_dirname
+        assert OmegaConf.to_container(full.hydra.overrides.task, resolve=False) == list(combo) and "hydra" not in job
+
+    same()
+
+
+def test_the_snapshot_emitter_writes_omegaconfs_text(sweep_loader):
+    """``yaml_text.to_yaml`` against ``OmegaConf.to_yaml`` on sweep configs with strings that need quoting,
+    long lines, unicode, special floats, sorted and resolved (the config hash's form)."""
+    from omegaconf import OmegaConf, open_dict
+
+    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.yaml_text import to_yaml
+
+    loader, master = sweep_loader
+    composer = SweepComposer(loader, master)
+    for combo in (["controller=pd", 'case="2"'], ["envelope=tube", "envelope.tau=inf", "plant=quanser"], []):
+        full, job = composer.sweep_config(combo)
+        with open_dict(job):
+            job.extra = {"quoted": ["true", "1", "1.5e3", "null", "~", "yes", ""], "long": "x=" + "ab," * 60,
+                         "unicode": "τ ∞ é", "nan": float("nan"), "neg_inf": float("-inf"), "colon": "a: b", "hash": "# c"}
+        for node in (full.hydra, job, full.hydra.overrides.task):
+            assert to_yaml(node) == OmegaConf.to_yaml(node)
+        assert to_yaml(job, resolve=True, sort_keys=True) == OmegaConf.to_yaml(job, resolve=True, sort_keys=True)
+
+
+def _jobs(sweep: Path) -> list[Path]:
+    return sorted((p for p in sweep.iterdir() if p.is_dir() and not p.name.startswith(".")), key=lambda p: int(p.name.split("_")[0]))
+
+
+def _hydra_yaml(job: Path) -> dict:
+    """The job's hydra.yaml without what differs between two sweeps by design: their folders and launcher."""
+    node = yaml.safe_load((job / ".hydra" / "hydra.yaml").read_text())["hydra"]
+    for key in ("launcher", "sweeper", "sweep"):
+        node.pop(key)
+    node["runtime"].pop("output_dir")
+    for key in ("hydra/launcher", "hydra/sweeper"):
+        node["runtime"]["choices"].pop(key)
+    node["overrides"]["hydra"] = [o for o in node["overrides"]["hydra"] if not o.startswith(("hydra.sweep.dir=", "hydra/launcher="))]
+    return node
+
+
+def test_a_batched_sweep_writes_the_folders_of_a_basic_sweep(in_tmp):
+    """Kernel jobs (the adaptive controller) and jobs the kernel cannot take (PD on the numpy RK4, solve_ivp)
+    in one sweep, with recordings: every job folder holds the same files as the basic launcher's, the same
+    config.yaml and overrides.yaml bytes, the same hydra.yaml but for folders and launcher, the same
+    statuses and metrics (to 1e-12) and the same time series."""
+    args = ["-m", "controller=full,pd", "sim=rk4,ivp", "sim.T=0.3", "output.summary=false"]
+    assert heli("run", *args, "hydra.sweep.dir=batched").exit_code == 0
+    assert heli("run", *args, "hydra.sweep.dir=basic", "hydra/launcher=basic").exit_code == 0
+    batched, basic = _jobs(in_tmp / "batched"), _jobs(in_tmp / "basic")
+    assert [j.name for j in batched] == [j.name for j in basic] and len(batched) == 4
+    assert "BatchedLauncher" in (batched[0] / ".hydra" / "hydra.yaml").read_text()
+    for a, b in zip(batched, basic):
+        assert sorted(p.relative_to(a).as_posix() for p in a.rglob("*")) == sorted(p.relative_to(b).as_posix() for p in b.rglob("*"))
+        for name in ("config.yaml", "overrides.yaml"):
+            assert (a / ".hydra" / name).read_bytes() == (b / ".hydra" / name).read_bytes(), (a.name, name)
+        assert _hydra_yaml(a) == _hydra_yaml(b)
+        ma, mb = (json.loads((j / "metrics.json").read_text()) for j in (a, b))
+        assert ma["status"] == mb["status"] == "ok" and ma["overrides"] == mb["overrides"]
+        assert ma["provenance"] == mb["provenance"] and ma.get("warnings") == mb.get("warnings")
+        assert ma["metrics"].keys() == mb["metrics"].keys()
+        for key, value in mb["metrics"].items():
+            assert ma["metrics"][key] == (pytest.approx(value, rel=0, abs=1e-12) if isinstance(value, float) else value), key
+        pd.testing.assert_frame_equal(pd.read_parquet(a / "timeseries.parquet"), pd.read_parquet(b / "timeseries.parquet"),
+                                      check_exact=False, rtol=0, atol=1e-12)
+    ta, tb = (pd.read_parquet(in_tmp / s / "metrics.parquet") for s in ("batched", "basic"))
+    assert list(ta["status"]) == list(tb["status"]) and list(ta["job"]) == list(tb["job"])
+
+
+def test_a_job_whose_plan_fails_is_its_own_error(in_tmp, monkeypatch):
+    """A job whose plan does not build when it runs (a test hook: the sweep check passed it) is that job's
+    error, with the message any launcher records; the kernel jobs around it are ok."""
+    import heli_cli.config.plan as plan
+    import heli_cli.launch.job as job
+
+    real = plan.build_plan
+
+    def build_plan(cfg, check_keys=True):
+        if cfg.controller.rbf.seed == 1:
+            raise plan.ConfigError("controller.rbf.seed", "planned failure (test hook)")
+        return real(cfg, check_keys)
+
+    monkeypatch.setattr(plan, "build_plan", build_plan)
+    monkeypatch.setattr(job, "build_plan", build_plan)
+    result = heli("run", "-m", "controller.rbf.seed=0,1,2", "sim.T=0.2", "output.summary=false", "hydra.sweep.dir=sw")
+    assert result.exit_code == 1
+    table = pd.read_parquet(in_tmp / "sw" / "metrics.parquet")
+    assert list(table["status"]) == ["ok", "error", "ok"], result.output
+    assert table.loc[1, "error"] == "ConfigError: controller.rbf.seed: planned failure (test hook)"
+
+
+def test_a_study_runs_on_its_own_path(in_tmp):
+    assert heli("run", "-m", "mc=robust", "mc.n=3", "controller.rbf.seed=0,1", "sim.T=0.2", "rerun.enabled=false",
+                "output.summary=false", "hydra.sweep.dir=mc").exit_code == 0
+    assert all((j / "mc_metrics.parquet").is_file() for j in _jobs(in_tmp / "mc"))
+
+
+def test_the_window_bounds_the_jobs_in_flight(in_tmp, monkeypatch):
+    """With ``hydra.launcher.window=2`` at most 2 * 2 jobs are prepared (plan built, simulation queued) ahead of
+    the one being written, and the folders are written in job order."""
+    import heli_cli.config.plan as plan
+    import heli_cli.launch.batched as batched
+
+    built, written, ahead = [0], [], []
+    real_build, real_run = plan.build_plan, batched._run_job
+
+    def build_plan(cfg, check_keys=True):
+        built[0] += 1
+        return real_build(cfg, check_keys)
+
+    def run_job(hydra_context, task_function, config, task_cfg):
+        ahead.append(built[0] - len(written) - 1)
+        written.append(config.hydra.job.num)
+        return real_run(hydra_context, task_function, config, task_cfg)
+
+    monkeypatch.setattr(plan, "build_plan", build_plan)
+    monkeypatch.setattr(batched, "_run_job", run_job)
+    result = heli("run", "-m", "controller.rbf.seed=range(0,10)", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+                  "hydra.launcher.window=2", "hydra.sweep.dir=sw")
+    assert result.exit_code == 0, result.output
+    assert written == list(range(10)) and max(ahead) == 4 and built[0] == 10
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/self")
+def test_a_batched_sweep_keeps_nothing_per_job(tmp_path, monkeypatch):
+    """Python heap kept between job 8 and job 24 of a batched sweep (window 2), by tracemalloc (cf. the
+    basic launcher's test in test_sweep_memory.py)."""
+    import gc
+    import tracemalloc
+
+    import heli_cli.launch.job as job
+    from heli_cli.launch.sweep import call_hydra
+
+    traced = {}
+    original = job.execute
+
+    def execute(*args, **kwargs):
+        payload = original(*args, **kwargs)
+        gc.collect()
+        done = len(traced) + 1
+        if done == 6:
+            tracemalloc.start(1)
+        traced[done] = tracemalloc.get_traced_memory()[0] if tracemalloc.is_tracing() else 0
+        return payload
+
+    monkeypatch.setattr(job, "execute", execute)
+    try:
+        code = call_hydra(["-m", "controller.rbf.seed=range(0,24)", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+                           "hydra.launcher.window=2", f"hydra.sweep.dir={tmp_path / 'sweep'}"])
+    finally:
+        tracemalloc.stop()
+    assert code == 0 and len(traced) == 24
+    grown = (traced[24] - traced[8]) / 2**20
+    assert grown < 0.5, f"{grown:.2f} MB kept by 16 jobs"
