@@ -241,3 +241,28 @@ def test_a_batched_sweep_keeps_nothing_per_job(tmp_path, monkeypatch):
     assert code == 0 and len(traced) == 24
     grown = (traced[24] - traced[8]) / 2**20
     assert grown < 0.5, f"{grown:.2f} MB kept by 16 jobs"
+
+
+def test_the_sweep_writes_its_comparison_from_the_batch_up_to_the_limit(in_tmp, monkeypatch):
+    """Recordings on: comparison.rrd appears in the sweep folder, overlaying each run's series as its Parquet
+    holds them (heli view then opens it as it is); above COMPARISON_MAX_RUNS jobs, or without recordings, it
+    is left to heli view."""
+    import numpy as np
+
+    import heli_cli.launch.batched as batched
+    from heli_cli.cli.view import collect_recordings, comparison_for
+    from test_rerun_sink import read_back, series
+
+    assert heli("run", "-m", "controller=full,pd", "sim.T=0.2", "output.summary=false", "hydra.sweep.dir=sw").exit_code == 0
+    target = in_tmp / "sw" / "comparison.rrd"
+    made = target.stat().st_mtime_ns
+    assert comparison_for(collect_recordings([in_tmp / "sw"]), [in_tmp / "sw"]) == target and target.stat().st_mtime_ns == made
+    timed, _ = read_back(target)
+    for k, job in enumerate(_jobs(in_tmp / "sw")):
+        frame = pd.read_parquet(job / "timeseries.parquet")
+        np.testing.assert_array_equal(series(timed, f"/compare/error/yaw/run{k}"), frame["z1_2"].to_numpy())
+    assert heli("run", "-m", "controller=full,pd", "sim.T=0.2", "output.summary=false", "rerun.enabled=false",
+                "hydra.sweep.dir=off").exit_code == 0
+    monkeypatch.setattr(batched, "COMPARISON_MAX_RUNS", 1)
+    assert heli("run", "-m", "controller=full,pd", "sim.T=0.2", "output.summary=false", "hydra.sweep.dir=big").exit_code == 0
+    assert not (in_tmp / "off" / "comparison.rrd").exists() and not (in_tmp / "big" / "comparison.rrd").exists()

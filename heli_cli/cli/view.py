@@ -117,6 +117,9 @@ def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | Non
     runs = [(name, series) for name, series in runs if series.is_file()]
     if len(runs) < 2:
         return None
+    made = _made_by_the_sweep(paths, [series for _, series in runs])
+    if made is not None:
+        return made
     import pandas as pd
 
     from heli_cli.sinks.rerun_compare import COMPARISON_FILE, write_comparison
@@ -133,6 +136,27 @@ def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | Non
     here = len(paths) == 1 and paths[0].is_dir() and os.access(paths[0], os.W_OK) and not (paths[0] / COMPARISON_FILE).exists()
     folder = paths[0] if here else Path(tempfile.mkdtemp(prefix="heli-view-"))
     return write_comparison(folder / COMPARISON_FILE, readable)
+
+
+def _made_by_the_sweep(paths: list[Path], series: list[Path]) -> Path | None:
+    """The sweep folder's ``comparison.rrd`` when the batched launcher wrote it for these runs.
+
+    That is: one sweep folder given, its comparison a Rerun file (``RRF`` magic) written after every
+    run's time series (a run redone since, or a file of unknown origin, gets a fresh overlay).
+    """
+    from heli_cli.sinks.rerun_compare import COMPARISON_FILE
+
+    if len(paths) != 1 or not paths[0].is_dir():
+        return None
+    target = paths[0] / COMPARISON_FILE
+    try:
+        with open(target, "rb") as file:
+            if file.read(3) != b"RRF":
+                return None
+        made = target.stat().st_mtime_ns
+        return target if all(s.stat().st_mtime_ns <= made for s in series) else None
+    except OSError:
+        return None
 
 
 def rerun_binary() -> str:

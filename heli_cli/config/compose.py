@@ -177,9 +177,10 @@ class SweepComposer(_Composer):
             self.hydra_refs[choices] = "${hydra:" in str(OmegaConf.to_container(job, resolve=False))
         return self.hydra_refs[choices] or any("hydra:" in line for line in overrides)
 
-    def sweep_config(self, overrides: list[str]):
+    def sweep_config(self, overrides: list[str], job: bool = True):
         """``(sweep config, job config)``: what ``load_sweep_config(master, overrides)`` gives, and the same
-        without its ``hydra`` node (what the task function receives), as two independent objects."""
+        without its ``hydra`` node (what the task function receives), as two independent objects
+        (``job=False``: None for the second, for a check that needs only the first)."""
         import pickle
 
         from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
@@ -189,7 +190,7 @@ class SweepComposer(_Composer):
         parsed = [self._parse(line) for line in overrides]
         if any(o.is_hydra_override() or o.is_sweep_override() for o in parsed):
             full = self.loader.load_sweep_config(self.master, list(overrides))
-            return full, _without_hydra(full)
+            return full, _without_hydra(full) if job else None
         choices = tuple(o.input_line for o in parsed if self._is_group(o))
         values = [o for o in parsed if not self._is_group(o)]
         if choices not in self.bases:
@@ -197,9 +198,14 @@ class SweepComposer(_Composer):
                                                   run_mode=RunMode.RUN)
             self.bases[choices] = (pickle.dumps(base), pickle.dumps(_without_hydra(base)))
         full_bytes, job_bytes = self.bases[choices]
-        full, job = pickle.loads(full_bytes), pickle.loads(job_bytes)
+        full = pickle.loads(full_bytes)
         ConfigLoaderImpl._apply_overrides_to_config(values, full)
-        ConfigLoaderImpl._apply_overrides_to_config(values, job)
+        if job:
+            job = pickle.loads(job_bytes)
+            ConfigLoaderImpl._apply_overrides_to_config(values, job)
+            OmegaConf.copy_cache(from_config=self.master, to_config=job)
+        else:
+            job = None
         hydra = full.hydra
         with read_write(hydra), open_dict(hydra):
             hydra.overrides.task = list(overrides)
@@ -207,7 +213,6 @@ class SweepComposer(_Composer):
             hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
                                                                item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
         OmegaConf.copy_cache(from_config=self.master, to_config=full)
-        OmegaConf.copy_cache(from_config=self.master, to_config=job)
         return full, job
 
 

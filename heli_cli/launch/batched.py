@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +40,14 @@ log = logging.getLogger(__name__)
 RESULT_TIMEOUT_S = 3600.0
 #: How often a wait wakes up to look for a stopped batch [s].
 POLL_S = 0.5
+
+
+#: A sweep of at most this many jobs with recordings writes ``comparison.rrd`` itself (from its results,
+#: kept decimated while it runs); a longer one leaves it to ``heli view SWEEP`` (on request): memory then
+#: stays flat in the sweep's length, and more lines than this are not readable in one panel anyway.
+COMPARISON_MAX_RUNS = 32
+#: The signals of a comparison (``sinks.rerun_compare``: runs' x1, z1, u0, u; the first run's xd and bounds).
+COMPARISON_SIGNALS = ("x1", "z1", "u0", "u", "xd", "lower", "upper")
 
 
 def kernel_can_take(plan) -> bool:
@@ -191,6 +200,52 @@ def _run_job(hydra_context, task_function, config, task_cfg) -> object:
             os.chdir(old_cwd)
 
 
+class _Comparison:
+    """The sweep's ``comparison.rrd``, made from its jobs' results as they are written (``COMPARISON_MAX_RUNS``)."""
+
+    def __init__(self, target: Path | None, jobs: int):
+        self.target = target if jobs <= COMPARISON_MAX_RUNS else None
+        self.runs: list = []
+
+    def add(self, job: _Job, result, ret) -> None:
+        """Keep the job's overlay series: from the batch, or read back from its Parquet (the task's path)."""
+        from heli_cli.errors import overrides_label
+        from heli_cli.sim.trajectory import STATUSES, Trajectory
+        from heli_cli.sinks.rerun_sink import decimate
+
+        plan = job.plan
+        folder = Path(job.run_dir)
+        if self.target is None or plan is None or plan.output.recording is None or not (folder / "recording.rrd").is_file():
+            return
+        status = ret.return_value.get("status") if isinstance(ret.return_value, dict) else None
+        if status not in STATUSES:
+            return
+        traj = result[0] if result is not None else None
+        if traj is None:
+            import pandas as pd
+
+            try:
+                traj = Trajectory.from_pandas(pd.read_parquet(folder / "timeseries.parquet"))
+            except Exception:  # noqa: BLE001  no time series (output.timeseries=false): not in the overlay
+                return
+        traj = decimate(traj, plan.output.recording.max_points)
+        kept = Trajectory(traj.t.copy(), {k: traj[k].copy() for k in COMPARISON_SIGNALS}, status, traj.t_end, traj.message)
+        self.runs.append((overrides_label(job.overrides), kept))
+
+    def write(self) -> None:
+        """Write it (two runs or more, and no such file yet: heli replaces no file it did not make)."""
+        if self.target is None or len(self.runs) < 2 or self.target.exists():
+            return
+        from heli_cli.sinks.rerun_compare import write_comparison
+
+        try:
+            write_comparison(self.target, self.runs)
+        except Exception as exc:  # noqa: BLE001  a view of the sweep, not a result: heli view can make it again
+            print(f"heli: warning: {self.target.name} not written: {type(exc).__name__}: {exc}", file=sys.stderr)
+        finally:
+            self.runs = []
+
+
 def _already_done(job_config, run_dir: str) -> bool:
     """A resumed sweep's finished job: the task skips it, so it is not simulated again."""
     from heli_cli.launch.resume import ENV as RESUME_ENV
@@ -203,12 +258,15 @@ def _already_done(job_config, run_dir: str) -> bool:
 
 
 def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
-             window: int = 32, threads: int | None = None) -> list:
+             window: int = 32, threads: int | None = None, composer=None, comparison: Path | None = None) -> list:
     """Run these jobs of the sweep ``config`` in order, simulating kernel jobs in batches; Hydra's JobReturns.
 
     ``window``: jobs prepared and simulated ahead of the one being written (memory
     grows with it, not with the sweep); ``threads``: cores for the batch (None:
-    every core this process may use).
+    every core this process may use); ``composer``: a ``SweepComposer`` of this
+    sweep to reuse (the sweeper's: its configs are composed already);
+    ``comparison``: where to write the overlay of these jobs' recordings when all
+    of them ran (``COMPARISON_MAX_RUNS``), or None.
     """
     from hydra.core.utils import configure_log
     from omegaconf import open_dict
@@ -217,9 +275,10 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     from heli_cli.config.plan import build_plan
     from heli_cli.launch.job import git_state_once
 
-    composer = SweepComposer(hydra_context.config_loader, config)
+    composer = composer if composer is not None else SweepComposer(hydra_context.config_loader, config)
     window = max(1, int(window))
     batcher = _Batcher(threads)
+    overlay = _Comparison(comparison, len(job_overrides))
     pending: list[_Job] = []  # prepared, not yet written, in job order
     runs: list = []
     next_job = 0
@@ -259,13 +318,15 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 job.future = None
                 if job.plan is not None:
                     handoff.hand(job.run_dir, job.plan, result)
-                del result
                 log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
                 ret = _run_job(hydra_context, task_function, job.config, job.task_cfg)
                 job.config = job.task_cfg = None
                 handoff.take(job.run_dir)  # not taken when the task skipped the job
+                overlay.add(job, result, ret)
+                del result
                 runs.append(ret)
                 configure_log(config.hydra.hydra_logging, config.hydra.verbose)
+            overlay.write()
     finally:
         batcher.close()
         handoff.clear()

@@ -23,6 +23,7 @@ class BatchedLauncher(Launcher):
     def __init__(self, window: int = 32, threads: Optional[int] = None) -> None:
         super().__init__()
         self.window, self.threads = window, threads
+        self.composer = None  #: the sweeper's SweepComposer (hydra/sweeper=heli), reused
         self.config: Optional[DictConfig] = None
         self.task_function: Optional[TaskFunction] = None
         self.hydra_context: Optional[HydraContext] = None
@@ -32,11 +33,13 @@ class BatchedLauncher(Launcher):
 
     def launch(self, job_overrides: Sequence[Sequence[str]], initial_job_idx: int) -> Sequence[JobReturn]:
         from heli_cli.launch.batched import run_jobs
-
         setup_globals()
         assert self.config is not None and self.hydra_context is not None and self.task_function is not None
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         log.info(f"Launching {len(job_overrides)} jobs locally, batched")
+        from heli_cli.sinks.rerun_compare import COMPARISON_FILE
+
         return run_jobs(self.hydra_context, self.task_function, self.config, job_overrides, initial_job_idx,
-                        window=self.window, threads=self.threads)
+                        window=self.window, threads=self.threads, composer=self.composer,
+                        comparison=Path(str(self.config.hydra.sweep.dir)) / COMPARISON_FILE)

@@ -1,0 +1,118 @@
+"""A 256-job local sweep on the batched launcher against the batch path on the same scenarios (issue 15).
+
+    python benchmarks/bench_batched_sweep.py [--gains 4] [--seeds 64] [--T 40] [--basic-jobs 32]
+
+The sweep is ``controller.c1`` (``--gains`` values) x ``controller.rbf.seed``
+(``--seeds`` values) of Case 1 over ``--T`` seconds. Measured side by side in one
+run, each a wall time:
+
+- ``batch``: the batch path in this (warm) process: every scenario's closed loop
+  simulated by ``sim.batch.iter_batch`` on every core with its metrics computed
+  (the configs and plans are built before the clock starts), run before and after
+  the sweeps (its spread shows the machine's drift);
+- ``fixed``: ``heli run -m`` of one 0.01 s job (process start, imports, the check,
+  the table): what every sweep pays once;
+- ``batched, recordings off`` / ``on``: ``heli run -m`` over all jobs, a subprocess
+  (everything the user waits for, ``fixed`` included);
+- ``basic``: ``hydra/launcher=basic``, recordings off, on the first ``--basic-jobs``
+  jobs only (a job takes over a second there), and the batched launcher on the same
+  jobs, so the two compare on equal work.
+
+Load averages are printed before and after: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+GAINS = ("[10,15]", "[8,12]", "[12,18]", "[14,20]", "[6,10]", "[16,22]", "[9,13]", "[11,16]")
+
+
+def load() -> str:
+    return "/".join(f"{v:.1f}" for v in os.getloadavg())
+
+
+def sweep_args(gains: list[str], seeds: int, T: float) -> list[str]:
+    return ["-m", f"controller.c1={','.join(gains)}", f"controller.rbf.seed=range(0,{seeds})", f"sim.T={T}",
+            "output.summary=false"]
+
+
+def heli_wall(args: list[str]) -> float:
+    heli = str(Path(sys.executable).with_name("heli"))
+    with tempfile.TemporaryDirectory(prefix="heli-bench-batched-") as tmp:
+        started = time.perf_counter()
+        proc = subprocess.run([heli, "run", *args, "hydra.sweep.dir=sw"], cwd=tmp, capture_output=True, text=True)
+        wall = time.perf_counter() - started
+        if proc.returncode != 0:
+            raise SystemExit(f"heli run {' '.join(args)}: exit {proc.returncode}\n{proc.stderr[-2000:]}")
+        jobs = sum(1 for p in (Path(tmp) / "sw").iterdir() if (p / "metrics.json").is_file())
+    return wall, jobs
+
+
+def batch_wall(gains: list[str], seeds: int, T: float) -> tuple[float, int]:
+    """Wall time of iter_batch (simulation + metrics) over the sweep's scenarios, configs built beforehand."""
+    from heli_cli.config.compose import compose_config
+    from heli_cli.config.plan import build_plan
+    from heli_cli.metrics.core import compute_metrics
+    from heli_cli.sim.batch import default_threads, iter_batch
+
+    plans = [build_plan(compose_config(f"controller.c1={g}", f"controller.rbf.seed={s}", f"sim.T={T}"))
+             for g in gains for s in range(seeds)]
+    members = [(p.experiment.loop, p.experiment.initial_state) for p in plans]
+    e = plans[0].experiment
+    list(iter_batch(members[:2], e.solver))  # the kernel loaded
+    started = time.perf_counter()
+    for _ in iter_batch(members, e.solver, default_threads(), reduce=lambda i, traj: compute_metrics(traj, e.settle_window, e.settle_tol)):
+        pass
+    return time.perf_counter() - started, len(members)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--gains", type=int, default=4, help=f"controller.c1 values (at most {len(GAINS)})")
+    parser.add_argument("--seeds", type=int, default=64, help="controller.rbf.seed values")
+    parser.add_argument("--T", type=float, default=40.0, help="simulated horizon [s]")
+    parser.add_argument("--basic-jobs", type=int, default=32, help="jobs of the basic-launcher comparison (seeds of the first gain)")
+    a = parser.parse_args()
+    gains = list(GAINS[: a.gains])
+    rows = []
+
+    def row(name, wall, jobs, ref=None):
+        rows.append((name, wall, jobs, ref, load()))
+        ratio = f"{wall / ref:6.2f}x" if ref else "      "
+        print(f"{name:<44} {wall:8.2f} s {jobs:5d} jobs  {ratio}  load {load()}", flush=True)
+
+    print(f"machine: {os.cpu_count()} cores, load {load()} (1/5/15 min)", flush=True)
+    b0, n = batch_wall(gains, a.seeds, a.T)
+    row("batch path (iter_batch, every core)", b0, n)
+    fixed, _ = heli_wall(["-m", "controller.rbf.seed=0", "sim.T=0.01", "output.summary=false", "rerun.enabled=false"])
+    row("fixed: heli run -m, one 0.01 s job", fixed, 1)
+    off, jobs = heli_wall([*sweep_args(gains, a.seeds, a.T), "rerun.enabled=false"])
+    row("heli run -m, batched, recordings off", off, jobs, b0)
+    on, jobs = heli_wall(sweep_args(gains, a.seeds, a.T))
+    row("heli run -m, batched, recordings on", on, jobs, b0)
+    b1, n = batch_wall(gains, a.seeds, a.T)
+    row("batch path again", b1, n)
+    small = sweep_args(gains[:1], a.basic_jobs, a.T) + ["rerun.enabled=false"]
+    bs, nb = batch_wall(gains[:1], a.basic_jobs, a.T)
+    row(f"batch path, first {a.basic_jobs} jobs", bs, nb)
+    sb, jb = heli_wall(small)
+    row(f"heli run -m, batched, {a.basic_jobs} jobs, recordings off", sb, jb, bs)
+    basic, jb = heli_wall([*small, "hydra/launcher=basic"])
+    row(f"heli run -m, basic, {a.basic_jobs} jobs, recordings off", basic, jb, bs)
+    ref = (b0 + b1) / 2
+    print()
+    print(f"batched sweep / batch path (mean of the two batch runs, {ref:.2f} s): recordings off {off / ref:.2f}x "
+          f"(target <= 1.25x), on {on / ref:.2f}x; recordings on / off {on / off:.2f}x (target <= 1.5x)")
+    print(f"without the fixed cost ({fixed:.2f} s): off {(off - fixed) / ref:.2f}x, on {(on - fixed) / ref:.2f}x")
+    print(f"basic / batched on {a.basic_jobs} jobs: {basic / sb:.2f}x ({basic / jb:.2f} s vs {sb / jb:.2f} s a job)")
+
+
+if __name__ == "__main__":
+    main()
