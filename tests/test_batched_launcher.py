@@ -266,3 +266,34 @@ def test_the_sweep_writes_its_comparison_from_the_batch_up_to_the_limit(in_tmp, 
     monkeypatch.setattr(batched, "COMPARISON_MAX_RUNS", 1)
     assert heli("run", "-m", "controller=full,pd", "sim.T=0.2", "output.summary=false", "hydra.sweep.dir=big").exit_code == 0
     assert not (in_tmp / "off" / "comparison.rrd").exists() and not (in_tmp / "big" / "comparison.rrd").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_an_interrupted_batched_sweep_resumes_to_the_uninterrupted_table(tmp_path, sig):
+    """Kernel jobs, stopped once job 0 is written: finished jobs are ok, at most the one being written is
+    interrupted, jobs simulated ahead but not written have no folder; resume gives the table of a sweep
+    that was never stopped."""
+    import signal
+    import subprocess
+
+    from test_interrupt import heli as heli_process
+    from test_interrupt import metric_columns, wait_for
+
+    args = ["-m", "controller.rbf.seed=range(0,24)", "sim.T=10", "output.summary=false", "rerun.enabled=false"]
+    sweep = tmp_path / "sweep"
+    proc = subprocess.Popen([sys.executable, "-m", "heli_cli", "run", *args, f"hydra.sweep.dir={sweep}"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: list(sweep.glob("0_*/metrics.json")), proc)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    statuses = {int(p.parent.name.split("_")[0]): json.loads(p.read_text())["status"] for p in sweep.glob("*/metrics.json")}
+    done = sorted(k for k, s in statuses.items() if s == "ok")
+    assert done == list(range(len(done))) and 1 <= len(done) < 24  # in job order, and not all
+    assert set(statuses.values()) <= {"ok", "interrupted"} and list(statuses.values()).count("interrupted") <= 1
+    assert heli_process(tmp_path, "--resume", str(sweep)).returncode == 0
+    assert heli_process(tmp_path, *args, f"hydra.sweep.dir={tmp_path / 'fresh'}").returncode == 0
+    a, b = (metric_columns(pd.read_parquet(s / "metrics.parquet")) for s in (sweep, tmp_path / "fresh"))
+    assert list(a["status"]) == ["ok"] * 24
+    pd.testing.assert_frame_equal(a, b)
