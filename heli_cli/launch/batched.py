@@ -10,11 +10,12 @@ Slurm task that runs several jobs can both call it. For each job, in order:
 2. if the compiled kernel can take the plan (``kernel_can_take``), its
    simulation and metrics on a pool of worker threads, one per core, up to
    ``2 * window`` jobs ahead (the kernel releases the GIL);
-3. Hydra's own ``run_job`` with heli's task, which finds the plan and the result
-   (``launch.handoff``) and writes the folder exactly as for any launcher:
-   ``.hydra/`` snapshot, recording, time series, ``metrics.json`` last.
+3. Hydra's ``run_job`` sequence (``_run_job``) with heli's task, which finds the
+   plan and the result (``launch.handoff``) and writes the folder as for any
+   launcher: the ``.hydra/`` snapshot here, then recording, time series and
+   ``metrics.json`` last on one writer thread (``_Writer``, a few jobs behind).
 
-Folders are written in job order by this thread only. Everything else (a plan
+Folders are written in job order. Everything else (a plan
 that does not build, a Monte Carlo study, solve_ivp, the numpy backend, a
 baseline controller, a digital loop, a simulation that raised in the batch)
 takes the task's usual path in the same sweep, so its status and error are what
@@ -27,7 +28,9 @@ from __future__ import annotations
 
 import logging
 import os
+import queue
 import sys
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -115,6 +118,50 @@ class _Batcher:
     def close(self) -> None:
         """Cancel what has not started; a simulation in progress finishes on its own (one run each)."""
         self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+class _Writer:
+    """One background thread that writes the files of simulated jobs (recording, time series, metrics.json
+    last), in job order, while this thread prepares and snapshots the next ones.
+
+    At most ``depth`` jobs wait (``defer`` blocks, in bounded steps, when the queue
+    is full). ``close`` writes what is queued (bounded by ``timeout``): a job whose
+    files were not all written has no metrics.json, so it is not done.
+    """
+
+    def __init__(self, depth: int = 4):
+        self.queue: queue.Queue = queue.Queue(maxsize=max(1, depth))
+        self.thread = threading.Thread(target=self._loop, name="heli-writer", daemon=True)
+        self.thread.start()
+
+    def defer(self, write) -> None:
+        waited = 0.0
+        while self.thread.is_alive():
+            try:
+                self.queue.put(write, timeout=POLL_S)
+                return
+            except queue.Full:
+                waited += POLL_S
+                if waited >= RESULT_TIMEOUT_S:
+                    break
+        write()  # the writer is gone or stuck: write here
+
+    def _loop(self) -> None:
+        while True:
+            write = self.queue.get()
+            if write is None:
+                return
+            try:
+                write()  # launch.job._finish: never raises
+            except Exception:  # noqa: BLE001
+                log.exception("writing a job's files failed")
+
+    def close(self, timeout: float = 120.0) -> None:
+        try:
+            self.queue.put(None, timeout=timeout)
+        except queue.Full:
+            return
+        self.thread.join(timeout)
 
 
 def _save_config(cfg, filename: str, output_dir: Path) -> None:
@@ -215,15 +262,17 @@ class _Comparison:
 
         plan = job.plan
         folder = Path(job.run_dir)
-        if self.target is None or plan is None or plan.output.recording is None or not (folder / "recording.rrd").is_file():
+        if self.target is None or plan is None or plan.output.recording is None:
             return
         status = ret.return_value.get("status") if isinstance(ret.return_value, dict) else None
         if status not in STATUSES:
             return
         traj = result[0] if result is not None else None
-        if traj is None:
+        if traj is None:  # written by the task already
             import pandas as pd
 
+            if not (folder / "recording.rrd").is_file():
+                return
             try:
                 traj = Trajectory.from_pandas(pd.read_parquet(folder / "timeseries.parquet"))
             except Exception:  # noqa: BLE001  no time series (output.timeseries=false): not in the overlay
@@ -277,7 +326,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
 
     composer = composer if composer is not None else SweepComposer(hydra_context.config_loader, config)
     window = max(1, int(window))
-    batcher = _Batcher(threads)
+    batcher, writer = _Batcher(threads), _Writer()
     overlay = _Comparison(comparison, len(job_overrides))
     pending: list[_Job] = []  # prepared, not yet written, in job order
     runs: list = []
@@ -317,7 +366,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 result = batcher.result(job)
                 job.future = None
                 if job.plan is not None:
-                    handoff.hand(job.run_dir, job.plan, result)
+                    handoff.hand(job.run_dir, job.plan, result, writer.defer)
                 log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
                 ret = _run_job(hydra_context, task_function, job.config, job.task_cfg)
                 job.config = job.task_cfg = None
@@ -326,8 +375,10 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 del result
                 runs.append(ret)
                 configure_log(config.hydra.hydra_logging, config.hydra.verbose)
+            writer.close()
             overlay.write()
     finally:
+        writer.close()  # what is queued is simulated: written, a few jobs at most
         batcher.close()
         handoff.clear()
     return runs

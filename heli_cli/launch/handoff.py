@@ -18,6 +18,7 @@ from dataclasses import dataclass
 class Handed:
     plan: object  #: the job's RunPlan (``config.plan.build_plan`` of its config)
     result: tuple | None  #: ``(trajectory, metrics)`` of ``Experiment.run``, or None to simulate in the task
+    defer: object = None  #: takes the writing of the job's files to another thread (``launch.job.execute``), or None
 
 
 _HANDED: dict[str, Handed] = {}
@@ -27,8 +28,8 @@ def _key(run_dir) -> str:
     return os.path.abspath(str(run_dir))
 
 
-def hand(run_dir, plan, result: tuple | None = None) -> None:
-    _HANDED[_key(run_dir)] = Handed(plan, result)
+def hand(run_dir, plan, result: tuple | None = None, defer=None) -> None:
+    _HANDED[_key(run_dir)] = Handed(plan, result, defer)
 
 
 def take(run_dir) -> Handed | None:

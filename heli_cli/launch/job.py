@@ -105,7 +105,7 @@ def _cache_warnings() -> list[str]:
 
 
 def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None,
-            result: tuple | None = None) -> dict:
+            result: tuple | None = None, defer=None) -> dict:
     """Run one job and write its folder; an exception becomes status ``error``.
 
     The job's plan is built here from ``cfg`` (a bad value is the job's ``error``),
@@ -114,15 +114,26 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
     experiment: the batched launcher). ``metrics.json`` is written last,
     so its presence marks a finished job. A KeyboardInterrupt (Ctrl-C, or SIGTERM
     turned into it by the CLI) marks the job ``interrupted`` and is raised again.
+
+    ``defer`` (with ``result``, a single run): a callable that takes the writing of
+    the folder's files (recording, time series, then metrics.json, in that order, as
+    here) and runs it later on another thread (the batched launcher's writer); the
+    payload returned then holds the simulation's status, which a failed write turns
+    into ``error`` in metrics.json.
     """
     started = time.perf_counter()
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     notes_before = len(_cache_warnings())
+    deferred = False
     try:
         plan = build_plan(cfg) if plan is None else plan
         payload["provenance"] = provenance(plan)
         if plan.study is not None:
             _run_study(plan, run_dir, payload)
+        elif defer is not None and result is not None:
+            _note_result(payload, *result)
+            defer(lambda: _finish(plan, run_dir, overrides, payload, result, started))
+            deferred = True
         else:
             _run_single(plan, run_dir, overrides, payload, progress, result)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
@@ -134,12 +145,28 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
     finally:
         if _cache_warnings()[notes_before:]:  # the kernel's disk cache was unreadable and rebuilt in this job
             payload.setdefault("warnings", []).extend(_cache_warnings()[notes_before:])
-        payload["wall_time_s"] = time.perf_counter() - started
-        try:
-            write_json(run_dir / "metrics.json", payload)
-        except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
-            payload.update(status="error", error=f"metrics.json not written: {type(exc).__name__}: {exc}")
+        if not deferred:
+            _close(payload, run_dir, started)
     return payload
+
+
+def _close(payload: dict, run_dir: Path, started: float) -> None:
+    """The job's end: its wall time, then metrics.json (whose failure makes the job ``error``)."""
+    payload["wall_time_s"] = time.perf_counter() - started
+    try:
+        write_json(run_dir / "metrics.json", payload)
+    except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
+        payload.update(status="error", error=f"metrics.json not written: {type(exc).__name__}: {exc}")
+
+
+def _finish(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, result: tuple, started: float) -> None:
+    """What ``execute`` defers: the files of a simulated single run, metrics.json last (never raises)."""
+    try:
+        _run_single(plan, run_dir, overrides, payload, None, result)
+    except Exception as exc:  # noqa: BLE001  as in execute
+        payload.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    finally:
+        _close(payload, run_dir, started)
 
 
 def mark_interrupted(run_dir: Path) -> None:
@@ -158,16 +185,21 @@ def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dic
     """One simulation (or its ``result``, computed ahead): recording.rrd, then timeseries.parquet;
     the payload gets status and metrics."""
     traj, metrics = simulate_plan(plan, progress) if result is None else result
-    payload.update(status=traj.status, message=traj.message, metrics=metrics)
-    simulation = {k: v for k, v in traj.info.items() if k != "step_metrics"}  # step_metrics: read by compute_metrics
-    if simulation:  # e.g. a digital controller: which loop and backend ran (heli_cli/sim/digital.py)
-        payload["simulation"] = simulation
+    _note_result(payload, traj, metrics)
     if plan.output.recording is not None:
         _record(plan, run_dir, traj, overrides, metrics, payload)
     if plan.output.timeseries:
         frame = traj.to_pandas()
         del traj  # a long run's signals then exist once while the Parquet file is written
         write_parquet(run_dir / "timeseries.parquet", frame)
+
+
+def _note_result(payload: dict, traj, metrics: dict) -> None:
+    """The simulation's status, message and metrics (and which loop ran) into the payload."""
+    payload.update(status=traj.status, message=traj.message, metrics=metrics)
+    simulation = {k: v for k, v in traj.info.items() if k != "step_metrics"}  # step_metrics: read by compute_metrics
+    if simulation:  # e.g. a digital controller: which loop and backend ran (heli_cli/sim/digital.py)
+        payload["simulation"] = simulation
 
 
 def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:

@@ -56,6 +56,7 @@ def run_job(cfg) -> dict:
     handed = take(run_dir)  # the batched launcher built the plan and ran the simulation already
     plan = handed.plan if handed is not None else _plan_or_none(cfg)
     result = handed.result if handed is not None else None
+    defer = handed.defer if handed is not None else None
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
     in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith(("BasicLauncher", "BatchedLauncher"))
     show = in_process and plan is not None and result is None and sys.stderr.isatty()
@@ -70,7 +71,7 @@ def run_job(cfg) -> dict:
         from heli_cli.sinks.terminal import progress_bar
 
         with progress_bar(solver.horizon, "simulating") if show else nullcontext() as progress:
-            payload = execute(cfg, run_dir, overrides, progress, plan=plan, result=result)
+            payload = execute(cfg, run_dir, overrides, progress, plan=plan, result=result, defer=defer)
     except KeyboardInterrupt:
         from heli_cli.launch.job import mark_interrupted
 
