@@ -6,46 +6,52 @@ from pathlib import Path
 
 import typer
 
+from heli_cli.sinks.run_folder import TIMESERIES
+
 
 def _run_folders(path: Path) -> list[Path]:
-    if (path / "timeseries.parquet").is_file():
-        return [path]
     import re
+
+    from heli_cli.sinks.run_folder import has_timeseries
+
+    if has_timeseries(path):
+        return [path]
 
     def natural(p):
         return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", str(p))]
 
-    return sorted((p.parent for p in path.rglob("timeseries.parquet") if p.is_file()), key=natural)
+    return sorted((p.parent for p in path.rglob(TIMESERIES) if p.is_file()), key=natural)
 
 
-def _label(run_dir: Path) -> str:
-    from heli_cli.errors import overrides_label
-    from heli_cli.sinks.files import read_payload
+def _overrides(run_dir: Path) -> list[str] | None:
+    """The run's overrides from metrics.json, or None (missing or damaged)."""
+    from heli_cli.sinks.run_folder import read_metrics, usable
 
-    payload = read_payload(run_dir / "metrics.json")
-    if payload["status"] in ("missing", "corrupt") or payload.get("overrides") is None:
-        return run_dir.name
-    return overrides_label(payload["overrides"])
-
-
-def _limits(run_dir: Path):
-    from omegaconf import OmegaConf
-
-    try:
-        sat = OmegaConf.load(run_dir / ".hydra" / "config.yaml").saturation
-        return ([float(v) for v in sat.low], [float(v) for v in sat.high]) if sat.enabled else None
-    except Exception:  # no or a damaged snapshot: the figure goes without the limit lines
+    payload = read_metrics(run_dir)
+    if not usable(payload) or not isinstance(payload.get("overrides"), list):
         return None
+    return [str(o) for o in payload["overrides"]]
+
+
+def _labels(run_dirs: list[Path]) -> tuple[list[str], str]:
+    """Legend labels (only the overrides that differ between the runs) and the line they share;
+    a run without readable overrides is named by its folder."""
+    from heli_cli.plots.style import differing_overrides
+
+    found = [_overrides(d) for d in run_dirs]
+    readable = [o for o in found if o is not None]  # an unreadable run must not make every key "differ"
+    labels, shared = differing_overrides(readable)
+    named = iter(labels if len(run_dirs) > 1 else ["simulated"])
+    return [next(named) if o is not None else d.name for o, d in zip(found, run_dirs)], shared
 
 
 def _trajectory(run_dir: Path):
     """The run's recorded Trajectory, or the reason it cannot be read (a truncated or edited file)."""
-    import pandas as pd
-
     from heli_cli.sim.trajectory import Trajectory
+    from heli_cli.sinks.run_folder import read_timeseries
 
     try:
-        return Trajectory.from_pandas(pd.read_parquet(run_dir / "timeseries.parquet")), None
+        return Trajectory.from_pandas(read_timeseries(run_dir)), None
     except Exception as exc:  # pyarrow raises its own types for a damaged file; any of them means unreadable
         return None, f"{type(exc).__name__}: {str(exc).splitlines()[0][:160] if str(exc) else ''}"
 
@@ -54,21 +60,30 @@ def plot(
     paths: list[Path] = typer.Argument(..., help="Run folders or sweep folders."),
     out: Path = typer.Option(None, "--out", help="Output path without suffix (default: <folder>/figure2)."),
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
+    width: str = typer.Option("double", "--width",
+                              help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
+    dpi: int = typer.Option(200, "--dpi", help="Resolution of the PNG in dots per inch, 50-1200 (PDF and SVG are vector)."),
 ) -> None:
-    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u."""
+    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u,
+    at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ."""
     from heli_cli.cli.common import fail
+    from heli_cli.plots.style import WIDTHS
 
     allowed = {"png", "pdf", "svg"}
     chosen = [f.strip() for f in formats.split(",") if f.strip()]
     if not chosen or set(chosen) - allowed:
         fail(f"--format: must be a comma-separated subset of png, pdf, svg, got {formats!r}")
+    if width not in WIDTHS:
+        fail(f"--width: must be one of {', '.join(WIDTHS)}, got {width!r}")
+    if not 50 <= dpi <= 1200:
+        fail(f"--dpi: must be in 50..1200, got {dpi}")
     runs = []
     for path in paths:
         if not path.exists():
             fail(f"{path}: no such folder")
         found = _run_folders(path)
         if not found:
-            fail(f"{path}: no run with timeseries.parquet found")
+            fail(f"{path}: no run with {TIMESERIES} found")
         runs += found
     from heli_cli.errors import KeyedError
     from heli_cli.sinks.files import output_target
@@ -83,21 +98,22 @@ def plot(
     for run_dir in runs:
         traj, problem = _trajectory(run_dir)
         if traj is None:
-            problems.append(f"{run_dir}: timeseries.parquet unreadable, skipped ({problem})")
+            problems.append(f"{run_dir}: {TIMESERIES} unreadable, skipped ({problem})")
             continue
-        trajectories.append((_label(run_dir), traj))
+        trajectories.append(traj)
         readable.append(run_dir)
     if not trajectories:
-        fail(f"{paths[0]}: no readable timeseries.parquet ({len(runs)} found, every one damaged; first: {problems[0]})")
+        fail(f"{paths[0]}: no readable {TIMESERIES} ({len(runs)} found, every one damaged; first: {problems[0]})")
     for problem in problems:
         typer.echo(f"heli: warning: {problem}", err=True)
     from heli_cli.plots.figures import figure2
     from heli_cli.sinks.figures import save_figure
+    from heli_cli.sinks.run_folder import saturation_limits
 
-    title = trajectories[0][0] if len(trajectories) == 1 else f"{len(trajectories)} runs"
-    fig = figure2(trajectories, limits=_limits(readable[0]), title=f"heli: {title}")
+    labels, shared = _labels(readable)
+    fig = figure2(list(zip(labels, trajectories)), limits=saturation_limits(readable[0]), title=shared or None, width=width)
     try:
-        written = save_figure(fig, target, chosen)
+        written = save_figure(fig, target, chosen, dpi=dpi)
     except KeyedError as exc:
         fail(str(exc))
     except OSError as exc:

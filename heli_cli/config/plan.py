@@ -17,8 +17,9 @@ import hashlib
 from dataclasses import dataclass
 
 
-from heli_cli.config.build import ConfigError, Experiment, build_experiment
+from heli_cli.config.build import Experiment, build_experiment
 from heli_cli.config.yaml_text import to_yaml
+from heli_cli.errors import ConfigError
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
 

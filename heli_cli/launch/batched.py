@@ -36,6 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.launch import handoff
+from heli_cli.sinks.run_folder import METRICS, RECORDING, TIMESERIES
 
 log = logging.getLogger(__name__)
 
@@ -256,7 +257,7 @@ class _Comparison:
 
     def add(self, job: _Job, result, ret) -> None:
         """Keep the job's overlay series: from the batch, or read back from its Parquet (the task's path)."""
-        from heli_cli.errors import overrides_label
+        from heli_cli.overrides import label
         from heli_cli.sim.trajectory import STATUSES, Trajectory
         from heli_cli.sinks.rerun_sink import decimate
 
@@ -271,15 +272,15 @@ class _Comparison:
         if traj is None:  # written by the task already
             import pandas as pd
 
-            if not (folder / "recording.rrd").is_file():
+            if not (folder / RECORDING).is_file():
                 return
             try:
-                traj = Trajectory.from_pandas(pd.read_parquet(folder / "timeseries.parquet"))
+                traj = Trajectory.from_pandas(pd.read_parquet(folder / TIMESERIES))
             except Exception:  # noqa: BLE001  no time series (output.timeseries=false): not in the overlay
                 return
         traj = decimate(traj, plan.output.recording.max_points)
         kept = Trajectory(traj.t.copy(), {k: traj[k].copy() for k in COMPARISON_SIGNALS}, status, traj.t_end, traj.message)
-        self.runs.append((overrides_label(job.overrides), kept))
+        self.runs.append((label(job.overrides), kept))
 
     def write(self) -> None:
         """Write it (two runs or more, and no such file yet: heli replaces no file it did not make)."""
@@ -299,7 +300,7 @@ def _already_done(job_config, run_dir: str) -> bool:
     """A resumed sweep's finished job: the task skips it, so it is not simulated again."""
     from heli_cli.launch.resume import ENV as RESUME_ENV
 
-    if os.environ.get(RESUME_ENV) != "1" or not (Path(run_dir) / "metrics.json").exists():
+    if os.environ.get(RESUME_ENV) != "1" or not (Path(run_dir) / METRICS).exists():
         return False
     from heli_cli.launch.job import finished
 
@@ -371,7 +372,10 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 ret = _run_job(hydra_context, task_function, job.config, job.task_cfg)
                 job.config = job.task_cfg = None
                 handoff.take(job.run_dir)  # not taken when the task skipped the job
-                overlay.add(job, result, ret)
+                try:
+                    overlay.add(job, result, ret)
+                except Exception:  # noqa: BLE001  the overlay is a view: heli view makes it from the Parquet files
+                    log.debug("comparison overlay: job left out", exc_info=True)
                 del result
                 runs.append(ret)
                 configure_log(config.hydra.hydra_logging, config.hydra.verbose)

@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
 from heli_cli.launch.resume import ENV as RESUME_ENV
-from heli_cli.tables.expected import slug
+from heli_cli.overrides import slug
 
 register()
 
@@ -114,6 +114,9 @@ def launch(args: list[str]):
 
     parser = get_args_parser()
     parsed = parser.parse_args(args)
+    if parsed.shell_completion:
+        _shell_completion(parsed)
+        return None
     if parsed.help or parsed.hydra_help or parsed.cfg or parsed.info or parsed.shell_completion:
         try:
             _run_hydra(args=parsed, args_parser=parser, task_function=run_job, config_path=CONFIG_PATH,
@@ -142,6 +145,32 @@ def launch(args: list[str]):
         GlobalHydra.instance().clear()
 
 
+def _shell_completion(parsed) -> None:
+    """``heli run -sc query=bash`` (what Hydra's bash script calls, with COMP_LINE set) and ``-sc install=bash``.
+
+    Hydra's own ``-sc`` reads the words after the program name as overrides, so
+    ``heli run`` would be an override; this strips ``heli run`` and completes with
+    ``config.options.complete``. ``install`` prints heli's completion script.
+    """
+    import shlex
+
+    from heli_cli.config.options import complete
+
+    command, _, shell = (parsed.overrides[0] if parsed.overrides else "").partition("=")
+    if command == "query":
+        words = shlex.split(os.environ.get("COMP_LINE", ""))
+        new_word = os.environ.get("COMP_LINE", "").endswith(" ")
+        while words and words[0] not in ("run",):
+            words.pop(0)
+        words = words[1:]
+        incomplete = "" if new_word or not words else words.pop()
+        print(" ".join(complete(words, incomplete)))
+        return
+    from typer._completion_shared import get_completion_script
+
+    print(get_completion_script(prog_name="heli", complete_var="_HELI_COMPLETE", shell=shell or "bash"))
+
+
 def _job_line(payload: dict, run_dir: Path, skipped: bool = False) -> None:
     """One line per sweep job (a sweep would print a table per job otherwise)."""
     from rich.console import Console
@@ -150,10 +179,13 @@ def _job_line(payload: dict, run_dir: Path, skipped: bool = False) -> None:
     if payload["status"] == "error":
         Console(stderr=True, soft_wrap=True).print(f"[red]error[/red] {escape(run_dir.name)}: {escape(str(payload['error']))}", highlight=False)
         return
-    m = payload.get("metrics") or {}
-    rmse = "/".join(f"{m[k]:.4g}" if isinstance(m.get(k), (int, float)) else "-" for k in ("rmse_z1_1", "rmse_z1_2"))
+    from heli_cli.metrics.labels import LABELS
+
+    m, rmse_z1 = payload.get("metrics") or {}, LABELS["rmse_z1"]
+    rmse = "/".join(rmse_z1.fmt.format(m[k]) if isinstance(m.get(k), (int, float)) else "-" for k in ("rmse_z1_1", "rmse_z1_2"))
     note = "skipped (done)" if skipped else f"{payload.get('wall_time_s', 0.0):.1f} s"
-    Console(soft_wrap=True).print(f"{escape(run_dir.name)}: {payload['status']}, rmse z1 {rmse} rad, {note}", highlight=False)
+    Console(soft_wrap=True).print(f"{escape(run_dir.name)}: {payload['status']}, {rmse_z1.short} {rmse} {rmse_z1.unit}, {note}",
+                                  highlight=False)
 
 
 def _report(payload: dict, overrides: list[str], run_dir: Path) -> None:
@@ -166,9 +198,9 @@ def _report(payload: dict, overrides: list[str], run_dir: Path) -> None:
     if payload["status"] == "error":
         Console(stderr=True).print(f"[red]error[/red] in run {escape(str(run_dir))}: {escape(str(payload['error']))}", markup=True, highlight=False)
         return
-    from heli_cli.errors import overrides_label
+    from heli_cli.overrides import label
 
-    title = "heli run " + overrides_label(overrides)
+    title = "heli run " + label(overrides)
     if "mc" in payload:
         from heli_cli.sinks.mc_report import print_study
 

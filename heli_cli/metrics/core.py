@@ -9,7 +9,7 @@ The envelope, barrier and saturation metrics (``time_outside``, ``violations``,
 ``barrier_crossing_time``, ``_axis`` (1 pitch, 2 yaw), ``_side`` (-1 lower,
 +1 upper), NaN unless ``barrier_crossed``) come from every integration step when the integrator
 left them in ``traj.info["step_metrics"]`` (both RK4 paths; resolution in
-``metrics/steps.py``), otherwise from the recorded grid; ``metrics_dt`` [s] says
+``sim/step_metrics.py``), otherwise from the recorded grid; ``metrics_dt`` [s] says
 which step they were sampled at. ``envelope_truncated`` is true when the run
 stopped before its horizon (``barrier_crossed``, ``diverged``): its envelope
 metrics then cover only [0, t_end].
@@ -19,11 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from heli_cli.metrics.steps import AXIS_NAMES
+from heli_cli.sim.step_metrics import AXIS_NAMES
 from heli_cli.sim.trajectory import Trajectory
-
-#: Headline metrics for terminal summaries and run listings.
-HEADLINE = ("rmse_z1", "max_abs_z1", "time_outside", "max_abs_u0", "saturated_fraction")
 
 
 def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -95,7 +92,7 @@ def last_true(t, mask):
 
 def grid_crossing(traj):
     """(time, axis, side) where |xi| reached 1 between the last two recorded rows, or None."""
-    from heli_cli.metrics.steps import StepReducer, trajectory_rows
+    from heli_cli.sim.step_metrics import StepReducer, trajectory_rows
 
     if traj.t.size == 0:
         return None
@@ -104,7 +101,12 @@ def grid_crossing(traj):
     return reducer.result().crossing
 
 
-def compute_metrics(traj: Trajectory, settle_window: float = 10.0, settle_tol: float = 0.05) -> dict:
+#: Default settling criterion: |z1| within SETTLE_TOL [rad] over the last SETTLE_WINDOW [s] (``metrics`` config).
+SETTLE_WINDOW = 10.0
+SETTLE_TOL = 0.05
+
+
+def compute_metrics(traj: Trajectory, settle_window: float = SETTLE_WINDOW, settle_tol: float = SETTLE_TOL) -> dict:
     """Every metric of a run as a flat dict of Python floats/ints/strings."""
     t = traj.t
     z1, x1, lower, upper = traj["z1"], traj["x1"], traj["lower"], traj["upper"]

@@ -23,7 +23,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from heli_cli.metrics.core import HEADLINE, compute_metrics
+from heli_cli.metrics.core import compute_metrics
+from heli_cli.metrics.labels import HEADLINE
 from heli_cli.montecarlo import sampling, stats
 from heli_cli.sim.trajectory import Trajectory
 
@@ -58,6 +59,17 @@ class StudySettings:
     disturbance_phase: bool = False
     threads: int | None = None
     worst_by: str = "rmse_z1"
+
+    def varied(self) -> str:
+        """What differs between the scenarios, in words; empty when nothing does."""
+        parts = []
+        if self.plant_spread > 0 and self.parameters:
+            parts.append(f"plant {', '.join(self.parameters)} within +-{100 * self.plant_spread:g} %")
+        if self.disturbance_amplitude_spread > 0:
+            parts.append(f"disturbance amplitude within +-{100 * self.disturbance_amplitude_spread:g} %")
+        if self.disturbance_phase:
+            parts.append("disturbance phase uniform in [0, 2 pi)")
+        return "; ".join(parts)
 
 
 @dataclass
@@ -203,6 +215,7 @@ def _finish(experiment, settings: StudySettings, column, outcomes: _Outcomes, ba
 
     summary = _summary(column, settings.n, outcomes)
     worst = _worst(column, outcomes, settings.worst_by)
+    summary["varied"] = settings.varied()
     summary["worst"] = {"scenario": worst, "by": settings.worst_by, "status": outcomes.names[outcomes.codes[worst]]}
     (loop, s0), = scenarios(experiment, settings, worst, worst + 1)[0]
     return MonteCarloResult(rows, summary, worst, simulate_compiled(loop, s0, solver), bands)
@@ -273,11 +286,6 @@ def _worst(column, outcomes: _Outcomes, metric: str) -> int:
     np.fmax(worst, np.asarray(column(f"{metric}_2"), dtype=float), out=worst)
     worst[np.isnan(worst)] = -np.inf
     return int(np.argmax(worst))
-
-
-def worst_scenario(rows, metric: str = "rmse_z1") -> int:
-    """Index of the worst scenario of a rows table (see ``_worst``)."""
-    return _worst(lambda c: rows[c].to_numpy(), _Outcomes.of(rows["status"], rows["left_envelope"]), metric)
 
 
 def views(result: MonteCarloResult) -> tuple[Trajectory, dict]:

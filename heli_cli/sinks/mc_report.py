@@ -10,20 +10,16 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from heli_cli.metrics.labels import HEADLINE, LABELS
 from heli_cli.sinks.files import write_json, write_parquet
-
-LABELS = {
-    "rmse_z1": ("RMSE z1 [rad]", "{:.4g}"), "max_abs_z1": ("max |z1| [rad]", "{:.4g}"),
-    "time_outside": ("time outside envelope [s]", "{:.3g}"), "max_abs_u0": ("max |u0| [V]", "{:.4g}"),
-    "saturated_fraction": ("saturated fraction [-]", "{:.3g}"),
-}
+from heli_cli.sinks.run_folder import MC_METRICS, MC_SUMMARY
 
 
 def write_study(run_dir: Path, rows, summary: dict) -> None:
     """``mc_metrics.parquet`` (one row per scenario; None: already streamed there) and ``mc_summary.json``."""
     if rows is not None:
-        write_parquet(Path(run_dir) / "mc_metrics.parquet", rows)
-    write_json(Path(run_dir) / "mc_summary.json", summary)
+        write_parquet(Path(run_dir) / MC_METRICS, rows)
+    write_json(Path(run_dir) / MC_SUMMARY, summary)
 
 
 def _fmt(fmt: str, value) -> str:
@@ -42,12 +38,14 @@ def print_study(summary: dict, title: str, run_dir: str, console: Console | None
     for axis in ("pitch", "yaw"):
         for stat in ("median", "p95", "worst"):
             table.add_column(f"{axis} {stat}", justify="right")
-    for key, (label, fmt) in LABELS.items():
-        cells = [_fmt(fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
-        table.add_row(escape(label), *cells)
+    for key in HEADLINE:
+        cells = [_fmt(LABELS[key].fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
+        table.add_row(escape(LABELS[key].header), *cells)
     console.print(table)
     counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())
     console.print(escape(f"statuses: {counts}"), highlight=False)
+    if summary.get("varied"):
+        console.print(escape(f"varied: {summary['varied']}"), highlight=False)
 
 
 @contextmanager

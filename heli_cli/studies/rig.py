@@ -12,23 +12,24 @@ with ``barrier_crossed``). Per controller and sensor setting, "keeps it up to
 T_s" is the largest swept T_s below the smallest failing one (every smaller
 swept T_s kept it too, or the frontier says it is not monotone).
 
-Writes into the study's ``tables/``: ``margin_vs_sample_time`` (PNG, PDF),
+Writes into the study's ``figures/``: ``margin_vs_sample_time`` (PNG, PDF) and
 ``figure2_1khz`` (the Figure 2 layout of the 1 kHz runs, one line per
-controller, sensors without noise), ``sample_time_frontier.{md,csv}`` and
-``claims.md``.
+controller, sensors without noise); into its ``tables/``:
+``sample_time_frontier.{md,csv}`` and ``claims.md``.
 """
 
 from __future__ import annotations
 
 import math
 
-from heli_cli.studies.runs import choice, load_jobs, saturation_limits
+from heli_cli.sinks.markup import Raw, md_bold, md_escape, md_table
+from heli_cli.sinks.run_folder import saturation_limits
+from heli_cli.studies.runs import choice, load_jobs
 from heli_cli.studies.stress import frontier, points
 
 SAMPLE_KEY = "controller.sample_time"
 #: The loop rate the lab runs (1 kHz) and the claim is judged at [s].
 LAB_SAMPLE_TIME = 0.001
-DPI = 100
 
 
 def rig_points(table):
@@ -81,18 +82,18 @@ def rig_claims(fr) -> str:
                      f"sensors={r.sensors}: status {r.status_1khz}, minimum margin {r.margin_1khz:.4g} rad.")
     if not len(full):
         lines.append("- The full controller was not in this sweep: no verdict on the paper's guarantee.")
-    lines += ["", "| controller | sensors | at 1 kHz | margin at 1 kHz [rad] | keeps the envelope up to | first failing T_s | status there |",
-              "|---|---|---|---|---|---|---|"]
+    rows = []
     for _, r in fr.iterrows():
-        at_lab = "--" if r.keeps_1khz is None else ("inside" if r.keeps_1khz else f"**leaves** ({r.status_1khz})")
+        at_lab = "--" if r.keeps_1khz is None else ("inside" if r.keeps_1khz else Raw(f"{md_bold('leaves')} ({md_escape(r.status_1khz)})"))
         if not math.isfinite(r.first_failure):
             upto = f"every swept T_s (up to {_ms(r.largest_swept)})"
         elif math.isfinite(r.kept_up_to):
             upto = _ms(r.kept_up_to) + ("" if r.monotone else " (not monotone: keeps it again above)")
         else:
             upto = "none of the swept T_s"
-        lines.append(f"| {r.controller} | {r.sensors} | {at_lab} | {r.margin_1khz:.4g} | {upto} | {_ms(r.first_failure)} | "
-                     f"{r.failure_status or '--'} |")
+        rows.append([r.controller, r.sensors, at_lab, f"{r.margin_1khz:.4g}", upto, _ms(r.first_failure), r.failure_status or "--"])
+    lines += ["", md_table(["controller", "sensors", "at 1 kHz", "margin at 1 kHz [rad]", "keeps the envelope up to",
+                            "first failing T_s", "status there"], rows)]
     return "\n".join(lines) + "\n"
 
 
@@ -114,13 +115,13 @@ def rig(context) -> None:
     out = context.out_dir
     pts = rig_points(table)
     fr = sample_time_frontier(pts)
-    written = list(save_figure(margin_vs_sample_time(pts), out / "margin_vs_sample_time", ("png", "pdf"), dpi=DPI))
+    written = list(save_figure(margin_vs_sample_time(pts), context.figures_dir / "margin_vs_sample_time", ("png", "pdf")))
     lab = [job for job in load_jobs(table) if job.trajectory is not None
            and abs(float(job.row[SAMPLE_KEY]) - LAB_SAMPLE_TIME) < 1e-12 and choice(job.row, "sensors") in ("encoder", "")]
     if lab:
         fig = figure2([(f"{choice(j.row, 'controller')} ({j.trajectory.status})", j.trajectory) for j in lab],
                       limits=saturation_limits(lab[0].path), title="Quanser rig, 1 kHz loop, encoders without noise")
-        written += save_figure(fig, out / "figure2_1khz", ("png", "pdf"), dpi=DPI)
+        written += save_figure(fig, context.figures_dir / "figure2_1khz", ("png", "pdf"))
     for fmt in ("md", "csv"):
         export.write(fr, out / f"sample_time_frontier.{fmt}", fmt, 4)
     write_text(out / "claims.md", rig_claims(fr))

@@ -38,8 +38,8 @@ class BatchedLauncher(Launcher):
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         log.info(f"Launching {len(job_overrides)} jobs locally, batched")
-        from heli_cli.sinks.rerun_compare import COMPARISON_FILE
+        from heli_cli.sinks.run_folder import COMPARISON
 
         return run_jobs(self.hydra_context, self.task_function, self.config, job_overrides, initial_job_idx,
                         window=self.window, threads=self.threads, composer=self.composer,
-                        comparison=Path(str(self.config.hydra.sweep.dir)) / COMPARISON_FILE)
+                        comparison=Path(str(self.config.hydra.sweep.dir)) / COMPARISON)
