@@ -8,7 +8,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_every_subpackage_is_listed():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "heli_cli").rglob("__init__.py")}
+    found = {".".join(p.parent.relative_to(ROOT).parts) for top in ("heli_cli", "hydra_plugins")
+             for p in (ROOT / top).rglob("__init__.py")}  # hydra_plugins: heli's Hydra plugins (a namespace package)
     assert found | {"heli_cli.conf", "heli_cli.experiments"} == listed
 
 
