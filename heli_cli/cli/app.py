@@ -13,6 +13,7 @@ import typer
 
 from heli_cli.cli.clean import clean
 from heli_cli.cli.common import HYDRA_ARGS, fail, signals_interrupt
+from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
 from heli_cli.cli.export import export_app
 from heli_cli.cli.plot import plot
@@ -127,6 +128,7 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
+app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
 app.add_typer(export_app, name="export")

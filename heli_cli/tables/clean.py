@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from heli_cli.errors import KeyedError
-from heli_cli.sinks.files import CORRUPT, MISSING, read_payload
 from heli_cli.sinks import run_folder
+from heli_cli.sinks.run_folder import CORRUPT, MISSING, read_payload
 from heli_cli.tables.collect import find_jobs
 
 #: Statuses of a finished job that ``failed=True`` prunes (diverged, barrier_crossed, solver_failed are results).
@@ -45,6 +45,10 @@ PRUNED = ("error", "interrupted")
 
 class CleanError(KeyedError):
     """PATH cannot be cleaned (missing, not a folder, or held by a running heli)."""
+
+
+def total_size(removals) -> int:
+    return sum(r.size for r in removals)
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,8 @@ class CleanPlan:
 
     @property
     def size(self) -> int:
-        return sum(r.size for r in self.files)
+        """Bytes the plan would free."""
+        return total_size(self.files)
 
 
 def _regular(path: Path) -> os.stat_result | None:
@@ -187,10 +192,6 @@ class CleanResult:
     removed: list[Removal] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     tables: list[Path] = field(default_factory=list)
-
-    @property
-    def size(self) -> int:
-        return sum(r.size for r in self.removed)
 
 
 def apply(plan: CleanPlan) -> CleanResult:
