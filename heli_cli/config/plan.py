@@ -22,6 +22,7 @@ from omegaconf import OmegaConf
 from heli_cli.config.build import Experiment, build_experiment
 from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.config.identity import RunLabels, labels_of
+from heli_cli.config.yaml_text import to_yaml
 from heli_cli.errors import ConfigError
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
@@ -68,7 +69,7 @@ def config_hash(cfg) -> str:
     kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
     if len(kept) != len(cfg):
         cfg = OmegaConf.masked_copy(cfg, kept)
-    text = OmegaConf.to_yaml(cfg, resolve=True, sort_keys=True)
+    text = to_yaml(cfg, resolve=True, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -89,7 +90,7 @@ def _max_points(cfg) -> int:
 
 
 def build_output(cfg) -> OutputSettings:
-    recording = RecordingSettings(_max_points(cfg), OmegaConf.to_yaml(cfg, resolve=True)) if cfg.rerun.enabled else None
+    recording = RecordingSettings(_max_points(cfg), to_yaml(cfg, resolve=True)) if cfg.rerun.enabled else None
     return OutputSettings(timeseries=bool(cfg.output.timeseries), summary=bool(cfg.output.summary), recording=recording)
 
 

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 import traceback
+from contextlib import contextmanager
 from pathlib import Path
 
 import heli_cli
@@ -38,12 +39,28 @@ def _git_dirty() -> bool | None:
         return None
 
 
+#: (commit, dirty) while ``git_state_once`` holds: a batched sweep asks git once, not twice a job (~10 ms each).
+_GIT_STATE: tuple | None = None
+
+
+@contextmanager
+def git_state_once():
+    """Within this block every job's provenance reuses one reading of the git state (a sweep's jobs share it)."""
+    global _GIT_STATE
+    _GIT_STATE = (_git_commit(), _git_dirty())
+    try:
+        yield
+    finally:
+        _GIT_STATE = None
+
+
 def provenance(plan: RunPlan) -> dict:
     from importlib.metadata import version
 
+    commit, dirty = _GIT_STATE if _GIT_STATE is not None else (_git_commit(), _git_dirty())
     return {
         "config_hash": plan.identity.config_hash, "seeds": dict(plan.identity.seeds), "heli_version": heli_cli.__version__,
-        "git_commit": _git_commit(), "git_dirty": _git_dirty(), "python": platform.python_version(),
+        "git_commit": commit, "git_dirty": dirty, "python": platform.python_version(),
         "numpy": version("numpy"), "scipy": version("scipy"), "hydra": version("hydra-core"),
     }
 
@@ -96,25 +113,39 @@ def _cache_warnings() -> list[str]:
     return compiled.cache_warnings() if compiled is not None else []
 
 
-def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None) -> dict:
+def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None,
+            result: tuple | None = None, defer=None) -> dict:
     """Run one job and write its folder; an exception becomes status ``error``.
 
     The job's plan is built here from ``cfg`` (a bad value is the job's ``error``),
-    unless the caller built it already (``plan``). ``metrics.json`` is written last,
+    unless the caller built it already (``plan``); likewise its simulation, unless
+    the caller ran it already (``result`` = ``(trajectory, metrics)`` of the plan's
+    experiment: the batched launcher). ``metrics.json`` is written last,
     so its presence marks a finished job. A KeyboardInterrupt (Ctrl-C, or SIGTERM
     turned into it by the CLI) marks the job ``interrupted`` and is raised again.
+
+    ``defer`` (with ``result``, a single run): a callable that takes the writing of
+    the folder's files (recording, time series, then metrics.json, in that order, as
+    here) and runs it later on another thread (the batched launcher's writer); the
+    payload returned then holds the simulation's status, which a failed write turns
+    into ``error`` in metrics.json.
     """
     started = time.perf_counter()
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     notes_before = len(_cache_warnings())
+    deferred = False
     try:
         plan = build_plan(cfg) if plan is None else plan
         payload.update(plan.identity.labels.payload())
         payload["provenance"] = provenance(plan)
         if plan.study is not None:
             _run_study(plan, run_dir, payload)
+        elif defer is not None and result is not None:
+            _note_result(payload, *result)
+            defer(lambda: _finish(plan, run_dir, overrides, payload, result, started))
+            deferred = True
         else:
-            _run_single(plan, run_dir, overrides, payload, progress)
+            _run_single(plan, run_dir, overrides, payload, progress, result)
     except Exception as exc:  # a failing job is a result of the sweep, not its end
         # whatever the simulation said, a run whose files could not all be written is not ok
         payload.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
@@ -124,12 +155,28 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
     finally:
         if _cache_warnings()[notes_before:]:  # the kernel's disk cache was unreadable and rebuilt in this job
             payload.setdefault("warnings", []).extend(_cache_warnings()[notes_before:])
-        payload["wall_time_s"] = time.perf_counter() - started
-        try:
-            write_metrics(run_dir, payload)
-        except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
-            payload.update(status="error", error=f"{METRICS} not written: {type(exc).__name__}: {exc}")
+        if not deferred:
+            _close(payload, run_dir, started)
     return payload
+
+
+def _close(payload: dict, run_dir: Path, started: float) -> None:
+    """The job's end: its wall time, then metrics.json (whose failure makes the job ``error``)."""
+    payload["wall_time_s"] = time.perf_counter() - started
+    try:
+        write_metrics(run_dir, payload)
+    except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
+        payload.update(status="error", error=f"{METRICS} not written: {type(exc).__name__}: {exc}")
+
+
+def _finish(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, result: tuple, started: float) -> None:
+    """What ``execute`` defers: the files of a simulated single run, metrics.json last (never raises)."""
+    try:
+        _run_single(plan, run_dir, overrides, payload, None, result)
+    except Exception as exc:  # noqa: BLE001  as in execute
+        payload.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    finally:
+        _close(payload, run_dir, started)
 
 
 def mark_interrupted(run_dir: Path) -> None:
@@ -144,19 +191,25 @@ def mark_interrupted(run_dir: Path) -> None:
                                 "error": "interrupted by a signal before the run started"})
 
 
-def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress) -> None:
-    """One simulation: recording.rrd, then timeseries.parquet; the payload gets status and metrics."""
-    traj, metrics = simulate_plan(plan, progress)
-    payload.update(status=traj.status, message=traj.message, metrics=metrics)
-    simulation = {k: v for k, v in traj.info.items() if k != "step_metrics"}  # step_metrics: read by compute_metrics
-    if simulation:  # e.g. a digital controller: which loop and backend ran (heli_cli/sim/digital.py)
-        payload["simulation"] = simulation
+def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress, result=None) -> None:
+    """One simulation (or its ``result``, computed ahead): recording.rrd, then timeseries.parquet;
+    the payload gets status and metrics."""
+    traj, metrics = simulate_plan(plan, progress) if result is None else result
+    _note_result(payload, traj, metrics)
     if plan.output.recording is not None:
         _record(plan, run_dir, traj, overrides, metrics, payload)
     if plan.output.timeseries:
         frame = traj.to_arrow()
         del traj  # a long run's signals then exist once while the Parquet file is written
         write_timeseries(run_dir, frame)
+
+
+def _note_result(payload: dict, traj, metrics: dict) -> None:
+    """The simulation's status, message and metrics (and which loop ran) into the payload."""
+    payload.update(status=traj.status, message=traj.message, metrics=metrics)
+    simulation = {k: v for k, v in traj.info.items() if k != "step_metrics"}  # step_metrics: read by compute_metrics
+    if simulation:  # e.g. a digital controller: which loop and backend ran (heli_cli/sim/digital.py)
+        payload["simulation"] = simulation
 
 
 def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:

@@ -10,6 +10,7 @@ the task's return value.
 from __future__ import annotations
 
 import copy
+import functools
 import os
 import sys
 from contextlib import nullcontext
@@ -33,8 +34,11 @@ if not OmegaConf.has_resolver("heli_slug"):
     OmegaConf.register_new_resolver("heli_slug", slug)
 
 
-def run_job(cfg) -> dict:
+def run_job(cfg, handed=None) -> dict:
     """One job, in the folder Hydra made for it; returns ``{"status", "error", "run_dir"}``.
+
+    ``handed`` (``launch.handoff.Handed``): the plan, and perhaps the simulation,
+    that the caller computed already (a launcher binds it with functools.partial).
 
     Only status and error travel back (not metrics or provenance): a sweep's memory
     stays flat in its length. Everything else is in the job folder.
@@ -53,11 +57,13 @@ def run_job(cfg) -> dict:
             if cfg.output.summary:
                 _job_line(done, run_dir, skipped=True, number=job_number(hc))
             return {"status": done["status"], "error": done.get("error"), "run_dir": str(run_dir), "skipped": True}
-    plan = _plan_or_none(cfg)
+    plan = handed.plan if handed is not None else _plan_or_none(cfg)
+    result = handed.result if handed is not None else None
+    defer = handed.defer if handed is not None else None
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
-    in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith("BasicLauncher")
+    in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith(("BasicLauncher", "BatchedLauncher"))
     # a Monte Carlo study shows its own bar over scenarios (sinks/mc_report.py: study_progress)
-    show = in_process and plan is not None and plan.study is None and sys.stderr.isatty()
+    show = in_process and plan is not None and plan.study is None and result is None and sys.stderr.isatty()
     try:
         from heli_cli.launch.job import kernel_compiles
         from heli_cli.sinks.terminal import progress_bar
@@ -65,7 +71,7 @@ def run_job(cfg) -> dict:
         bar = (progress_bar(plan.experiment.solver.horizon, "simulating", compiling=kernel_compiles(plan))
                if show else nullcontext())
         with bar as progress:
-            payload = execute(cfg, run_dir, overrides, progress, plan=plan)
+            payload = execute(cfg, run_dir, overrides, progress, plan=plan, result=result, defer=defer)
     except KeyboardInterrupt:
         from heli_cli.launch.job import mark_interrupted
 
@@ -201,12 +207,15 @@ class SingleRun:
         from hydra.types import HydraContext
         from hydra._internal.callbacks import Callbacks
 
+        from heli_cli.launch.handoff import Handed
+
         cfg = self.cfg
         configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
         callbacks = Callbacks(cfg)
         callbacks.on_run_start(config=cfg, config_name=self.config_name)
+        task = functools.partial(run_job, handed=Handed(self.plan, None))  # the plan built by the check
         ret = hydra_run_job(hydra_context=HydraContext(config_loader=self.app.config_loader, callbacks=callbacks),
-                            task_function=run_job, config=cfg, job_dir_key="hydra.run.dir", job_subdir_key=None,
+                            task_function=task, config=cfg, job_dir_key="hydra.run.dir", job_subdir_key=None,
                             configure_logging=True)
         callbacks.on_run_end(config=cfg, config_name=self.config_name, job_return=ret)
         return ret.return_value if ret.status == JobStatus.COMPLETED else None

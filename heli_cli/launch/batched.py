@@ -1,0 +1,387 @@
+"""Run a group of sweep jobs on the batched path: the work of heli's ``hydra/launcher=batched``.
+
+``run_jobs`` takes what a Hydra launcher gets (the sweep's config, the jobs'
+override lists, the first job's number) and returns Hydra's ``JobReturn`` list,
+so the local launcher plugin (``hydra_plugins/heli_plugins``) and a
+Slurm task that runs several jobs can both call it. For each job, in order:
+
+1. its sweep config (``SweepComposer``: Hydra's ``load_sweep_config``, composed
+   once per set of group choices) and its run plan (``build_plan``);
+2. if the compiled kernel can take the plan (``kernel_can_take``), its
+   simulation and metrics on a pool of worker threads, one per core, up to
+   ``2 * window`` jobs ahead (the kernel releases the GIL);
+3. Hydra's ``run_job`` sequence (``_run_job``) with heli's task, which finds the
+   plan and the result (``launch.handoff.Handed``, bound to the task) and writes the folder as for any
+   launcher: the ``.hydra/`` snapshot here, then recording, time series and
+   ``metrics.json`` last on one writer thread (``_Writer``, a few jobs behind).
+
+Folders are written in job order. Everything else (a plan
+that does not build, a Monte Carlo study, solve_ivp, the numpy backend, a
+baseline controller, a digital loop, a simulation that raised in the batch)
+takes the task's usual path in the same sweep, so its status and error are what
+any launcher records. Memory is bounded by ``window`` jobs, not by the sweep.
+A signal stops the batch: jobs simulated but not written have no folder (not
+done; ``heli run --resume`` runs them).
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import queue
+import sys
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from heli_cli.launch.handoff import Handed
+from heli_cli.sinks.run_folder import METRICS, RECORDING, TIMESERIES
+
+log = logging.getLogger(__name__)
+
+#: Longest wait for one batched simulation [s] before the job falls back to the task's own path.
+RESULT_TIMEOUT_S = 3600.0
+#: How often a wait wakes up to look for a stopped batch [s].
+POLL_S = 0.5
+
+
+#: A sweep of at most this many jobs with recordings writes ``comparison.rrd`` itself (from its results,
+#: kept decimated while it runs); a longer one leaves it to ``heli view SWEEP`` (on request): memory then
+#: stays flat in the sweep's length, and more lines than this are not readable in one panel anyway.
+COMPARISON_MAX_RUNS = 32
+#: The signals of a comparison (``sinks.rerun_compare``: runs' x1, z1, u0, u; the first run's xd and bounds).
+COMPARISON_SIGNALS = ("x1", "z1", "u0", "u", "xd", "lower", "upper")
+
+
+def kernel_can_take(plan) -> bool:
+    """A single run on the compiled RK4 kernel (what ``sim.simulate.simulate`` would send there)."""
+    if plan is None or plan.study is not None:
+        return False
+    experiment = plan.experiment
+    solver, loop = experiment.solver, experiment.loop
+    return (loop.digital is None and solver.method == "rk4" and solver.backend == "numba"
+            and bool(loop.controller.compiled))
+
+
+@dataclass
+class _Job:
+    num: int
+    overrides: list[str]
+    config: object  #: the sweep config (with ``hydra``), as the basic launcher hands it to ``run_job``
+    task_cfg: object  #: the same without ``hydra``: what the task gets
+    run_dir: str
+    plan: object = None
+    future: object = None  #: the batched simulation, or None: the task simulates
+
+
+class _Batcher:
+    """Simulates jobs on ``threads`` worker threads, the next ``window`` ahead of the one being written.
+
+    Each job runs ``launch.job.simulate_plan`` (the task's own simulation, so the
+    same result and the same test hooks); the compiled kernel releases the GIL, so
+    the workers use every core while this thread writes folders. A simulation that
+    raised leaves its job without a result: the task simulates it again and records
+    the error as any launcher does.
+    """
+
+    def __init__(self, threads: int | None):
+        from concurrent.futures import ThreadPoolExecutor
+
+        from heli_cli.sim.batch import default_threads
+
+        self.pool = ThreadPoolExecutor(max_workers=default_threads() if threads is None else max(1, int(threads)),
+                                       thread_name_prefix="heli-batched")
+
+    def submit(self, job: _Job) -> None:
+        from heli_cli.launch import job as job_module
+
+        job.future = self.pool.submit(job_module.simulate_plan, job.plan)
+
+    def result(self, job: _Job):
+        """The job's (trajectory, metrics), or None (not batched, raised, or not done within RESULT_TIMEOUT_S)."""
+        from concurrent.futures import TimeoutError as FutureTimeout
+
+        if job.future is None:
+            return None
+        waited = 0.0
+        while waited < RESULT_TIMEOUT_S:  # short waits: a signal reaches this thread between them
+            try:
+                return job.future.result(timeout=POLL_S)
+            except FutureTimeout:
+                waited += POLL_S
+            except Exception:  # noqa: BLE001  the task simulates it again and records the error
+                log.debug("batched simulation raised; the task runs it again", exc_info=True)
+                return None
+        job.future.cancel()
+        return None
+
+    def close(self) -> None:
+        """Cancel what has not started; a simulation in progress finishes on its own (one run each)."""
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+class _Writer:
+    """One background thread that writes the files of simulated jobs (recording, time series, metrics.json
+    last), in job order, while this thread prepares and snapshots the next ones.
+
+    At most ``depth`` jobs wait (``defer`` blocks, in bounded steps, when the queue
+    is full). ``close`` writes what is queued (bounded by ``timeout``): a job whose
+    files were not all written has no metrics.json, so it is not done.
+    """
+
+    def __init__(self, depth: int = 4):
+        self.queue: queue.Queue = queue.Queue(maxsize=max(1, depth))
+        self.thread = threading.Thread(target=self._loop, name="heli-writer", daemon=True)
+        self.thread.start()
+
+    def defer(self, write) -> None:
+        waited = 0.0
+        while self.thread.is_alive():
+            try:
+                self.queue.put(write, timeout=POLL_S)
+                return
+            except queue.Full:
+                waited += POLL_S
+                if waited >= RESULT_TIMEOUT_S:
+                    break
+        write()  # the writer is gone or stuck: write here
+
+    def _loop(self) -> None:
+        while True:
+            write = self.queue.get()
+            if write is None:
+                return
+            try:
+                write()  # launch.job._finish: never raises
+            except Exception:  # noqa: BLE001
+                log.exception("writing a job's files failed")
+
+    def close(self, timeout: float = 120.0) -> None:
+        try:
+            self.queue.put(None, timeout=timeout)
+        except queue.Full:
+            return
+        self.thread.join(timeout)
+
+
+def _save_config(cfg, filename: str, output_dir: Path) -> None:
+    """``hydra.core.utils._save_config`` with the faster emitter (the same text)."""
+    from heli_cli.config.yaml_text import to_yaml
+
+    output_dir.mkdir(parents=True, exist_ok=True)
+    with open(output_dir / filename, "w", encoding="utf-8") as file:
+        file.write(to_yaml(cfg))
+
+
+def _run_dir(config) -> str:
+    """The job folder Hydra's ``run_job`` will make (``hydra.sweep.dir`` / ``hydra.sweep.subdir``)."""
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    if "${hydra:" in str(OmegaConf.to_container(config.hydra.sweep, resolve=False)):  # e.g. from a --config-dir
+        HydraConfig.instance().set_config(config)
+
+    return os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
+                                        str(OmegaConf.select(config, "hydra.sweep.subdir"))))
+
+
+def _run_job(hydra_context, task_function, config, task_cfg) -> object:
+    """``hydra.core.utils.run_job`` for one sweep job, without its two deep copies of the config.
+
+    Hydra's ``run_job`` deep-copies the job's config (the task's copy, without the
+    ``hydra`` node) and the Hydra config (to keep in the JobReturn), ~40 % of a
+    batched job's cost. Here the task's copy is ``task_cfg``, made by
+    ``SweepComposer`` with the config; the rest is Hydra's sequence: the folder, the
+    ``.hydra/`` snapshot (the same nodes, dumped by ``config.yaml_text``: the same
+    bytes), the Hydra config set once (heli's sweep folders are plain paths, so the
+    folder needs no Hydra config to resolve), the job's logging and environment, the callbacks, the working
+    directory. The JobReturn holds the Hydra config itself (``ReleaseJobConfigs``
+    drops both configs at the job's end).
+    """
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, configure_log, env_override
+    from omegaconf import OmegaConf, open_dict, read_write
+
+    callbacks = hydra_context.callbacks
+    old_cwd = os.getcwd()
+    orig_hydra_cfg = HydraConfig.instance().cfg
+    output_dir = _run_dir(config)  # Hydra sets the Hydra config first, needed only by a ${hydra:...} in the folder
+    with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
+        config.hydra.runtime.output_dir = output_dir
+    HydraConfig.instance().set_config(config)
+    chdir = False
+    try:
+        ret = JobReturn()
+        ret.cfg = task_cfg
+        hydra_cfg = HydraConfig.instance().cfg
+        ret.hydra_cfg = hydra_cfg
+        ret.overrides = OmegaConf.to_container(config.hydra.overrides.task)
+        Path(output_dir).mkdir(parents=True, exist_ok=True)
+        chdir = bool(config.hydra.job.chdir)  # version_base 1.3: None means False
+        if chdir:
+            os.chdir(output_dir)
+            ret.working_dir = output_dir
+        else:
+            ret.working_dir = os.getcwd()
+        configure_log(config.hydra.job_logging, config.hydra.verbose)
+        if config.hydra.output_subdir is not None:
+            hydra_output = Path(config.hydra.runtime.output_dir) / Path(config.hydra.output_subdir)
+            _save_config(task_cfg, "config.yaml", hydra_output)
+            _save_config(hydra_cfg, "hydra.yaml", hydra_output)
+            _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
+        with env_override(hydra_cfg.hydra.job.env_set):
+            callbacks.on_job_start(config=config, task_function=task_function)
+            try:
+                ret.return_value = task_function(task_cfg)
+                ret.status = JobStatus.COMPLETED
+            except Exception as exc:
+                ret.return_value = exc
+                ret.status = JobStatus.FAILED
+        ret.task_name = JobRuntime.instance().get("name")
+        _flush_loggers()
+        callbacks.on_job_end(config=config, job_return=ret)
+        return ret
+    finally:
+        HydraConfig.instance().cfg = orig_hydra_cfg
+        if chdir:
+            os.chdir(old_cwd)
+
+
+class _Comparison:
+    """The sweep's ``comparison.rrd``, made from its jobs' results as they are written (``COMPARISON_MAX_RUNS``)."""
+
+    def __init__(self, target: Path | None, jobs: int):
+        self.target = target if jobs <= COMPARISON_MAX_RUNS else None
+        self.runs: list = []
+
+    def add(self, job: _Job, result, ret) -> None:
+        """Keep the job's overlay series: from the batch, or read back from its Parquet (the task's path)."""
+        from heli_cli.overrides import label
+        from heli_cli.sim.trajectory import STATUSES, Trajectory
+        from heli_cli.sinks.rerun_sink import decimate
+
+        plan = job.plan
+        folder = Path(job.run_dir)
+        if self.target is None or plan is None or plan.output.recording is None:
+            return
+        status = ret.return_value.get("status") if isinstance(ret.return_value, dict) else None
+        if status not in STATUSES:
+            return
+        traj = result[0] if result is not None else None
+        if traj is None:  # written by the task already
+            import pandas as pd
+
+            if not (folder / RECORDING).is_file():
+                return
+            try:
+                traj = Trajectory.from_pandas(pd.read_parquet(folder / TIMESERIES))
+            except Exception:  # noqa: BLE001  no time series (output.timeseries=false): not in the overlay
+                return
+        traj = decimate(traj, plan.output.recording.max_points)
+        kept = Trajectory(traj.t.copy(), {k: traj[k].copy() for k in COMPARISON_SIGNALS}, status, traj.t_end, traj.message)
+        self.runs.append((label(job.overrides), kept))
+
+    def write(self) -> None:
+        """Write it (two runs or more, and no such file yet: heli replaces no file it did not make)."""
+        if self.target is None or len(self.runs) < 2 or self.target.exists():
+            return
+        from heli_cli.sinks.rerun_compare import write_comparison
+
+        try:
+            write_comparison(self.target, self.runs)
+        except Exception as exc:  # noqa: BLE001  a view of the sweep, not a result: heli view can make it again
+            print(f"heli: warning: {self.target.name} not written: {type(exc).__name__}: {exc}", file=sys.stderr)
+        finally:
+            self.runs = []
+
+
+def _already_done(job_config, run_dir: str) -> bool:
+    """A resumed sweep's finished job: the task skips it, so it is not simulated again."""
+    from heli_cli.launch.resume import ENV as RESUME_ENV
+
+    if os.environ.get(RESUME_ENV) != "1" or not (Path(run_dir) / METRICS).exists():
+        return False
+    from heli_cli.launch.job import finished
+
+    return finished(job_config, Path(run_dir)) is not None
+
+
+def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
+             window: int = 32, threads: int | None = None, composer=None, comparison: Path | None = None) -> list:
+    """Run these jobs of the sweep ``config`` in order, simulating kernel jobs in batches; Hydra's JobReturns.
+
+    ``window``: jobs prepared and simulated ahead of the one being written (memory
+    grows with it, not with the sweep); ``threads``: cores for the batch (None:
+    every core this process may use); ``composer``: a ``SweepComposer`` of this
+    sweep to reuse (the sweeper's: its configs are composed already);
+    ``comparison``: where to write the overlay of these jobs' recordings when all
+    of them ran (``COMPARISON_MAX_RUNS``), or None.
+    """
+    from hydra.core.utils import configure_log
+    from omegaconf import open_dict
+
+    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.plan import build_plan
+    from heli_cli.launch.job import git_state_once
+
+    composer = composer if composer is not None else SweepComposer(hydra_context.config_loader, config)
+    window = max(1, int(window))
+    batcher, writer = _Batcher(threads), _Writer()
+    overlay = _Comparison(comparison, len(job_overrides))
+    pending: list[_Job] = []  # prepared, not yet written, in job order
+    runs: list = []
+    next_job = 0
+
+    def prepare(k: int) -> _Job:
+        num = initial_job_idx + k
+        overrides = list(job_overrides[k])
+        full, job_config = composer.sweep_config(overrides)
+        with open_dict(full):
+            full.hydra.job.id = num
+            full.hydra.job.num = num
+        job = _Job(num, overrides, full, job_config, _run_dir(full))
+        if composer.reads_hydra(overrides):  # its values depend on the Hydra config of its own run: the task builds it
+            return job
+        try:
+            job.plan = build_plan(job_config)
+        except Exception:  # noqa: BLE001  the task builds it again and records the error as the job's status
+            job.plan = None
+        if kernel_can_take(job.plan) and not _already_done(job_config, job.run_dir):
+            batcher.submit(job)
+        return job
+
+    def fill() -> None:
+        nonlocal next_job
+        while next_job < len(job_overrides) and len(pending) < 2 * window:
+            pending.append(prepare(next_job))
+            next_job += 1
+
+    try:
+        with git_state_once():  # one reading of the git state for these jobs' provenance
+            fill()
+            while pending:
+                job = pending.pop(0)
+                if len(pending) < window:  # the next ones simulate while this one is written
+                    fill()
+                result = batcher.result(job)
+                job.future = None
+                task = task_function if job.plan is None else functools.partial(
+                    task_function, handed=Handed(job.plan, result, writer.defer))
+                log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
+                ret = _run_job(hydra_context, task, job.config, job.task_cfg)
+                job.config = job.task_cfg = None
+                try:
+                    overlay.add(job, result, ret)
+                except Exception:  # noqa: BLE001  the overlay is a view: heli view makes it from the Parquet files
+                    log.debug("comparison overlay: job left out", exc_info=True)
+                del result
+                runs.append(ret)
+                configure_log(config.hydra.hydra_logging, config.hydra.verbose)
+            writer.close()
+            overlay.write()
+    finally:
+        writer.close()  # what is queued is simulated: written, a few jobs at most
+        batcher.close()
+    return runs
