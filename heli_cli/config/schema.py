@@ -168,3 +168,23 @@ def register() -> None:
     for group, schemas in _GROUP_SCHEMAS.items():
         for name, node in schemas.items():
             cs.store(group=group, name=name, node=node)
+    register_launcher()
+
+
+def register_launcher() -> None:
+    """Make heli's plugins known to Hydra: ``hydra/launcher=batched``, ``hydra/sweeper=heli`` and their classes (idempotent).
+
+    Hydra finds plugins by walking the ``hydra_plugins`` namespace package, which
+    misses a package installed in editable mode (``pip install -e .`` maps it
+    through an import hook); registering it here works for every kind of install.
+    """
+    from hydra.core.plugins import Plugins
+
+    # scan first: the scan re-executes modules already imported (basic_sweeper among them), and
+    # HeliSweeper must subclass the BasicSweeper that remains
+    plugins = Plugins.instance()
+    from hydra_plugins.heli_plugins.batched_launcher import BatchedLauncher  # also stores the configs
+    from hydra_plugins.heli_plugins.sweeper import HeliSweeper
+
+    plugins.register(BatchedLauncher)
+    plugins.register(HeliSweeper)
