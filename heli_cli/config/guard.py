@@ -136,6 +136,7 @@ def check_overrides_allowed(overrides, study: bool = False) -> None:
 #: The ``_target_`` of every launcher and sweeper heli allows (the presets of HYDRA_GROUPS).
 LAUNCHER_TARGETS = (
     "hydra_plugins.heli_plugins.batched_launcher.BatchedLauncher",
+    "hydra_plugins.heli_plugins.slurm_launcher.GroupedSlurmLauncher",
     "hydra._internal.core_plugins.basic_launcher.BasicLauncher",
     "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher",

@@ -184,7 +184,9 @@ def register_launcher() -> None:
     # HeliSweeper must subclass the BasicSweeper that remains
     plugins = Plugins.instance()
     from hydra_plugins.heli_plugins.batched_launcher import BatchedLauncher  # also stores the configs
+    from hydra_plugins.heli_plugins.slurm_launcher import GroupedSlurmLauncher  # stores hydra/launcher=heli_slurm
     from hydra_plugins.heli_plugins.sweeper import HeliSweeper
 
     plugins.register(BatchedLauncher)
+    plugins.register(GroupedSlurmLauncher)
     plugins.register(HeliSweeper)

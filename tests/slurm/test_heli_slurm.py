@@ -87,3 +87,22 @@ def test_a_cancelled_heli_job_is_reported_and_does_not_hang(tmp_path, name):
     assert statuses[0] == "ok" and statuses[1] in ("missing", "interrupted", "error"), statuses
     assert json.loads(next(sweep.glob("0_*/metrics.json")).read_text())["status"] == "ok"
     print(f"heli sweep exited {proc.returncode} {elapsed:.1f} s after scancel; last line: {err.strip().splitlines()[-1]}")
+
+
+def test_a_600_job_sweep_in_grouped_tasks_gives_the_local_batched_table(tmp_path, name):
+    """600 short jobs in 10 array tasks of 60 (hydra.launcher.jobs_per_task), against the same sweep run locally."""
+    sweep = ["-m", "controller.rbf.seed=range(0,600)", "sim.T=0.05", "rerun.enabled=false", "output.summary=false"]
+    started = time.monotonic()
+    on_slurm = heli(tmp_path, *sweep, *slurm(name), "hydra.launcher.jobs_per_task=60", "hydra.launcher.timeout_min=10",
+                    f"hydra.sweep.dir={tmp_path / 'slurm'}", timeout=900)
+    wall = time.monotonic() - started
+    assert on_slurm.returncode == 0, on_slurm.stdout[-2000:] + on_slurm.stderr[-2000:]
+    local = heli(tmp_path, *sweep, "hydra/launcher=batched", f"hydra.sweep.dir={tmp_path / 'local'}", timeout=900)
+    assert local.returncode == 0, local.stderr[-2000:]
+    a = pd.read_parquet(tmp_path / "slurm" / "metrics.parquet")
+    b = pd.read_parquet(tmp_path / "local" / "metrics.parquet")
+    assert len(a) == 600 and set(a["status"]) == {"ok"}
+    pd.testing.assert_frame_equal(metrics_only(a), metrics_only(b))
+    tasks = {p.name.split("_log")[0] for p in (tmp_path / "slurm" / ".submitit").glob("*/*_log.out")}
+    assert len(tasks) == 10, sorted(tasks)  # 600 jobs / 60 per task
+    print(f"600 jobs on Slurm in {len(tasks)} array tasks: {wall:.1f} s wall (sweep command as a whole)")
