@@ -176,21 +176,9 @@ def register() -> None:
 
 
 def register_launcher() -> None:
-    """Make heli's plugins known to Hydra: ``hydra/launcher=batched``, ``hydra/sweeper=heli`` and their classes (idempotent).
+    """Store the configs of heli's Hydra plugins: ``hydra/launcher=batched|heli_slurm``, ``hydra/sweeper=heli``.
 
-    Hydra finds plugins by walking the ``hydra_plugins`` namespace package, which
-    misses a package installed in editable mode (``pip install -e .`` maps it
-    through an import hook); registering it here works for every kind of install.
+    Configs only: composing needs them, and only a launch instantiates the plugins
+    (``heli_cli.launch.plugins.register_plugins`` makes their classes known to Hydra).
     """
-    from hydra.core.plugins import Plugins
-
-    # scan first: the scan re-executes modules already imported (basic_sweeper among them), and
-    # HeliSweeper must subclass the BasicSweeper that remains
-    plugins = Plugins.instance()
-    from hydra_plugins.heli_plugins.batched_launcher import BatchedLauncher  # also stores the configs
-    from hydra_plugins.heli_plugins.slurm_launcher import GroupedSlurmLauncher  # stores hydra/launcher=heli_slurm
-    from hydra_plugins.heli_plugins.sweeper import HeliSweeper
-
-    plugins.register(BatchedLauncher)
-    plugins.register(GroupedSlurmLauncher)
-    plugins.register(HeliSweeper)
+    import heli_cli.config.plugins  # noqa: F401  (stores them on import)

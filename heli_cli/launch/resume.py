@@ -14,11 +14,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from heli_cli.launch.sweep import JOBS_ENV
+from heli_cli.launch.job_env import JOBS_ENV, RESUME_ENV as ENV
 from heli_cli.overrides import is_hydra, key_of, quote_value
 from heli_cli.sinks.run_folder import SWEEP_MARKER, is_sweep, read_sweep_record
 
-ENV = "HELI_RESUME"
 RESUME_OVERRIDE = f"++hydra.job.env_set.{ENV}=1"
 
 

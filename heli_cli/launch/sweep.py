@@ -21,10 +21,6 @@ from pathlib import Path
 SWEEP_ROOT = Path("outputs") / "sweeps"
 RUN_ROOT = Path("outputs") / "runs"
 MULTIRUN_FLAGS = ("-m", "--multirun")
-#: The number of jobs of the sweep, set in every job (through ``hydra.job.env_set``, like ``HELI_RESUME``:
-#: Hydra's run_job sets it around the task in whichever process runs the job, and restores it after),
-#: so each job's line reads ``k/N`` (``task._job_line``). Not part of any job's overrides or config hash.
-JOBS_ENV = "HELI_SWEEP_JOBS"
 
 
 def is_multirun(args: list[str]) -> bool:
@@ -188,12 +184,14 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     from heli_cli.sinks.folders import claim
     from heli_cli.sinks.run_folder import SWEEP_MARKER
     from heli_cli.tables.collect import FAILED
+    from heli_cli.launch.job_env import JOBS_ENV
     from heli_cli.launch.resume import RESUME_OVERRIDE
     from heli_cli.tables.sweep_table import write_sweep_table
 
     args, sweep_dir = with_sweep_dir(args, root)
     outcome = SweepOutcome(sweep_dir=sweep_dir, expected=expected_jobs(args))
     if outcome.expected is not None:
+        # the k/N of each job line: Hydra's run_job sets it around the task wherever the job runs, then restores it
         args = [*args, f"++hydra.job.env_set.{JOBS_ENV}={outcome.expected}"]
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
         try:

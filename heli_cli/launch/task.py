@@ -22,11 +22,12 @@ from hydra.types import RunMode
 from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
-from heli_cli.launch.resume import ENV as RESUME_ENV
-from heli_cli.launch.sweep import JOBS_ENV
+from heli_cli.launch.plugins import register_plugins
+from heli_cli.launch.job_env import JOBS_ENV, RESUME_ENV
 from heli_cli.overrides import slug
 
 register()
+register_plugins()
 
 CONFIG_PATH, CONFIG_NAME = "pkg://heli_cli.conf", "config"
 
@@ -250,7 +251,7 @@ def _shell_completion(parsed) -> None:
 def job_number(hc) -> str:
     """``k/N`` of a sweep job: Hydra's job number (from 0) plus one, over the sweep's length.
 
-    N comes from ``sweep.JOBS_ENV``, which ``heli run -m`` sets in every job; a
+    N comes from ``job_env.JOBS_ENV``, which ``heli run -m`` sets in every job; a
     sweep started another way (plain Hydra, an exotic sweeper) shows ``k`` alone.
     """
     k = int(hc.job.num) + 1 if hc.job.get("num") is not None else None

@@ -14,7 +14,7 @@ from hydra.plugins.launcher import Launcher
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig
 
-from hydra_plugins.heli_plugins import config as _config  # noqa: F401  (registers hydra/launcher=batched)
+import heli_cli.config.plugins  # noqa: F401  (stores hydra/launcher=batched)
 
 log = logging.getLogger(__name__)
 

@@ -17,14 +17,11 @@ sweep table shows its jobs as ``missing`` or ``interrupted``.
 
 import logging
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
-from hydra.core.config_store import ConfigStore
 from hydra.core.singleton import Singleton
 from hydra.core.utils import JobReturn, JobStatus, setup_globals
-from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
 from hydra_plugins.hydra_submitit_launcher.submitit_launcher import SlurmLauncher
 
 log = logging.getLogger(__name__)
@@ -39,16 +36,6 @@ def group_size(jobs: int, jobs_per_task: int | None) -> int:
     """Jobs per array task: the given number, or ``ceil(jobs / TARGET_TASKS)``; never more tasks than MAX_ARRAY_TASKS."""
     size = int(jobs_per_task) if jobs_per_task else math.ceil(jobs / TARGET_TASKS)
     return max(1, size, math.ceil(jobs / MAX_ARRAY_TASKS))
-
-
-@dataclass
-class HeliSlurmConf(SlurmQueueConf):
-    _target_: str = "hydra_plugins.heli_plugins.slurm_launcher.GroupedSlurmLauncher"
-    #: consecutive jobs per Slurm array task; null: ceil(jobs / 256) (a 10 000-job sweep is 250 tasks)
-    jobs_per_task: Optional[int] = None
-
-
-ConfigStore.instance().store(group="hydra/launcher", name="heli_slurm", node=HeliSlurmConf, provider="heli")
 
 
 class GroupedSlurmLauncher(SlurmLauncher):

@@ -11,7 +11,7 @@ from typing import Sequence
 
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 
-from hydra_plugins.heli_plugins import config as _config  # noqa: F401  (registers hydra/sweeper=heli)
+import heli_cli.config.plugins  # noqa: F401  (stores hydra/sweeper=heli)
 
 
 class HeliSweeper(BasicSweeper):

@@ -1,9 +1,16 @@
-"""The plugins' configs: ``hydra/launcher=batched`` (fields: ``hydra.launcher.window=64``) and ``hydra/sweeper=heli``."""
+"""The plugins' configs: ``hydra/launcher=batched`` (``hydra.launcher.window=64``), ``hydra/launcher=heli_slurm``
+(the base of the ``slurm`` preset: ``hydra.launcher.jobs_per_task``) and ``hydra/sweeper=heli``.
+
+Configs only (hydra and the submitit plugin's dataclasses): ``config.schema.register`` stores them for
+composition without importing the launchers (``hydra_plugins/heli_plugins``), which ``heli_cli.launch.plugins``
+registers with Hydra.
+"""
 
 from dataclasses import dataclass
 from typing import Dict, Optional
 
 from hydra.core.config_store import ConfigStore
+from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
 
 
 @dataclass
@@ -28,3 +35,13 @@ class HeliSweeperConf:
 
 
 ConfigStore.instance().store(group="hydra/sweeper", name="heli", node=HeliSweeperConf, provider="heli")
+
+
+@dataclass
+class HeliSlurmConf(SlurmQueueConf):
+    _target_: str = "hydra_plugins.heli_plugins.slurm_launcher.GroupedSlurmLauncher"
+    #: consecutive jobs per Slurm array task; null: ceil(jobs / 256) (a 10 000-job sweep is 250 tasks)
+    jobs_per_task: Optional[int] = None
+
+
+ConfigStore.instance().store(group="hydra/launcher", name="heli_slurm", node=HeliSlurmConf, provider="heli")
