@@ -25,7 +25,7 @@ from heli_cli.errors import KeyedError
 
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
 HYDRA_GROUPS = {
-    "hydra/launcher": ("basic", "joblib", "local_parallel", "slurm", "submitit_local", "submitit_slurm", "batched"),
+    "hydra/launcher": ("basic", "joblib", "local_parallel", "slurm", "submitit_local", "submitit_slurm", "batched", "slurm_per_job"),
     "hydra/sweeper": ("heli", "basic"),
     "hydra/job_logging": ("none", "disabled", "default"),
     "hydra/hydra_logging": ("none", "disabled", "default"),

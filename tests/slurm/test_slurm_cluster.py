@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-PRESET = REPO / "conf" / "hydra" / "launcher" / "slurm.yaml"  # the preset heli ships
+PRESET = REPO / "conf" / "hydra" / "launcher" / "slurm_per_job.yaml"  # heli's plain-submitit preset (copied as slurm.yaml)
 
 pytestmark = pytest.mark.slow  # a real cluster: CI brings one up and runs these with the other slow tests
 
