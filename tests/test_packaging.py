@@ -13,6 +13,13 @@ def test_every_subpackage_is_listed():
     assert found | {"heli_cli.conf", "heli_cli.experiments"} == listed
 
 
+def test_every_folder_of_modules_is_a_package():
+    """A folder of modules without __init__.py imports from a checkout, but a wheel built from the list leaves it out."""
+    folders = {p.parent for p in (ROOT / "heli_cli").rglob("*.py") if "__pycache__" not in p.parts}
+    assert all((folder / "__init__.py").is_file() for folder in folders), sorted(
+        str(f.relative_to(ROOT)) for f in folders if not (f / "__init__.py").is_file())
+
+
 def test_configs_are_package_data():
     import importlib.resources
 
