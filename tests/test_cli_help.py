@@ -71,3 +71,10 @@ def test_run_help_lists_groups_and_options_not_schema_names():
     assert "controller: full, lqr, no_blf, no_sat_comp, pd" in out and "disturbance: noise, none" in out
     assert "base_" not in out
     assert out.count("heli run ") >= 2  # two examples
+
+
+def test_a_bad_override_beside_cfg_is_one_line(tmp_path):
+    out = subprocess.run([*HELI, "run", "--cfg", "job", "controller=nope"], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "controller=nope: unknown option" in out.stderr
+    assert not (tmp_path / "outputs").exists()

@@ -69,20 +69,23 @@ def run_single(args: list[str]) -> RunOutcome:
     return RunOutcome(run_dir, result)
 
 
-def _launch_one(launch, args: list[str]) -> dict | None:
-    from heli_cli.errors import ConfigError
-    from heli_cli.config.compose import one_line
+def print_only(args: list[str]) -> None:
+    """Let Hydra print (``--cfg job``, ``--help``, ...); a composition error is one ConfigError.
 
+    The overrides are checked first, as for a run (Hydra itself would print a bad one over several lines).
+    """
+    from heli_cli.config.compose import check_overrides, one_line
+    from heli_cli.errors import ConfigError
+    from heli_cli.launch.task import launch
+    from heli_cli.overrides import split_args
+
+    overrides, flags, _ = split_args(args)
+    if not {"-sc", "--shell-completion"} & set(args):  # its word (query=bash) is no override
+        check_overrides([*overrides, *(a for k in ("--config-dir", "-cd", "--config-name", "-cn") if k in flags
+                                       for a in (k, flags[k]))])
     try:
-        return launch(args)
+        launch(args)
     except ConfigError:
         raise
-    except Exception as exc:  # composition: the arguments were checked, so a last line of defence
+    except Exception as exc:  # Hydra's composition errors, as one line naming the key
         raise ConfigError("override", one_line(exc)) from exc
-
-
-def print_only(args: list[str]) -> None:
-    """Let Hydra print (``--cfg job``, ``--help``, ...); a composition error is one ConfigError."""
-    from heli_cli.launch.task import launch
-
-    _launch_one(launch, args)
