@@ -16,6 +16,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from omegaconf import open_dict
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
@@ -63,7 +64,7 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
     its job config is the same without ``hydra``; a list Hydra refuses is refused with the same error type."""
     import hypothesis.strategies as st
     from hypothesis import given, settings
-    from omegaconf import OmegaConf
+    from omegaconf import OmegaConf, open_dict
 
     from heli_cli.config.compose import SweepComposer
 
@@ -88,8 +89,50 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
         assert OmegaConf.to_container(job, resolve=False) == want
         assert OmegaConf.select(full, "hydra.job.override_dirname") == expected.hydra.job.override_dirname
         assert OmegaConf.to_container(full.hydra.overrides.task, resolve=False) == list(combo) and "hydra" not in job
+        # the launcher's two halves: the job config alone, and the Hydra config without a copy of the node
+        assert OmegaConf.to_container(composer.job_config(list(combo)), resolve=False) == want
+        num = len(combo)
+        hydra_cfg = composer.hydra_config(list(combo), num)
+        if any("${" in line for line in combo):  # its folder name resolves in the whole config only: declined
+            assert hydra_cfg is None
+            return
+        with open_dict(expected):
+            expected.hydra.job.id = num
+            expected.hydra.job.num = num
+        assert list(hydra_cfg) == ["hydra"]
+        assert OmegaConf.to_container(hydra_cfg, resolve=False) == {"hydra": OmegaConf.to_container(expected.hydra, resolve=False)}
+        assert OmegaConf.select(hydra_cfg, "hydra.sweep.subdir") == OmegaConf.select(expected, "hydra.sweep.subdir")
 
     same()
+
+
+def test_a_hydra_node_that_reads_job_keys_takes_hydras_own_composition(tmp_path):
+    """A sweep folder named after a job key (``${name}``) resolves only in the whole sweep config: there
+    ``hydra_config`` declines and the launcher composes the job as Hydra does (``sweep_config``)."""
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf
+
+    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.schema import register
+    from heli_cli.launch.task import CONFIG_PATH
+
+    register()
+    GlobalHydra.instance().clear()
+    try:
+        app_ = Hydra.create_main_hydra2(task_name="heli", config_search_path=create_automatic_config_search_path(None, None, CONFIG_PATH))
+        master = app_.compose_config("config", [f"hydra.sweep.dir={tmp_path}", "hydra.mode=MULTIRUN",
+                                                "hydra.sweep.subdir=${name}_${hydra.job.num}"], run_mode=RunMode.MULTIRUN)
+        composer = SweepComposer(app_.config_loader, master)
+        assert composer.hydra_config(["name=a"], 0) is None
+        full, _ = composer.sweep_config(["name=a"])
+        with open_dict(full):
+            full.hydra.job.num = 0
+        assert OmegaConf.select(full, "hydra.sweep.subdir") == "a_0"
+    finally:
+        GlobalHydra.instance().clear()
 
 
 def test_the_snapshot_emitter_writes_omegaconfs_text(sweep_loader):
@@ -164,10 +207,10 @@ def test_a_job_whose_plan_fails_is_its_own_error(in_tmp, monkeypatch):
 
     real = plan.build_plan
 
-    def build_plan(cfg, check_keys=True):
+    def build_plan(cfg, *args, **kwargs):
         if cfg.controller.rbf.seed == 1:
             raise plan.ConfigError("controller.rbf.seed", "planned failure (test hook)")
-        return real(cfg, check_keys)
+        return real(cfg, *args, **kwargs)
 
     monkeypatch.setattr(plan, "build_plan", build_plan)
     monkeypatch.setattr(job, "build_plan", build_plan)
@@ -193,14 +236,14 @@ def test_the_window_bounds_the_jobs_in_flight(in_tmp, monkeypatch):
     built, written, ahead = [0], [], []
     real_build, real_run = plan.build_plan, batched._run_job
 
-    def build_plan(cfg, check_keys=True):
+    def build_plan(cfg, *args, **kwargs):
         built[0] += 1
-        return real_build(cfg, check_keys)
+        return real_build(cfg, *args, **kwargs)
 
-    def run_job(hydra_context, task_function, config, task_cfg):
+    def run_job(hydra_context, task_function, config, *args, **kwargs):
         ahead.append(built[0] - len(written) - 1)
         written.append(config.hydra.job.num)
-        return real_run(hydra_context, task_function, config, task_cfg)
+        return real_run(hydra_context, task_function, config, *args, **kwargs)
 
     monkeypatch.setattr(plan, "build_plan", build_plan)
     monkeypatch.setattr(batched, "_run_job", run_job)

@@ -19,6 +19,7 @@ from heli_cli.config.identity import KEYS as LABEL_KEYS, labels_of
 from heli_cli.config.plant import build_plant
 from heli_cli.config.reference import build_reference
 from heli_cli.config.values import choice, pair, positive
+from heli_cli.config.plain import PlainNode
 from heli_cli.errors import ConfigError
 from heli_cli.sim.closed_loop import ClosedLoop, Saturation
 from heli_cli.sim.solver import SolverSettings
@@ -139,10 +140,12 @@ def check_schema_keys(cfg, prefix: str = "") -> None:
 _ENVELOPES_CHECKED: set[str] = set()
 
 
-def build_experiment(cfg, check_keys: bool = True) -> Experiment:
+def build_experiment(cfg, check_keys: bool = True, plain: dict | None = None) -> Experiment:
     """Check every range and build the closed loop of one run.
 
-    ``check_keys=False`` skips ``check_schema_keys`` (for a caller that knows no key was added).
+    ``check_keys=False`` skips ``check_schema_keys`` (for a caller that knows no key was added);
+    ``plain``: the config as plain containers when it has no interpolation (``ConfigText.plain``),
+    so that it is not converted again.
     """
     from dataclasses import fields
 
@@ -152,22 +155,26 @@ def build_experiment(cfg, check_keys: bool = True) -> Experiment:
     from omegaconf.errors import OmegaConfBaseException
 
     allowed = [f.name for f in fields(HeliConfig)]
-    unknown = [k for k in cfg.keys() if k not in allowed and k != "hydra"]
+    given = list(cfg.keys() if plain is None else plain)
+    unknown = [k for k in given if k not in allowed and k != "hydra"]
     if unknown:
         raise ConfigError(str(unknown[0]), f"unknown key; allowed keys: {', '.join(allowed)}")
-    missing = [k for k in allowed if k not in cfg and k not in LABEL_KEYS]  # a snapshot from before the labels
+    missing = [k for k in allowed if k not in given and k not in LABEL_KEYS]  # a snapshot from before the labels
     if missing:
         raise ConfigError(missing[0], "missing: every node of heli's config is required")
     if check_keys:
         check_schema_keys(cfg)
     try:  # interpolations: ${oc.env:...}, ${sim.T} loops, values of the wrong type
-        values = {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
-                  for k in cfg.keys() if k != "hydra"}
+        values = ({k: v for k, v in plain.items() if k != "hydra"} if plain is not None else
+                  {k: OmegaConf.to_container(cfg[k], resolve=True) if OmegaConf.is_config(cfg[k]) else cfg[k]
+                   for k in cfg.keys() if k != "hydra"})
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", None) or "config"
         raise ConfigError(key, str(exc).splitlines()[0]) from exc
     check_values(values)
     labels_of(values)
+    if plain is not None:  # the same values, read without OmegaConf's per-read validation
+        cfg = PlainNode(plain)
     plant = build_plant(cfg.plant)
     reference = build_reference(cfg.reference)
     envelope = build_envelope(cfg.envelope, reference)

@@ -117,6 +117,8 @@ class SweepComposer(_Composer):
         self.parser = OverridesParser.create()
         self.repo = self.loader._parse_overrides_and_create_caching_repo(self.config_name, self.hydra_overrides)[1]
         self.groups, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}
+        self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
+        self.keys_checked: set[tuple[str, ...]] = set()
 
     def reads_hydra(self, overrides: list[str]) -> bool:
         """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""
@@ -132,6 +134,92 @@ class SweepComposer(_Composer):
             job = pickle.loads(self.bases[choices][1])
             self.hydra_refs[choices] = "${hydra:" in str(OmegaConf.to_container(job, resolve=False))
         return self.hydra_refs[choices] or any("hydra:" in line for line in overrides)
+
+    def _split(self, overrides: list[str]):
+        """(parsed overrides, group choices, value overrides), or None for a list with a Hydra override."""
+        parsed = [self._parse(line) for line in overrides]
+        if any(o.is_hydra_override() or o.is_sweep_override() for o in parsed):
+            return None
+        return parsed, tuple(o.input_line for o in parsed if self._is_group(o)), [o for o in parsed if not self._is_group(o)]
+
+    def must_check_keys(self, overrides: list[str]) -> bool:
+        """Whether this job's plan must walk its schema keys (``build_plan(check_keys=...)``): unknown keys come
+        only from group options (walked once per set of choices, ``keys_are_known``) or ``+``/``++`` overrides."""
+        split = self._split(overrides)
+        return split is None or split[1] not in self.keys_checked or any(o.is_add() or o.is_force_add() for o in split[2])
+
+    def keys_are_known(self, overrides: list[str]) -> None:
+        """A plan of these overrides passed the schema-key walk: their set of choices adds no unknown key."""
+        split = self._split(overrides)
+        if split is not None and not any(o.is_add() or o.is_force_add() for o in split[2]):
+            self.keys_checked.add(split[1])
+
+    def job_config(self, overrides: list[str]):
+        """The job config of ``overrides`` (``sweep_config``'s second half) alone: a check that the list composes."""
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+        import pickle
+
+        from omegaconf import OmegaConf
+
+        split = self._split(overrides)
+        if split is None:
+            return self.sweep_config(overrides)[1]
+        _, choices, values = split
+        if choices not in self.bases:
+            self.sweep_config(overrides, job=False)
+        job = pickle.loads(self.bases[choices][1])
+        ConfigLoaderImpl._apply_overrides_to_config(values, job)
+        OmegaConf.copy_cache(from_config=self.master, to_config=job)
+        return job
+
+    def hydra_config(self, overrides: list[str], num: int):
+        """The Hydra config of job ``num`` (``sweep_config``'s ``hydra`` node) without a copy of the node, or
+        None where only ``sweep_config`` gives it (a Hydra override; a node that refers to job keys, or an
+        override with an interpolation, which the node's ``overrides.task`` and folder name would hold).
+
+        It is ``{"hydra": node}``, as ``HydraConfig.set_config`` makes it, with the job's
+        ``overrides.task``, ``job.override_dirname``, ``job.id`` and ``job.num`` set: one object per
+        set of group choices, set again for each job, so it holds until the next call (read-only
+        meanwhile). The job's value overrides apply to job keys only, so the ``hydra`` node is the
+        same for every job of its choices but for those four keys (and the ``runtime.output_dir``
+        that ``run_job`` sets).
+        """
+        from hydra._internal.config_loader_impl import get_overrides_dirname
+        from omegaconf import read_write
+
+        split = self._split(overrides)
+        if split is None or any("${" in line for line in overrides):  # in the node, it would resolve there alone
+            return None
+        parsed, choices, _ = split
+        if choices not in self.hydra_nodes:
+            self.hydra_nodes[choices] = self._hydra_node(overrides)
+        hydra_cfg = self.hydra_nodes[choices]
+        if hydra_cfg is None:
+            return None
+        hydra = hydra_cfg.hydra
+        with read_write(hydra):
+            hydra.overrides.task = list(overrides)
+            naming = hydra.job.config.override_dirname
+            hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
+                                                               item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
+            hydra.job.id = num
+            hydra.job.num = num
+        return hydra_cfg
+
+    def _hydra_node(self, overrides: list[str]):
+        """The Hydra config of these group choices (``{"hydra": node}``, read-only, with the sweep's resolver
+        cache), or None if the node refers to a key outside it (only the full config resolves it)."""
+        from omegaconf import OmegaConf, open_dict
+
+        full, _ = self.sweep_config(overrides, job=False)
+        node = OmegaConf.to_container(full.hydra, resolve=False)
+        if not _refers_only_to_hydra(node):
+            return None
+        with open_dict(full):
+            for key in [k for k in full if k != "hydra"]:
+                del full[key]
+        OmegaConf.set_readonly(full.hydra, True)
+        return full
 
     def sweep_config(self, overrides: list[str], job: bool = True):
         """``(sweep config, job config)``: what ``load_sweep_config(master, overrides)`` gives, and the same
@@ -170,6 +258,21 @@ class SweepComposer(_Composer):
                                                                item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
         OmegaConf.copy_cache(from_config=self.master, to_config=full)
         return full, job
+
+
+#: What an interpolation in the ``hydra`` node may name for the node alone to resolve it: its own keys
+#: and resolvers that read no config key (Hydra's own ``${hydra:...}`` reads the Hydra config).
+_HYDRA_ONLY = re.compile(r"\$\{(?!hydra\.|hydra:|now:|heli_slug:)")
+
+
+def _refers_only_to_hydra(node) -> bool:
+    if isinstance(node, str):
+        return _HYDRA_ONLY.search(node) is None
+    if isinstance(node, dict):
+        return all(_refers_only_to_hydra(v) for v in node.values())
+    if isinstance(node, list):
+        return all(_refers_only_to_hydra(v) for v in node)
+    return True
 
 
 def _without_hydra(cfg):

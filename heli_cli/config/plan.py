@@ -22,7 +22,8 @@ from omegaconf import OmegaConf
 from heli_cli.config.build import Experiment, build_experiment
 from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.config.identity import RunLabels, labels_of
-from heli_cli.config.yaml_text import to_yaml
+from heli_cli.config.plain import PlainNode
+from heli_cli.config.yaml_text import ConfigText, to_yaml
 from heli_cli.errors import ConfigError
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
@@ -59,18 +60,23 @@ class RunPlan:
     identity: RunIdentity
 
 
-def config_hash(cfg) -> str:
+def config_hash(cfg, text: ConfigText | None = None) -> str:
     """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits.
 
     The run's labels (``name``, ``tags``, ``notes``) are left out: they name the
     experiment, they are not part of it. A config without them (a run made before
-    they existed) hashes as it did then.
+    they existed) hashes as it did then. ``text``: the config's ``ConfigText``, if
+    the caller has it (the same hash, from its one container conversion).
     """
-    kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
-    if len(kept) != len(cfg):
-        cfg = OmegaConf.masked_copy(cfg, kept)
-    text = to_yaml(cfg, resolve=True, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    text = ConfigText(cfg) if text is None else text
+    if text.plain is not None:
+        yaml_text = text.plain_sorted(without=LABEL_KEYS)
+    else:
+        kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
+        if len(kept) != len(cfg):
+            cfg = OmegaConf.masked_copy(cfg, kept)
+        yaml_text = to_yaml(cfg, resolve=True, sort_keys=True)
+    return hashlib.sha256(yaml_text.encode()).hexdigest()[:16]
 
 
 def _seeds(cfg) -> dict:
@@ -89,22 +95,29 @@ def _max_points(cfg) -> int:
     return max_points
 
 
-def build_output(cfg) -> OutputSettings:
-    recording = RecordingSettings(_max_points(cfg), to_yaml(cfg, resolve=True)) if cfg.rerun.enabled else None
+def build_output(cfg, text: ConfigText | None = None) -> OutputSettings:
+    text = ConfigText(cfg) if text is None else text
+    recording = RecordingSettings(_max_points(cfg), text.resolved()) if cfg.rerun.enabled else None
     return OutputSettings(timeseries=bool(cfg.output.timeseries), summary=bool(cfg.output.summary), recording=recording)
 
 
-def build_plan(cfg, check_keys: bool = True) -> RunPlan:
+def build_plan(cfg, check_keys: bool = True, text: ConfigText | None = None) -> RunPlan:
     """Check and build everything a job needs from its composed config; raise ConfigError naming the key.
 
-    ``check_keys=False`` skips the schema-key walk (for a caller that knows no key was added).
+    ``check_keys=False`` skips the schema-key walk (for a caller that knows no key was added);
+    ``text``: the config's ``ConfigText``, when the caller writes the config's text too (a sweep job's snapshot).
     """
-    experiment = build_experiment(cfg, check_keys=check_keys)
-    study = build_study(cfg.mc, experiment)
-    return RunPlan(experiment, study, build_output(cfg), RunIdentity(config_hash(cfg), _seeds(cfg), labels_of(cfg)))
+    text = ConfigText(cfg) if text is None else text
+    experiment = build_experiment(cfg, check_keys=check_keys, plain=text.plain)
+    node = cfg if text.plain is None else PlainNode(text.plain)
+    study = build_study(node.mc, experiment)
+    identity = RunIdentity(config_hash(cfg, text), _seeds(node), labels_of(node))
+    return RunPlan(experiment, study, build_output(node, text), identity)
 
 
 def check_plan(cfg, check_keys: bool = True) -> None:
     """``build_plan`` without what only a running job needs (the hash, the config text): the sweep check."""
-    build_study(cfg.mc, build_experiment(cfg, check_keys=check_keys))
-    _max_points(cfg)
+    text = ConfigText(cfg)
+    node = cfg if text.plain is None else PlainNode(text.plain)
+    build_study(node.mc, build_experiment(cfg, check_keys=check_keys, plain=text.plain))
+    _max_points(node)

@@ -69,9 +69,11 @@ def kernel_can_take(plan) -> bool:
 class _Job:
     num: int
     overrides: list[str]
-    config: object  #: the sweep config (with ``hydra``), as the basic launcher hands it to ``run_job``
-    task_cfg: object  #: the same without ``hydra``: what the task gets
+    config: object  #: the sweep config (with ``hydra``) as the basic launcher hands it to ``run_job``, or None:
+    #: the composer's Hydra config of the job (``SweepComposer.hydra_config``), set again when the job runs
+    task_cfg: object  #: the job config without ``hydra``: what the task gets
     run_dir: str
+    text: object = None  #: the job config's texts (``config.yaml_text.ConfigText``): the snapshot, the hash
     plan: object = None
     future: object = None  #: the batched simulation, or None: the task simulates
 
@@ -170,47 +172,68 @@ def _save_config(cfg, filename: str, output_dir: Path) -> None:
     """``hydra.core.utils._save_config`` with the faster emitter (the same text)."""
     from heli_cli.config.yaml_text import to_yaml
 
+    _save_text(to_yaml(cfg), filename, output_dir)
+
+
+def _save_text(text: str, filename: str, output_dir: Path) -> None:
     output_dir.mkdir(parents=True, exist_ok=True)
     with open(output_dir / filename, "w", encoding="utf-8") as file:
-        file.write(to_yaml(cfg))
+        file.write(text)
 
 
 def _run_dir(config) -> str:
     """The job folder Hydra's ``run_job`` will make (``hydra.sweep.dir`` / ``hydra.sweep.subdir``)."""
-    from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
     if "${hydra:" in str(OmegaConf.to_container(config.hydra.sweep, resolve=False)):  # e.g. from a --config-dir
-        HydraConfig.instance().set_config(config)
+        _set_hydra_config(config)
 
     return os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
                                         str(OmegaConf.select(config, "hydra.sweep.subdir"))))
 
 
-def _run_job(hydra_context, task_function, config, task_cfg) -> object:
-    """``hydra.core.utils.run_job`` for one sweep job, without its two deep copies of the config.
+def _set_hydra_config(config) -> None:
+    """``HydraConfig.instance().set_config(config)``; a config that is the Hydra config alone (``{"hydra": node}``,
+    read-only: ``SweepComposer.hydra_config``) is set as it is, without ``set_config``'s masked deep copy."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if len(config) == 1 and "hydra" in config:
+        HydraConfig.instance().cfg = config
+    else:
+        HydraConfig.instance().set_config(config)
+
+
+def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_dir: str | None = None) -> object:
+    """``hydra.core.utils.run_job`` for one sweep job, without its deep copies of the config.
 
     Hydra's ``run_job`` deep-copies the job's config (the task's copy, without the
-    ``hydra`` node) and the Hydra config (to keep in the JobReturn), ~40 % of a
-    batched job's cost. Here the task's copy is ``task_cfg``, made by
-    ``SweepComposer`` with the config; the rest is Hydra's sequence: the folder, the
-    ``.hydra/`` snapshot (the same nodes, dumped by ``config.yaml_text``: the same
-    bytes), the Hydra config set once (heli's sweep folders are plain paths, so the
-    folder needs no Hydra config to resolve), the job's logging and environment, the callbacks, the working
-    directory. The JobReturn holds the Hydra config itself (``ReleaseJobConfigs``
-    drops both configs at the job's end).
+    ``hydra`` node), and ``HydraConfig.set_config`` the Hydra config (to keep in the
+    JobReturn): ~40 % of a batched job's cost. Here the task's copy is ``task_cfg``,
+    made by ``SweepComposer`` with the config, and ``config`` can be the Hydra config
+    alone (``SweepComposer.hydra_config``: ``{"hydra": node}``, what ``set_config``
+    would make of the sweep config), set as it is. The rest is Hydra's sequence: the
+    folder, the ``.hydra/`` snapshot (the same nodes, dumped by ``config.yaml_text``
+    from ``text``, the job config's ``ConfigText``: the same bytes), the Hydra config
+    set once (heli's sweep folders are plain paths, so the folder needs no Hydra config
+    to resolve), the job's logging and environment, the callbacks (given ``config``),
+    the working directory. The JobReturn holds the Hydra config itself
+    (``ReleaseJobConfigs`` drops both configs at the job's end).
     """
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, configure_log, env_override
     from omegaconf import OmegaConf, open_dict, read_write
 
+    from heli_cli.config.yaml_text import ConfigText
+
     callbacks = hydra_context.callbacks
     old_cwd = os.getcwd()
     orig_hydra_cfg = HydraConfig.instance().cfg
-    output_dir = _run_dir(config)  # Hydra sets the Hydra config first, needed only by a ${hydra:...} in the folder
+    if output_dir is None:  # Hydra sets the Hydra config first, needed only by a ${hydra:...} in the folder
+        output_dir = _run_dir(config)
     with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
         config.hydra.runtime.output_dir = output_dir
-    HydraConfig.instance().set_config(config)
+    _set_hydra_config(config)
+    text = ConfigText(task_cfg) if text is None else text
     chdir = False
     try:
         ret = JobReturn()
@@ -228,7 +251,7 @@ def _run_job(hydra_context, task_function, config, task_cfg) -> object:
         configure_log(config.hydra.job_logging, config.hydra.verbose)
         if config.hydra.output_subdir is not None:
             hydra_output = Path(config.hydra.runtime.output_dir) / Path(config.hydra.output_subdir)
-            _save_config(task_cfg, "config.yaml", hydra_output)
+            _save_text(text.as_written(), "config.yaml", hydra_output)
             _save_config(hydra_cfg, "hydra.yaml", hydra_output)
             _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
         with env_override(hydra_cfg.hydra.job.env_set):
@@ -324,6 +347,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
 
     from heli_cli.config.compose import SweepComposer
     from heli_cli.config.plan import build_plan
+    from heli_cli.config.yaml_text import ConfigText
     from heli_cli.launch.job import git_state_once
 
     composer = composer if composer is not None else SweepComposer(hydra_context.config_loader, config)
@@ -337,18 +361,27 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     def prepare(k: int) -> _Job:
         num = initial_job_idx + k
         overrides = list(job_overrides[k])
-        full, job_config = composer.sweep_config(overrides)
-        with open_dict(full):
-            full.hydra.job.id = num
-            full.hydra.job.num = num
-        job = _Job(num, overrides, full, job_config, _run_dir(full))
+        hydra_cfg = composer.hydra_config(overrides, num)
+        if hydra_cfg is not None:
+            job = _Job(num, overrides, None, composer.job_config(overrides), _run_dir(hydra_cfg))
+        else:
+            full, job_config = composer.sweep_config(overrides)
+            with open_dict(full):
+                full.hydra.job.id = num
+                full.hydra.job.num = num
+            job = _Job(num, overrides, full, job_config, _run_dir(full))
+        job.text = ConfigText(job.task_cfg)
         if composer.reads_hydra(overrides):  # its values depend on the Hydra config of its own run: the task builds it
             return job
+        check_keys = composer.must_check_keys(overrides)
         try:
-            job.plan = build_plan(job_config)
+            job.plan = build_plan(job.task_cfg, check_keys=check_keys, text=job.text)
         except Exception:  # noqa: BLE001  the task builds it again and records the error as the job's status
             job.plan = None
-        if kernel_can_take(job.plan) and not _already_done(job_config, job.run_dir):
+        else:
+            if check_keys:
+                composer.keys_are_known(overrides)
+        if kernel_can_take(job.plan) and not _already_done(job.task_cfg, job.run_dir):
             batcher.submit(job)
         return job
 
@@ -370,8 +403,9 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 task = task_function if job.plan is None else functools.partial(
                     task_function, handed=Handed(job.plan, result, writer.defer))
                 log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
-                ret = _run_job(hydra_context, task, job.config, job.task_cfg)
-                job.config = job.task_cfg = None
+                job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num)
+                ret = _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir)
+                job.config = job.task_cfg = job.text = job_hydra = None
                 try:
                     overlay.add(job, result, ret)
                 except Exception:  # noqa: BLE001  the overlay is a view: heli view makes it from the Parquet files

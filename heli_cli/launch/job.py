@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import functools
 import platform
 import subprocess
 import sys
@@ -54,14 +55,20 @@ def git_state_once():
         _GIT_STATE = None
 
 
-def provenance(plan: RunPlan) -> dict:
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple:
+    """(python, numpy, scipy, hydra-core) versions: read once a process (each metadata lookup scans the path)."""
     from importlib.metadata import version
 
+    return platform.python_version(), version("numpy"), version("scipy"), version("hydra-core")
+
+
+def provenance(plan: RunPlan) -> dict:
     commit, dirty = _GIT_STATE if _GIT_STATE is not None else (_git_commit(), _git_dirty())
+    python, numpy, scipy, hydra = _versions()
     return {
         "config_hash": plan.identity.config_hash, "seeds": dict(plan.identity.seeds), "heli_version": heli_cli.__version__,
-        "git_commit": commit, "git_dirty": dirty, "python": platform.python_version(),
-        "numpy": version("numpy"), "scipy": version("scipy"), "hydra": version("hydra-core"),
+        "git_commit": commit, "git_dirty": dirty, "python": python, "numpy": numpy, "scipy": scipy, "hydra": hydra,
     }
 
 

@@ -1,0 +1,94 @@
+"""A job's config texts and plan from one container conversion (``ConfigText``, ``PlainNode``) are those
+of the composed ``DictConfig``: the same YAML bytes, the same config hash, the same plan or the same error.
+
+The references are OmegaConf's own: ``OmegaConf.to_yaml`` of the config, the hash as it was computed
+before (a masked copy without the labels, resolved and sorted), and plans built by reading the
+``DictConfig`` itself.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+
+import pytest
+from omegaconf import OmegaConf
+
+from heli_cli.config.compose import compose_config
+from heli_cli.config.identity import KEYS as LABEL_KEYS
+from heli_cli.config.plan import build_plan, config_hash
+from heli_cli.config.yaml_text import ConfigText
+
+CONFIGS = [
+    [], ['case="2"'], ['case="3"', "controller=no_blf"], ["controller=pd"], ["controller=lqr", "plant=quanser"],
+    ["envelope=tube", "envelope.tau=inf"], ["disturbance=paper_plus_pulse", "sensors=encoder", "controller.sample_time=0.002"], ["mc=robust", "mc.n=4"],
+    ["name=base", "tags=[paper,x]", "notes='a: b, c'"], ["reference=multisine", "sim=ivp"], ["controller.c1=[3,4]", "sim.T=2"],
+]
+
+
+def _old_hash(cfg) -> str:
+    """``config_hash`` as it was before ``ConfigText``: a masked copy without the labels, ``OmegaConf.to_yaml``."""
+    kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
+    masked = OmegaConf.masked_copy(cfg, kept) if len(kept) != len(cfg) else cfg
+    return hashlib.sha256(OmegaConf.to_yaml(masked, resolve=True, sort_keys=True).encode()).hexdigest()[:16]
+
+
+@pytest.mark.parametrize("overrides", CONFIGS, ids=lambda o: " ".join(o) or "default")
+def test_one_conversion_gives_omegaconfs_texts_and_the_old_hash(overrides):
+    cfg = compose_config(*overrides)
+    text = ConfigText(cfg)
+    assert text.plain is not None  # heli's own configs have no interpolation
+    assert text.as_written() == OmegaConf.to_yaml(cfg)
+    assert text.resolved() == OmegaConf.to_yaml(cfg, resolve=True)
+    assert config_hash(cfg, text) == config_hash(cfg) == _old_hash(cfg)
+
+
+def test_a_config_with_interpolations_is_converted_per_text():
+    """``sim.T=${sim.dt}``: as written keeps the interpolation, resolved has the value; the hash is the old one."""
+    cfg = compose_config("sim.T=${sim.dt}")
+    text = ConfigText(cfg)
+    assert text.plain is None
+    assert "T: ${sim.dt}" in text.as_written() and text.as_written() == OmegaConf.to_yaml(cfg)
+    assert text.resolved() == OmegaConf.to_yaml(cfg, resolve=True) and "${" not in text.resolved()
+    assert config_hash(cfg) == _old_hash(cfg) == config_hash(compose_config(f"sim.T={cfg.sim.dt}"))
+
+
+def _plan_reading_the_dictconfig(cfg):
+    """The plan built as before ``PlainNode``: every builder reads the DictConfig (no plain containers)."""
+
+    class NoPlain(ConfigText):
+        def __init__(self, cfg):
+            super().__init__(cfg)
+            self.plain = None
+
+    return build_plan(cfg, text=NoPlain(cfg))
+
+
+@pytest.mark.parametrize("overrides", CONFIGS, ids=lambda o: " ".join(o) or "default")
+def test_a_plan_from_plain_containers_is_the_plan_from_the_dictconfig(overrides):
+    cfg = compose_config(*overrides, "rerun.enabled=true")
+    plain, slow = build_plan(cfg), _plan_reading_the_dictconfig(cfg)
+    assert pickle.dumps(plain) == pickle.dumps(slow)
+
+
+@pytest.mark.parametrize("bad, key", [(["controller.c1=[3]"], "controller.c1"), (["sim.dt=-1"], "sim.dt"),
+                                      (["mc.n=-2"], "mc.n"), (["rerun.max_points=1"], "rerun.max_points"),
+                                      (["envelope.lower.kind=banana"], "envelope.lower.kind")])
+def test_a_bad_value_is_the_same_error_either_way(bad, key):
+    from heli_cli.errors import ConfigError
+
+    cfg = compose_config(*bad)
+    with pytest.raises(ConfigError) as fast:
+        build_plan(cfg)
+    with pytest.raises(ConfigError) as slow:
+        _plan_reading_the_dictconfig(cfg)
+    assert str(fast.value) == str(slow.value) and fast.value.key == key
+
+
+def test_an_added_key_is_still_refused_by_the_schema_walk():
+    from heli_cli.errors import ConfigError
+
+    cfg = compose_config("+controller.typo=1.0")
+
+    with pytest.raises(ConfigError, match="controller.typo"):
+        build_plan(cfg)
