@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -43,12 +44,22 @@ def sweep_args(gains: list[str], seeds: int, T: float) -> list[str]:
             "output.summary=false"]
 
 
+#: CPU seconds (user + system) of the last measurement: a subprocess's, or this process's for the batch path
+CPU = [0.0]
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def heli_wall(args: list[str]) -> float:
     heli = str(Path(sys.executable).with_name("heli"))
     with tempfile.TemporaryDirectory(prefix="heli-bench-batched-") as tmp:
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), _children_cpu()
         proc = subprocess.run([heli, "run", *args, "hydra.sweep.dir=sw"], cwd=tmp, capture_output=True, text=True)
         wall = time.perf_counter() - started
+        CPU[0] = _children_cpu() - cpu
         if proc.returncode != 0:
             raise SystemExit(f"heli run {' '.join(args)}: exit {proc.returncode}\n{proc.stderr[-2000:]}")
         jobs = sum(1 for p in (Path(tmp) / "sw").iterdir() if (p / "metrics.json").is_file())
@@ -67,9 +78,10 @@ def batch_wall(gains: list[str], seeds: int, T: float) -> tuple[float, int]:
     members = [(p.experiment.loop, p.experiment.initial_state) for p in plans]
     e = plans[0].experiment
     list(iter_batch(members[:2], e.solver))  # the kernel loaded
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     for _ in iter_batch(members, e.solver, default_threads(), reduce=lambda i, traj: compute_metrics(traj, e.settle_window, e.settle_tol)):
         pass
+    CPU[0] = time.process_time() - cpu
     return time.perf_counter() - started, len(members)
 
 
@@ -83,10 +95,13 @@ def main() -> None:
     gains = list(GAINS[: a.gains])
     rows = []
 
+    cpus = {}
+
     def row(name, wall, jobs, ref=None):
         rows.append((name, wall, jobs, ref, load()))
+        cpus[name] = CPU[0]
         ratio = f"{wall / ref:6.2f}x" if ref else "      "
-        print(f"{name:<44} {wall:8.2f} s {jobs:5d} jobs  {ratio}  load {load()}", flush=True)
+        print(f"{name:<44} {wall:8.2f} s {jobs:5d} jobs  {ratio}  cpu {CPU[0]:8.2f} s  load {load()}", flush=True)
 
     print(f"machine: {os.cpu_count()} cores, load {load()} (1/5/15 min)", flush=True)
     b0, n = batch_wall(gains, a.seeds, a.T)
@@ -112,6 +127,11 @@ def main() -> None:
           f"(target <= 1.25x), on {on / ref:.2f}x; recordings on / off {on / off:.2f}x (target <= 1.5x)")
     print(f"without the fixed cost ({fixed:.2f} s): off {(off - fixed) / ref:.2f}x, on {(on - fixed) / ref:.2f}x")
     print(f"basic / batched on {a.basic_jobs} jobs: {basic / sb:.2f}x ({basic / jb:.2f} s vs {sb / jb:.2f} s a job)")
+    cpu_ref = (cpus["batch path (iter_batch, every core)"] + cpus["batch path again"]) / 2
+    cpu_off, cpu_on = cpus["heli run -m, batched, recordings off"], cpus["heli run -m, batched, recordings on"]
+    print(f"CPU seconds (less sensitive to other load): batch path {cpu_ref:.2f} s; sweep off {cpu_off:.2f} s "
+          f"({cpu_off / cpu_ref:.2f}x), on {cpu_on:.2f} s ({cpu_on / cpu_ref:.2f}x); "
+          f"per job besides the batch: off {(cpu_off - cpu_ref) / n * 1e3:.1f} ms, on {(cpu_on - cpu_ref) / n * 1e3:.1f} ms")
 
 
 if __name__ == "__main__":

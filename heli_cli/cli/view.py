@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 import urllib.parse
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -92,6 +93,51 @@ def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> li
             raise ViewError(f"{path}: no such file or folder")
         found += [Recording(f, name_of(f)) for f in files]
     return found
+
+
+def make_missing_recordings(folders: list[Path]) -> int:
+    """Write the recordings a long sweep left to be made on request (``launch.recordings``); returns how many."""
+    from heli_cli.launch.recordings import missing_recordings
+
+    return make_recordings([job for folder in folders for job in missing_recordings(folder)])
+
+
+def make_recordings(jobs: list[Path]) -> int:
+    """Write these jobs' recordings from their folders; returns how many were made.
+
+    A bar shows on a terminal; a job whose recording cannot be made is a warning and is left out.
+    """
+    from heli_cli.launch.recordings import make_recording
+
+    if not jobs:
+        return 0
+    typer.echo(f"making {len(jobs)} recording(s) from the runs' time series (a sweep of more than 32 jobs "
+               "leaves them to heli view)", err=True)
+    made = 0
+    with _counting_bar(len(jobs), "recordings") as advance:
+        for job in jobs:
+            try:
+                make_recording(job)
+                made += 1
+            except Exception as exc:  # noqa: BLE001  a damaged folder: that run is not shown
+                typer.echo(f"heli: warning: {job}: recording not made: {type(exc).__name__}: {exc}", err=True)
+            advance()
+    return made
+
+
+@contextmanager
+def _counting_bar(total: int, what: str):
+    """Yield ``advance()``: a bar over ``total`` items on a terminal, nothing otherwise."""
+    if not sys.stderr.isatty():
+        yield lambda: None
+        return
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn(what), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(what, total=total)
+        yield lambda: bar.advance(task)
 
 
 def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | None:
@@ -276,9 +322,17 @@ def view(
 
     try:
         port = check_port(port)
-        recordings = collect_recordings(list(paths or []))
+        from heli_cli.launch.recordings import missing_recordings
+
+        pending = [job for folder in (paths or [_latest(Path("outputs"))]) if folder.is_dir()
+                   for job in missing_recordings(folder)]
+        if not pending:
+            recordings = collect_recordings(list(paths or []))  # a bad path is named before the display
         if not web and not has_display():
             raise ViewError("no display; use --web")
+        if pending:
+            make_recordings(pending)
+            recordings = collect_recordings(list(paths or []))
         binary = rerun_binary()
     except ViewError as exc:
         fail(str(exc))

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.launch.handoff import Handed
+from heli_cli.launch.recordings import SWEEP_RECORDINGS_MAX
 from heli_cli.sinks.run_folder import METRICS, RECORDING, TIMESERIES
 
 log = logging.getLogger(__name__)
@@ -48,9 +49,10 @@ POLL_S = 0.5
 
 
 #: A sweep of at most this many jobs with recordings writes ``comparison.rrd`` itself (from its results,
-#: kept decimated while it runs); a longer one leaves it to ``heli view SWEEP`` (on request): memory then
-#: stays flat in the sweep's length, and more lines than this are not readable in one panel anyway.
-COMPARISON_MAX_RUNS = 32
+#: kept decimated while it runs); a longer one leaves it to ``heli view SWEEP`` (on request), as it leaves
+#: its jobs' recordings (``launch.recordings``): memory then stays flat in the sweep's length, and more
+#: lines than this are not readable in one panel anyway.
+COMPARISON_MAX_RUNS = SWEEP_RECORDINGS_MAX
 #: The signals of a comparison (``sinks.rerun_compare``: runs' x1, z1, u0, u; the first run's xd and bounds).
 COMPARISON_SIGNALS = ("x1", "z1", "u0", "u", "xd", "lower", "upper")
 

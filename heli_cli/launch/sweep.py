@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+from heli_cli.launch import recordings
+
 SWEEP_ROOT = Path("outputs") / "sweeps"
 RUN_ROOT = Path("outputs") / "runs"
 MULTIRUN_FLAGS = ("-m", "--multirun")
@@ -207,6 +209,16 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     return outcome
 
 
+def _recordings_left(outcome: SweepOutcome) -> bool:
+    """Whether the sweep left its jobs' recordings to ``heli view`` (``launch.recordings``; its first job tells)."""
+    if outcome.jobs <= recordings.SWEEP_RECORDINGS_MAX:
+        return False
+    try:
+        return bool(recordings.missing_recordings(Path(str(outcome.table["path"].iloc[0]))))
+    except Exception:  # noqa: BLE001  a note on the terminal, not a result
+        return False
+
+
 def report(outcome: SweepOutcome) -> str | None:
     """Print the sweep's one-line summary; return the failure message, if any."""
     import typer
@@ -216,6 +228,9 @@ def report(outcome: SweepOutcome) -> str | None:
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
     where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
     typer.echo(f"sweep {shown(outcome.sweep_dir)}: {outcome.jobs} job(s): {counts}; table: {where}")
+    if _recordings_left(outcome):
+        typer.echo(f"recordings: made on request (a sweep of more than {recordings.SWEEP_RECORDINGS_MAX} jobs): "
+                   f"heli view {shown(outcome.sweep_dir)} makes them")
     if outcome.jobs:
         from rich.console import Console
 

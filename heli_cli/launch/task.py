@@ -24,6 +24,7 @@ from omegaconf import OmegaConf
 from heli_cli.config.schema import register
 from heli_cli.launch.plugins import register_plugins
 from heli_cli.launch.job_env import JOBS_ENV, RESUME_ENV
+from heli_cli.launch.recordings import on_request, without_recording
 from heli_cli.overrides import slug
 
 register()
@@ -59,6 +60,8 @@ def run_job(cfg, handed=None) -> dict:
                 _job_line(done, run_dir, skipped=True, number=job_number(hc))
             return {"status": done["status"], "error": done.get("error"), "run_dir": str(run_dir), "skipped": True}
     plan = handed.plan if handed is not None else _plan_or_none(cfg)
+    if multirun and on_request(plan):  # a long sweep: heli view makes the job's recording when asked
+        plan = without_recording(plan)
     result = handed.result if handed is not None else None
     defer = handed.defer if handed is not None else None
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
