@@ -75,7 +75,6 @@ def experiment(
         args = ["-m", *quote_case(merge_overrides(study.overrides, extra))]
     try:
         check_overrides(args)
-        sweep.check_hydra(args)
         outcome = sweep.run_sweep(args, root=EXPERIMENT_ROOT / study.name)
     except KeyedError as exc:  # a bad value, or a folder that is not new, empty or this study's sweep
         fail(str(exc).removeprefix("override: "))

@@ -335,7 +335,8 @@ def check_overrides(args: list[str], study: bool = False) -> None:
 
     First the guard (``heli_cli.config.guard``: no ``_target_``, no deletions, only
     the Hydra settings heli allows); then every combination of the sweep is composed
-    (see ``_Composer``: a few milliseconds each) and built into an experiment.
+    (see ``_Composer``: a few milliseconds each) with the Hydra settings (their
+    ``hydra`` node checked by ``guard.check_hydra_node``) and built into an experiment.
     """
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
@@ -356,6 +357,9 @@ def check_overrides(args: list[str], study: bool = False) -> None:
         if not Path(config_dir).is_dir():
             raise ConfigError("--config-dir", f"not a folder: {config_dir}")
         search_path.append(f"hydra.searchpath=[file://{Path(config_dir).resolve()}]")
+    # the Hydra settings compose with every set of group choices: hydra/launcher=nope or
+    # hydra.launcher.n_jobs=two is refused here, and check_hydra_node sees the launcher they choose
+    search_path += [o for o in overrides if is_hydra(o)]
     GlobalHydra.instance().clear()
     try:
         with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):

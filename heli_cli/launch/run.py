@@ -27,8 +27,7 @@ def prepare(args: list[str], resume: Path | None = None) -> list[str]:
     if split_args(args)[2]:  # --cfg, --help, ...: Hydra prints and runs nothing, so nothing to check
         return args
     if sweep.is_multirun(args):
-        check_overrides(args)  # every combination, before any folder is made or any job starts
-        sweep.check_hydra(args)
+        check_overrides(args)  # every combination and the Hydra settings, before any folder is made or any job starts
     else:  # a single run is composed and checked once, by run_single (task.SingleRun), before its folder
         check_allowed(args)
     return args

@@ -81,46 +81,6 @@ def shown(path: Path) -> str:
         return str(path)
 
 
-def check_hydra(args: list[str]) -> None:
-    """Compose the Hydra settings (launcher, sweeper, their fields) once; raise ConfigError naming the key.
-
-    ``check_overrides`` checks the job config only; this catches ``hydra/launcher=nope``
-    or ``hydra.launcher.n_jobs=two`` before any folder is made, and checks that the
-    composed ``hydra`` node names only launchers, sweepers, callbacks and logging
-    classes heli allows (``guard.check_hydra_node``; ``check_overrides`` does the same
-    for every set of group choices, which covers what a ``--config-dir`` brings).
-    """
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
-    from heli_cli.config.compose import one_line
-    from heli_cli.errors import ConfigError
-    from heli_cli.overrides import is_hydra, split_args
-    from heli_cli.config.guard import GuardError, check_hydra_node
-    from heli_cli.config.schema import register
-
-    overrides, flags, _ = split_args(args)
-    settings = [o for o in overrides if is_hydra(o)]
-    if not settings:
-        return
-    config_dir = flags.get("--config-dir") or flags.get("-cd")
-    if config_dir:
-        settings.append(f"hydra.searchpath=[file://{Path(config_dir).resolve()}]")
-    register()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
-            cfg = compose(config_name=flags.get("--config-name") or flags.get("-cn") or "config",
-                          overrides=settings, return_hydra_config=True)
-        check_hydra_node(cfg.hydra)
-    except GuardError as exc:
-        raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
-    except Exception as exc:
-        raise ConfigError("override", one_line(exc)) from exc
-    finally:
-        GlobalHydra.instance().clear()
-
-
 def expected_jobs(args: list[str]) -> int | None:
     """How many jobs the basic sweeper makes of these overrides (None if it cannot tell)."""
     from heli_cli.overrides import is_hydra, split_args, split_jobs
