@@ -1,6 +1,7 @@
 """A 256-job local sweep on the batched launcher against the batch path on the same scenarios (issue 15).
 
     python benchmarks/bench_batched_sweep.py [--gains 4] [--seeds 64] [--T 40] [--basic-jobs 32]
+    python benchmarks/bench_batched_sweep.py --baseline /path/to/older/heli   # the same sweeps, in turn
 
 The sweep is ``controller.c1`` (``--gains`` values) x ``controller.rbf.seed``
 (``--seeds`` values) of Case 1 over ``--T`` seconds. Measured side by side in one
@@ -53,11 +54,13 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def heli_wall(args: list[str]) -> float:
+def heli_wall(args: list[str], source: str | None = None) -> float:
+    """Wall time of ``heli run ARGS`` in a fresh folder; ``source``: another heli source tree (PYTHONPATH)."""
     heli = str(Path(sys.executable).with_name("heli"))
+    env = dict(os.environ, PYTHONPATH=source) if source else None
     with tempfile.TemporaryDirectory(prefix="heli-bench-batched-") as tmp:
         started, cpu = time.perf_counter(), _children_cpu()
-        proc = subprocess.run([heli, "run", *args, "hydra.sweep.dir=sw"], cwd=tmp, capture_output=True, text=True)
+        proc = subprocess.run([heli, "run", *args, "hydra.sweep.dir=sw"], cwd=tmp, capture_output=True, text=True, env=env)
         wall = time.perf_counter() - started
         CPU[0] = _children_cpu() - cpu
         if proc.returncode != 0:
@@ -91,8 +94,12 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=64, help="controller.rbf.seed values")
     parser.add_argument("--T", type=float, default=40.0, help="simulated horizon [s]")
     parser.add_argument("--basic-jobs", type=int, default=32, help="jobs of the basic-launcher comparison (seeds of the first gain)")
+    parser.add_argument("--baseline", metavar="SRC", help="also run every sweep with this heli source tree (e.g. a "
+                        "git worktree of an older commit, put first on PYTHONPATH), each right after this tree's")
     a = parser.parse_args()
     gains = list(GAINS[: a.gains])
+    if a.baseline:
+        return compare(a, gains)
     rows = []
 
     cpus = {}
@@ -132,6 +139,37 @@ def main() -> None:
     print(f"CPU seconds (less sensitive to other load): batch path {cpu_ref:.2f} s; sweep off {cpu_off:.2f} s "
           f"({cpu_off / cpu_ref:.2f}x), on {cpu_on:.2f} s ({cpu_on / cpu_ref:.2f}x); "
           f"per job besides the batch: off {(cpu_off - cpu_ref) / n * 1e3:.1f} ms, on {(cpu_on - cpu_ref) / n * 1e3:.1f} ms")
+
+
+def compare(a, gains: list[str]) -> None:
+    """This tree against ``--baseline``, sweep by sweep in turn, both against the batch path of this tree."""
+    src = str(Path(a.baseline).resolve())
+    print(f"machine: {os.cpu_count()} cores, load {load()}; baseline {src}", flush=True)
+    heli_wall(["-m", "controller.rbf.seed=0,1", "sim.T=0.1", "output.summary=false"], src)  # its kernel cache warm
+    results = {}
+    b0, n = batch_wall(gains, a.seeds, a.T)
+    batch_cpu = [CPU[0]]
+    print(f"batch path: {b0:.2f} s wall, {CPU[0]:.2f} s cpu, {n} scenarios, load {load()}", flush=True)
+    for recordings in ("false", "true"):
+        args = [*sweep_args(gains, a.seeds, a.T), f"rerun.enabled={recordings}"]
+        for name, source in (("this", None), ("baseline", src)):
+            wall, jobs = heli_wall(args, source)
+            results[name, recordings] = (wall, CPU[0])
+            print(f"{name:<9} recordings {'on ' if recordings == 'true' else 'off'}: {wall:7.2f} s wall, {CPU[0]:7.2f} s cpu, "
+                  f"{jobs} jobs, load {load()}", flush=True)
+    b1, _ = batch_wall(gains, a.seeds, a.T)
+    batch_cpu.append(CPU[0])
+    print(f"batch path again: {b1:.2f} s wall, {CPU[0]:.2f} s cpu, load {load()}", flush=True)
+    ref, cpu_ref = (b0 + b1) / 2, sum(batch_cpu) / 2
+    print()
+    print(f"against the batch path ({ref:.2f} s wall, {cpu_ref:.2f} s cpu): wall / cpu")
+    for name in ("this", "baseline"):
+        (off, off_cpu), (on, on_cpu) = results[name, "false"], results[name, "true"]
+        print(f"  {name:<9} off {off / ref:.2f}x / {off_cpu / cpu_ref:.2f}x   on {on / ref:.2f}x / {on_cpu / cpu_ref:.2f}x   "
+              f"on/off {on / off:.2f}x / {on_cpu / off_cpu:.2f}x")
+    for rec in ("false", "true"):
+        (w0, c0), (w1, c1) = results["baseline", rec], results["this", rec]
+        print(f"  baseline / this, recordings {'on ' if rec == 'true' else 'off'}: {w0 / w1:.2f}x wall, {c0 / c1:.2f}x cpu")
 
 
 if __name__ == "__main__":

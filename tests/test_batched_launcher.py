@@ -67,11 +67,15 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
     from omegaconf import OmegaConf, open_dict
 
     from heli_cli.config.compose import SweepComposer
+    from heli_cli.launch.batched import JOB_SUBDIR, _run_dir
 
     loader, master = sweep_loader
+    assert OmegaConf.to_container(master.hydra.sweep, resolve=False)["subdir"] == JOB_SUBDIR  # the fast path is taken
     composer = SweepComposer(loader, master)
     group = st.sampled_from(sorted(GROUPS)).flatmap(lambda g: st.sampled_from(GROUPS[g]).map(lambda o: f"{g}={o}"))
     overrides = st.lists(st.one_of(group, st.sampled_from(VALUES)), max_size=5)
+
+    plains = [0, 0]  # lists composed / given as plain containers
 
     @settings(max_examples=15, deadline=None)
     @given(overrides)
@@ -91,6 +95,9 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
         assert OmegaConf.to_container(full.hydra.overrides.task, resolve=False) == list(combo) and "hydra" not in job
         # the launcher's two halves: the job config alone, and the Hydra config without a copy of the node
         assert OmegaConf.to_container(composer.job_config(list(combo)), resolve=False) == want
+        plain = composer.plain_job(list(combo))  # its plain containers, where no interpolation or added key makes it compose
+        assert plain is None or plain == OmegaConf.to_container(job, resolve=False, enum_to_str=True)
+        plains[plain is not None] += 1
         num = len(combo)
         hydra_cfg = composer.hydra_config(list(combo), num)
         if any("${" in line for line in combo):  # its folder name resolves in the whole config only: declined
@@ -102,8 +109,14 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
         assert list(hydra_cfg) == ["hydra"]
         assert OmegaConf.to_container(hydra_cfg, resolve=False) == {"hydra": OmegaConf.to_container(expected.hydra, resolve=False)}
         assert OmegaConf.select(hydra_cfg, "hydra.sweep.subdir") == OmegaConf.select(expected, "hydra.sweep.subdir")
+        folder = Path(str(OmegaConf.select(expected, "hydra.sweep.dir"))) / str(OmegaConf.select(expected, "hydra.sweep.subdir"))
+        assert _run_dir(hydra_cfg) == str(folder.absolute())
 
     same()
+    for combo in (["controller.c1=[3,4]", "controller.rbf.seed=7", "plant.M_o=1.2"], ["controller=pd", "sim.T=2.5"],
+                  ["disturbance=pulse", "disturbance.scale=0.5", "initial.x1=[0.1,0.2]"]):  # the plain path, surely
+        same.hypothesis.inner_test(combo)
+    assert plains[1] >= 3
 
 
 def test_a_hydra_node_that_reads_job_keys_takes_hydras_own_composition(tmp_path):
@@ -340,3 +353,20 @@ def test_an_interrupted_batched_sweep_resumes_to_the_uninterrupted_table(tmp_pat
     a, b = (metric_columns(pd.read_parquet(s / "metrics.parquet")) for s in (sweep, tmp_path / "fresh"))
     assert list(a["status"]) == ["ok"] * 24
     pd.testing.assert_frame_equal(a, b)
+
+
+def test_plain_jobs_decline_what_only_a_composition_gives_and_raise_hydras_error(sweep_loader):
+    """Two overrides of one key (or of a key inside another), an added key, an interpolation: composed
+    instead (None); an override Hydra refuses raises Hydra's own error, every time it is asked for."""
+    from heli_cli.config.compose import SweepComposer
+
+    loader, master = sweep_loader
+    composer = SweepComposer(loader, master)
+    for combo in (["controller.c1=[3,4]", "controller.c1=[5,6]"], ["controller.rbf.seed=1", "controller.rbf={seed: 2}"],
+                  ["+controller.nominal.M_o=1.1"], ["sim.T=${sim.dt}"]):
+        assert composer.plain_job(combo) is None, combo
+    for _ in range(2):
+        with pytest.raises(Exception) as hydra_error:
+            loader.load_sweep_config(master, ["sim.T=nope"])
+        with pytest.raises(type(hydra_error.value)):
+            composer.plain_job(["sim.T=nope"])

@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from heli_cli.config.plain import PlainJobs
 from heli_cli.errors import ConfigError
 from heli_cli.overrides import is_hydra, split_args, split_jobs
 
@@ -38,6 +39,15 @@ class _Composer:
         self.parsed: dict[str, object] = {}
         self.bases: dict[tuple[str, ...], bytes] = {}
         self.keys_checked: set[tuple[str, ...]] = set()
+        self.plain = PlainJobs(self._base)
+
+    def _base(self, choices: tuple):
+        """A fresh copy of the job config of these group choices (composed once)."""
+        import pickle
+
+        if choices not in self.bases:
+            self._compose(list(choices))
+        return pickle.loads(self.bases[choices])
 
     def _is_group(self, override) -> bool:
         key = override.key_or_group
@@ -83,8 +93,15 @@ class _Composer:
         Unknown keys can come only from the group options (checked once per set of
         choices) or from ``+``/``++`` overrides (checked in every job that has one).
         """
-        from heli_cli.config.plan import check_plan
+        from heli_cli.config.plan import check_plain, check_plan
 
+        parsed = [self._parse(line) for line in overrides]
+        choices = tuple(o.input_line for o in parsed if self._is_group(o))
+        values = [o for o in parsed if not self._is_group(o)]
+        if choices in self.keys_checked:  # no key to walk: the plain containers suffice
+            plain = self.plain.job(choices, values)
+            if plain is not None:
+                return check_plain(plain)
         cfg, choices, values = self._compose(overrides)
         appends = any(o.is_add() or o.is_force_add() for o in values)
         check_plan(cfg, check_keys=appends or choices not in self.keys_checked)
@@ -119,6 +136,25 @@ class SweepComposer(_Composer):
         self.groups, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}
         self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
         self.keys_checked: set[tuple[str, ...]] = set()
+        self.plain = PlainJobs(self._base)
+
+    def _base(self, choices: tuple):
+        """A fresh copy of the job config (without ``hydra``) of these group choices (composed once)."""
+        import pickle
+
+        if choices not in self.bases:
+            self.sweep_config(list(choices), job=False)
+        return pickle.loads(self.bases[choices][1])
+
+    def plain_job(self, overrides: list[str]) -> dict | None:
+        """The job config of ``overrides`` as plain containers (``PlainJobs``), or None (``job_config`` gives it)."""
+        split = self._split(overrides)
+        return None if split is None else self.plain.job(split[1], split[2])
+
+    def validate(self, overrides: list[str]) -> None:
+        """Raise what composing the job would raise (the sweeper's check of its batch), composing only if needed."""
+        if self.plain_job(overrides) is None:
+            self.job_config(overrides)
 
     def reads_hydra(self, overrides: list[str]) -> bool:
         """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""

@@ -16,6 +16,8 @@ import yaml
 from omegaconf import OmegaConf
 from omegaconf._utils import get_omega_conf_dumper
 
+from heli_cli.config.plain import PlainNode, has_interpolation
+
 _DUMPER = None
 
 
@@ -38,16 +40,6 @@ def to_yaml(cfg, *, resolve: bool = False, sort_keys: bool = False) -> str:
     return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=sort_keys, Dumper=_dumper())
 
 
-def _has_interpolation(value) -> bool:
-    if isinstance(value, str):
-        return "${" in value
-    if isinstance(value, dict):
-        return any(_has_interpolation(v) for v in value.values())
-    if isinstance(value, list):
-        return any(_has_interpolation(v) for v in value)
-    return False
-
-
 class ConfigText:
     """The YAML texts of one job config that a run writes or hashes, from one container conversion.
 
@@ -60,13 +52,16 @@ class ConfigText:
     libyaml) gets ``to_yaml`` per text. The config must not change meanwhile.
     """
 
-    def __init__(self, cfg):
+    def __init__(self, cfg, plain: dict | None = None):
+        """``plain``: the config as plain containers already, without interpolation (``config.plain.PlainJobs``)."""
         self.cfg = cfg
         self._texts: dict = {}
+        if plain is None and isinstance(cfg, PlainNode):
+            plain = cfg.data
         container = None
         if getattr(yaml, "__with_libyaml__", False):
-            container = OmegaConf.to_container(cfg, resolve=False, enum_to_str=True)
-            if _has_interpolation(container):
+            container = plain if plain is not None else OmegaConf.to_container(cfg, resolve=False, enum_to_str=True)
+            if plain is None and has_interpolation(container):
                 container = None
         #: the config as plain containers when it has no interpolation (then resolved = as written), else None
         self.plain: dict | None = container

@@ -57,6 +57,10 @@ COMPARISON_MAX_RUNS = SWEEP_RECORDINGS_MAX
 COMPARISON_SIGNALS = ("x1", "z1", "u0", "u", "xd", "lower", "upper")
 
 
+#: ``hydra.sweep.subdir`` in ``conf/config.yaml``: the job folder's name, ``<num>_<slug of the override dirname>``.
+JOB_SUBDIR = "${hydra.job.num}_${heli_slug:${hydra.job.override_dirname}}"
+
+
 def kernel_can_take(plan) -> bool:
     """A single run on the compiled RK4 kernel (what ``sim.simulate.simulate`` would send there)."""
     if plan is None or plan.study is not None:
@@ -73,7 +77,8 @@ class _Job:
     overrides: list[str]
     config: object  #: the sweep config (with ``hydra``) as the basic launcher hands it to ``run_job``, or None:
     #: the composer's Hydra config of the job (``SweepComposer.hydra_config``), set again when the job runs
-    task_cfg: object  #: the job config without ``hydra``: what the task gets
+    task_cfg: object  #: the job config without ``hydra``: what the task gets (a ``PlainNode`` when its plan
+    #: is built: then the task reads only its ``output.summary``, and the plan's hash on a resume)
     run_dir: str
     text: object = None  #: the job config's texts (``config.yaml_text.ConfigText``): the snapshot, the hash
     plan: object = None
@@ -187,8 +192,14 @@ def _run_dir(config) -> str:
     """The job folder Hydra's ``run_job`` will make (``hydra.sweep.dir`` / ``hydra.sweep.subdir``)."""
     from omegaconf import OmegaConf
 
-    if "${hydra:" in str(OmegaConf.to_container(config.hydra.sweep, resolve=False)):  # e.g. from a --config-dir
+    from heli_cli.overrides import slug
+
+    sweep = OmegaConf.to_container(config.hydra.sweep, resolve=False)
+    if "${hydra:" in str(sweep):  # e.g. from a --config-dir
         _set_hydra_config(config)
+    if sweep.get("subdir") == JOB_SUBDIR and "${" not in str(sweep.get("dir")):  # heli's own: its value without resolving
+        job = config.hydra.job
+        return os.path.abspath(os.path.join(sweep["dir"], f"{job.num}_{slug(job.override_dirname)}"))
 
     return os.path.abspath(os.path.join(str(OmegaConf.select(config, "hydra.sweep.dir")),
                                         str(OmegaConf.select(config, "hydra.sweep.subdir"))))
@@ -348,6 +359,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     from omegaconf import open_dict
 
     from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.plain import PlainNode
     from heli_cli.config.plan import build_plan
     from heli_cli.config.yaml_text import ConfigText
     from heli_cli.launch.job import git_state_once
@@ -364,7 +376,11 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         num = initial_job_idx + k
         overrides = list(job_overrides[k])
         hydra_cfg = composer.hydra_config(overrides, num)
-        if hydra_cfg is not None:
+        check_keys = composer.must_check_keys(overrides)  # the schema-key walk reads the DictConfig
+        plain = composer.plain_job(overrides) if hydra_cfg is not None and not check_keys else None
+        if plain is not None:  # the job config read from plain containers: the task reads nothing else of it
+            job = _Job(num, overrides, None, PlainNode(plain), _run_dir(hydra_cfg))
+        elif hydra_cfg is not None:
             job = _Job(num, overrides, None, composer.job_config(overrides), _run_dir(hydra_cfg))
         else:
             full, job_config = composer.sweep_config(overrides)
@@ -375,11 +391,13 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         job.text = ConfigText(job.task_cfg)
         if composer.reads_hydra(overrides):  # its values depend on the Hydra config of its own run: the task builds it
             return job
-        check_keys = composer.must_check_keys(overrides)
         try:
             job.plan = build_plan(job.task_cfg, check_keys=check_keys, text=job.text)
         except Exception:  # noqa: BLE001  the task builds it again and records the error as the job's status
             job.plan = None
+            if plain is not None:  # from Hydra's own config, as any launcher would
+                job.task_cfg = composer.job_config(overrides)
+                job.text = ConfigText(job.task_cfg)
         else:
             if check_keys:
                 composer.keys_are_known(overrides)

@@ -21,6 +21,6 @@ class HeliSweeper(BasicSweeper):
         assert self.config is not None and self.hydra_context is not None
         composer = SweepComposer(self.hydra_context.config_loader, self.config)
         for overrides in batch:
-            composer.job_config(list(overrides))
+            composer.validate(list(overrides))
         if hasattr(self.launcher, "composer"):  # the batched launcher: its configs composed once, not twice
             self.launcher.composer = composer
