@@ -66,7 +66,10 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
     from hypothesis import given, settings
     from omegaconf import OmegaConf, open_dict
 
+    from omegaconf import read_write
+
     from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.yaml_text import ConfigText
     from heli_cli.launch.batched import JOB_SUBDIR, _run_dir
 
     loader, master = sweep_loader
@@ -111,6 +114,14 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
         assert OmegaConf.select(hydra_cfg, "hydra.sweep.subdir") == OmegaConf.select(expected, "hydra.sweep.subdir")
         folder = Path(str(OmegaConf.select(expected, "hydra.sweep.dir"))) / str(OmegaConf.select(expected, "hydra.sweep.subdir"))
         assert _run_dir(hydra_cfg) == str(folder.absolute())
+        with read_write(hydra_cfg.hydra.runtime), open_dict(expected):  # as run_job sets it, then the snapshot
+            hydra_cfg.hydra.runtime.output_dir = expected.hydra.runtime.output_dir = str(folder)
+        assert composer.hydra_yaml(list(combo))(hydra_cfg) == OmegaConf.to_yaml(OmegaConf.masked_copy(expected, "hydra"))
+        if plain is not None:
+            text = ConfigText(job, fragments=composer.fragments(list(combo)))
+            assert text.as_written() == OmegaConf.to_yaml(job)
+            assert text.plain_sorted(without={"name", "tags"}) == OmegaConf.to_yaml(
+                OmegaConf.masked_copy(job, [k for k in job if k not in ("name", "tags")]), sort_keys=True)
 
     same()
     for combo in (["controller.c1=[3,4]", "controller.rbf.seed=7", "plant.M_o=1.2"], ["controller=pd", "sim.T=2.5"],

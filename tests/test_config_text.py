@@ -92,3 +92,40 @@ def test_an_added_key_is_still_refused_by_the_schema_walk():
 
     with pytest.raises(ConfigError, match="controller.typo"):
         build_plan(cfg)
+
+
+def test_fragments_give_the_text_of_the_whole_mapping():
+    """Mappings sharing values with a base (the same objects) and differing in others, nested under a key
+    or not, sorted or not, without some keys: the text is ``yaml.dump`` of the whole, byte for byte
+    (strings that need quoting, lines long enough to wrap, unicode, special floats, empty containers)."""
+    import hypothesis.strategies as st
+    import yaml
+    from hypothesis import given, settings
+
+    from heli_cli.config.yaml_text import Fragments, _dumper
+
+    def dump(container, sort_keys):
+        return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=sort_keys, Dumper=_dumper())
+
+    scalars = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(), st.sampled_from(
+        ["true", "1", "1.5e3", "null", "~", "", "a: b", "# c", "x=" + "ab," * 40, "τ ∞", "[1,2]", "-", "yes"]), st.text(max_size=12))
+    keys = st.text(min_size=1, max_size=6)
+    values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=3),
+                                                          st.dictionaries(keys, inner, max_size=3)), max_leaves=8)
+    mappings = st.dictionaries(keys, values, max_size=5)
+
+    @settings(max_examples=60, deadline=None)
+    @given(mappings, mappings, st.booleans(), st.sampled_from([None, "hydra"]), st.data())
+    def same(base, changed, sort_keys, nest, data):
+        job = dict(base)
+        for key in changed:  # some of the base's values replaced by others (new objects), some keys added
+            if data.draw(st.booleans()):
+                job[key] = changed[key]
+        without = set(data.draw(st.lists(st.sampled_from(sorted(job) or ["x"]), max_size=2)))
+        fragments = Fragments(base, nest=nest)
+        for _ in range(2):  # the second time from the kept texts
+            kept = {k: v for k, v in job.items() if k not in without}
+            want = dump({nest: kept} if nest else kept, sort_keys)
+            assert fragments.dump(job, sort_keys=sort_keys, without=without) == want
+
+    same()

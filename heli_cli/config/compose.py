@@ -137,6 +137,7 @@ class SweepComposer(_Composer):
         self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
         self.keys_checked: set[tuple[str, ...]] = set()
         self.plain = PlainJobs(self._base)
+        self.texts: dict = {}  #: per set of choices: its ``Fragments``; per ("hydra", *choices): its Hydra node's
 
     def _base(self, choices: tuple):
         """A fresh copy of the job config (without ``hydra``) of these group choices (composed once)."""
@@ -150,6 +151,43 @@ class SweepComposer(_Composer):
         """The job config of ``overrides`` as plain containers (``PlainJobs``), or None (``job_config`` gives it)."""
         split = self._split(overrides)
         return None if split is None else self.plain.job(split[1], split[2])
+
+    def fragments(self, overrides: list[str]):
+        """The ``Fragments`` of this job's set of group choices (its base's texts), or None without a plain job."""
+        from heli_cli.config.yaml_text import Fragments
+
+        split = self._split(overrides)
+        base = None if split is None else self.plain.bases.get(split[1])
+        if base is None:
+            return None
+        if split[1] not in self.texts:
+            self.texts[split[1]] = Fragments(base)
+        return self.texts[split[1]]
+
+    def hydra_yaml(self, overrides: list[str]):
+        """``to_yaml`` of the Hydra config ``hydra_config`` gives for ``overrides``, as a function of that config
+        (it changes from job to job in five keys only, so the rest is dumped once), or None without one."""
+        from omegaconf import OmegaConf
+
+        from heli_cli.config.yaml_text import Fragments
+
+        split = self._split(overrides)
+        hydra_cfg = None if split is None else self.hydra_nodes.get(split[1])
+        if hydra_cfg is None:
+            return None
+        if ("hydra",) + split[1] not in self.texts:
+            base = OmegaConf.to_container(hydra_cfg.hydra, resolve=False, enum_to_str=True)
+            self.texts[("hydra",) + split[1]] = (base, Fragments(base, nest="hydra"))
+        base, fragments = self.texts[("hydra",) + split[1]]
+
+        def text(config) -> str:
+            node = config.hydra
+            job = dict(base["job"], id=node.job.id, num=node.job.num, override_dirname=node.job.override_dirname)
+            runtime = dict(base["runtime"], output_dir=node.runtime.output_dir)
+            overrides_ = dict(base["overrides"], task=list(node.overrides.task))
+            return fragments.dump(dict(base, job=job, runtime=runtime, overrides=overrides_))
+
+        return text
 
     def validate(self, overrides: list[str]) -> None:
         """Raise what composing the job would raise (the sweeper's check of its batch), composing only if needed."""
@@ -240,6 +278,7 @@ class SweepComposer(_Composer):
                                                                item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
             hydra.job.id = num
             hydra.job.num = num
+            hydra.runtime.output_dir = "???"  # missing until run_job sets it, as in Hydra's sweep config
         return hydra_cfg
 
     def _hydra_node(self, overrides: list[str]):

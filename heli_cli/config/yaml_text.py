@@ -40,6 +40,48 @@ def to_yaml(cfg, *, resolve: bool = False, sort_keys: bool = False) -> str:
     return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=sort_keys, Dumper=_dumper())
 
 
+def _dump(container, sort_keys: bool) -> str:
+    return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=sort_keys, Dumper=_dumper())
+
+
+class Fragments:
+    """The YAML text of mappings that share most of their top-level values with one ``base`` mapping.
+
+    Block YAML of a mapping is its entries' texts one after another (no anchors:
+    plain containers from OmegaConf share no object), so the text of an entry whose
+    value *is* the base's (the same object: ``PlainJobs`` shares what a job does not
+    change) is made once and reused. ``nest``: the mappings are the value of this one
+    top-level key (``hydra``), and their entries are dumped under it (the same
+    indentation, so the same line breaks). The texts equal ``yaml.dump`` of the
+    whole (``tests/test_config_text.py``).
+    """
+
+    def __init__(self, base: dict, nest: str | None = None):
+        self.base = base
+        self.nest = nest
+        self.texts: dict = {}
+
+    def dump(self, mapping: dict, sort_keys: bool = False, without=frozenset()) -> str:
+        keys = [k for k in (sorted(mapping) if sort_keys else mapping) if k not in without]
+        if not keys:
+            return _dump({self.nest: {}} if self.nest else {}, sort_keys)
+        parts = [f"{self.nest}:\n"] if self.nest else []
+        for key in keys:
+            value = mapping[key]
+            if key in self.base and self.base[key] is value:
+                if (key, sort_keys) not in self.texts:
+                    self.texts[key, sort_keys] = self._entry(key, value, sort_keys)
+                parts.append(self.texts[key, sort_keys])
+            else:
+                parts.append(self._entry(key, value, sort_keys))
+        return "".join(parts)
+
+    def _entry(self, key, value, sort_keys: bool) -> str:
+        if self.nest is None:
+            return _dump({key: value}, sort_keys)
+        return _dump({self.nest: {key: value}}, sort_keys)[len(self.nest) + 2:]  # without the "nest:\n" line
+
+
 class ConfigText:
     """The YAML texts of one job config that a run writes or hashes, from one container conversion.
 
@@ -52,10 +94,12 @@ class ConfigText:
     libyaml) gets ``to_yaml`` per text. The config must not change meanwhile.
     """
 
-    def __init__(self, cfg, plain: dict | None = None):
-        """``plain``: the config as plain containers already, without interpolation (``config.plain.PlainJobs``)."""
+    def __init__(self, cfg, plain: dict | None = None, fragments: Fragments | None = None):
+        """``plain``: the config as plain containers already, without interpolation (``config.plain.PlainJobs``);
+        ``fragments``: the texts of the values it shares with its base (``PlainJobs``), for the dumps."""
         self.cfg = cfg
         self._texts: dict = {}
+        self.fragments = fragments
         if plain is None and isinstance(cfg, PlainNode):
             plain = cfg.data
         container = None
@@ -70,8 +114,7 @@ class ConfigText:
         name = name if self.plain is None else "plain"
         if name not in self._texts:
             self._texts[name] = (to_yaml(self.cfg, resolve=resolve) if self.plain is None else
-                                 yaml.dump(self.plain, default_flow_style=False, allow_unicode=True, sort_keys=False,
-                                           Dumper=_dumper()))
+                                 _dump(self.plain, False) if self.fragments is None else self.fragments.dump(self.plain))
         return self._texts[name]
 
     def as_written(self) -> str:
@@ -86,5 +129,6 @@ class ConfigText:
         """``to_yaml(cfg without the top-level keys in `without`, resolve=True, sort_keys=True)``; only when
         ``plain`` is not None (a config with interpolations resolves differently without those keys)."""
         assert self.plain is not None
-        kept = {k: v for k, v in self.plain.items() if k not in without}
-        return yaml.dump(kept, default_flow_style=False, allow_unicode=True, sort_keys=True, Dumper=_dumper())
+        if self.fragments is not None:
+            return self.fragments.dump(self.plain, sort_keys=True, without=without)
+        return _dump({k: v for k, v in self.plain.items() if k not in without}, True)

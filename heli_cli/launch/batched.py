@@ -216,7 +216,8 @@ def _set_hydra_config(config) -> None:
         HydraConfig.instance().set_config(config)
 
 
-def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_dir: str | None = None) -> object:
+def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_dir: str | None = None,
+             hydra_yaml=None) -> object:
     """``hydra.core.utils.run_job`` for one sweep job, without its deep copies of the config.
 
     Hydra's ``run_job`` deep-copies the job's config (the task's copy, without the
@@ -265,7 +266,10 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
         if config.hydra.output_subdir is not None:
             hydra_output = Path(config.hydra.runtime.output_dir) / Path(config.hydra.output_subdir)
             _save_text(text.as_written(), "config.yaml", hydra_output)
-            _save_config(hydra_cfg, "hydra.yaml", hydra_output)
+            if hydra_yaml is not None:  # SweepComposer.hydra_yaml: the same text, most of it dumped once
+                _save_text(hydra_yaml(hydra_cfg), "hydra.yaml", hydra_output)
+            else:
+                _save_config(hydra_cfg, "hydra.yaml", hydra_output)
             _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
         with env_override(hydra_cfg.hydra.job.env_set):
             callbacks.on_job_start(config=config, task_function=task_function)
@@ -388,7 +392,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 full.hydra.job.id = num
                 full.hydra.job.num = num
             job = _Job(num, overrides, full, job_config, _run_dir(full))
-        job.text = ConfigText(job.task_cfg)
+        job.text = ConfigText(job.task_cfg, fragments=composer.fragments(overrides) if plain is not None else None)
         if composer.reads_hydra(overrides):  # its values depend on the Hydra config of its own run: the task builds it
             return job
         try:
@@ -424,7 +428,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                     task_function, handed=Handed(job.plan, result, writer.defer))
                 log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
                 job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num)
-                ret = _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir)
+                hydra_yaml = composer.hydra_yaml(job.overrides) if job.config is None else None
+                ret = _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir, hydra_yaml)
                 job.config = job.task_cfg = job.text = job_hydra = None
                 try:
                     overlay.add(job, result, ret)
