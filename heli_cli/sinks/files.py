@@ -96,15 +96,19 @@ def write_json(target, payload: dict) -> None:
         tmp.write_text(json.dumps(_clean(payload), indent=2, sort_keys=False) + "\n")
 
 
-def write_parquet(target, frame) -> None:
-    """A pandas DataFrame (without its index) or a pyarrow Table as Parquet, written atomically."""
+def write_parquet(target, frame, dictionary: bool = True) -> None:
+    """A pandas DataFrame (without its index) or a pyarrow Table as Parquet, written atomically.
+
+    ``dictionary=False``: no dictionary encoding, for columns of distinct floats (a time
+    series), where trying it costs 4x the write and makes the file larger.
+    """
     with atomic_path(target) as tmp:
         if hasattr(frame, "to_parquet"):
-            frame.to_parquet(tmp, index=False)
+            frame.to_parquet(tmp, index=False, use_dictionary=dictionary)
         else:
             import pyarrow.parquet as pq
 
-            pq.write_table(frame, tmp)
+            pq.write_table(frame, tmp, use_dictionary=dictionary)
 
 
 def write_text(target, text: str) -> None:

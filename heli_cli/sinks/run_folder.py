@@ -191,8 +191,9 @@ def usable(payload: dict) -> bool:
 # --- the time series --------------------------------------------------------------------------------
 
 def write_timeseries(run_dir: Path, frame, name: str = TIMESERIES) -> None:
-    """A trajectory's table (``Trajectory.to_arrow`` or ``to_pandas``) as ``timeseries.parquet`` (or ``name``)."""
-    write_parquet(Path(run_dir) / name, frame)
+    """A trajectory's table (``Trajectory.to_arrow`` or ``to_pandas``) as ``timeseries.parquet`` (or ``name``):
+    plain-encoded floats (dictionary encoding finds nothing to share in a time series)."""
+    write_parquet(Path(run_dir) / name, frame, dictionary=False)
 
 
 def has_timeseries(run_dir: Path) -> bool:
