@@ -1,38 +1,50 @@
-"""`heli run` imports what the run needs and no more (issue 15, item 5): behaviour, not timing.
-
-(numba itself imports scipy.linalg's BLAS bindings when the kernel loads; that is not heli's choice.)
-"""
+"""`heli run` imports what the run needs and no more (issue 15, item 5): behaviour, not timing."""
 
 from __future__ import annotations
 
+import gc
 import subprocess
 import sys
 
 import numpy as np
 import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+#: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
+#: imports) are needed only to compile, and a cached kernel loads without them (sim/kernel_cache.py).
+WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath")
 
 PROBE = """
 import atexit, sys
-atexit.register(lambda: print("LOADED", *sorted(m for m in ("pandas", "rerun", "matplotlib", "scipy.integrate")
-                                                if m in sys.modules)))
+atexit.register(lambda: print("LOADED", *sorted(m for m in {watched!r} if m in sys.modules)))
 from heli_cli.cli.app import app
 app({args})
 """
 
 
 def loaded(tmp_path, *args: str) -> set[str]:
-    code = PROBE.format(args=repr(["run", *args, "output.summary=false"]))
+    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]))
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    line = next(line for line in out.stdout.splitlines() if line.startswith("LOADED"))
+    line = next((line for line in out.stdout.splitlines() if line.startswith("LOADED")), None)
+    assert line is not None, out.stderr
     assert "metrics.json" in {p.name for p in tmp_path.glob("outputs/runs/*/*/*")}, out.stderr
     return set(line.split()[1:])
 
 
-def test_a_run_without_recording_imports_neither_pandas_nor_rerun(tmp_path):
+@pytest.fixture(scope="module")
+def warm_kernel(tmp_path_factory) -> None:
+    """One short run, so that the kernel is in numba's disk cache (a cold cache compiles: that needs the registries)."""
+    subprocess.run([sys.executable, "-m", "heli_cli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false",
+                    "output.summary=false"], cwd=tmp_path_factory.mktemp("warm"), capture_output=True, timeout=300,
+                   check=True)
+
+
+def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_compiler(tmp_path, warm_kernel):
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_rerun_and_no_solver_or_plotting(tmp_path):
+def test_a_recording_brings_rerun_and_no_solver_or_plotting(tmp_path, warm_kernel):
     # pandas may come with it: pyarrow imports it when rerun hands it numpy columns
     assert loaded(tmp_path, "case=1", "sim.T=0.1") - {"pandas"} == {"rerun"}
 
@@ -45,3 +57,71 @@ def test_the_arrow_table_is_the_pandas_frame(tmp_path):
     write_parquet(tmp_path / "a.parquet", traj.to_arrow())
     back = pd.read_parquet(tmp_path / "a.parquet")
     pd.testing.assert_frame_equal(back, traj.to_pandas())
+
+
+COMPILE_AFTER_LOAD = """
+import math, sys
+import numpy as np
+from heli_cli.api import simulate
+traj, _ = simulate("case=1", "sim.T=0.1")
+print("REGISTRIES", "numba.np.arraymath" in sys.modules)
+from numba import njit
+
+@njit
+def fresh(a):  # needs the lowering registries a cached load skipped (ufuncs, reductions, math)
+    return np.tanh(a).sum() + math.exp(a[0])
+
+a = np.linspace(-2.0, 2.0, 7)
+print("FRESH", fresh(a) == np.tanh(a).sum() + math.exp(a[0]))
+"""
+
+
+def test_numba_compiles_new_code_after_a_kernel_loaded_without_registries(tmp_path, warm_kernel):
+    out = subprocess.run([sys.executable, "-c", COMPILE_AFTER_LOAD], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "REGISTRIES False" in out.stdout and "FRESH True" in out.stdout, out.stdout + out.stderr
+
+
+def test_only_an_njit_disk_cache_is_switched_to_the_load_only_cache():
+    from numba import njit
+
+    from heli_cli.sim import compiled
+    from heli_cli.sim.kernel_cache import LoadOnlyCache, load_without_registries
+
+    assert type(compiled.rk4_chunk._cache) is LoadOnlyCache
+    assert {type(d._cache) for d in compiled._kernel_dispatchers()} == {LoadOnlyCache}
+
+    @njit  # no cache=True: numba's NullCache stays
+    def uncached(x):
+        return x + 1
+
+    assert load_without_registries(uncached) is False and type(uncached._cache) is not LoadOnlyCache
+    assert uncached(np.float64(1.0)) == 2.0
+
+
+def test_a_single_run_pauses_the_collector_and_a_sweep_keeps_it(monkeypatch):
+    from heli_cli.cli.app import app
+    from heli_cli.launch import run as launch_run
+    from heli_cli.launch import sweep
+    from heli_cli.launch.run import RunOutcome
+
+    seen = {}
+
+    def single(args):
+        seen["single"] = gc.isenabled()
+        return RunOutcome(None, {"status": "ok", "error": None, "run_dir": "x"})
+
+    def many(args):
+        seen["sweep"] = gc.isenabled()
+        return None
+
+    monkeypatch.setattr(launch_run, "run_single", single)
+    monkeypatch.setattr(sweep, "run_sweep", many)
+    monkeypatch.setattr(sweep, "report", lambda outcome: None)
+    assert gc.isenabled()
+    runner = CliRunner()
+    assert runner.invoke(app, ["run", "case=1"]).exit_code == 0
+    assert seen.pop("single") is False and gc.isenabled()
+    assert runner.invoke(app, ["run", "-m", "case=1,2"]).exit_code == 0
+    assert seen.pop("sweep") is True and gc.isenabled()

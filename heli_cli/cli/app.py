@@ -75,17 +75,19 @@ def run(ctx: typer.Context,
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
-    try:
-        args = launch_run.prepare([*(overrides or []), *ctx.args], resume)
-        if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
-            launch_run.print_only(args)
-            return
-    except (KeyedError, ResumeError) as exc:
-        fail(str(exc).removeprefix("override: "))
-    if sweep.is_multirun(args):
-        _run_sweep(args)
-    else:
-        _run_single(args)
+    arguments = [*(overrides or []), *ctx.args]
+    with launch_run.collector_paused(resume is None and not sweep.is_multirun(arguments)):
+        try:
+            args = launch_run.prepare(arguments, resume)
+            if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
+                launch_run.print_only(args)
+                return
+        except (KeyedError, ResumeError) as exc:
+            fail(str(exc).removeprefix("override: "))
+        if sweep.is_multirun(args):
+            _run_sweep(args)
+        else:
+            _run_single(args)
 
 
 def _run_sweep(args: list[str]) -> None:

@@ -7,8 +7,30 @@ only prints what comes back and picks the exit code.
 
 from __future__ import annotations
 
+import gc
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+
+
+@contextmanager
+def collector_paused(pause: bool = True):
+    """Python's cyclic garbage collector off inside (if ``pause``), back as it was after.
+
+    For one run's process (``heli run`` without ``-m``): its start-up builds some
+    million objects (numba, Hydra, the composed config), and the collector's full
+    passes over them took 0.15-0.2 s of a 1.2-1.5 s run. One job leaves a few MB
+    of cyclic garbage (peak RSS +3 to +5 MB, the same for 40 s and 400 s runs),
+    freed at exit. A sweep keeps the collector: its garbage grows with its jobs.
+    """
+    was = gc.isenabled()
+    if pause:
+        gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def prepare(args: list[str], resume: Path | None = None) -> list[str]:

@@ -50,8 +50,9 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
   its rate into the next state directly (no stored stage rates); the stop
   test is one branch-free pass.
 
-numba is imported only here, and this module only when the compiled path runs,
-so ``heli --help`` does not pay for it. The first call in a fresh install
+numba is imported only here (and in ``kernel_cache``, which loads the cached
+kernel without numba's compiler registries), and this module only when the
+compiled path runs, so ``heli --help`` does not pay for it. The first call in a fresh install
 compiles the kernel (3 s on this 2-core machine when idle, 9 s when loaded;
 the previous kernel took 6-18 s) and caches it in ``__pycache__``; later
 processes load it from disk. A cache that cannot be loaded (garbage or truncated
@@ -73,6 +74,7 @@ from llvmlite import ir as llvm_ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from heli_cli.sim.kernel_cache import load_without_registries
 from heli_cli.sim.step_metrics import RUNNING_OFFSETS, STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
 from heli_cli.sim.solver import SolverSettings, record, stop_reason
@@ -571,6 +573,10 @@ def _is_cache_failure(exc: BaseException) -> bool:
 def _kernel_dispatchers() -> list:
     """This module's cached numba functions."""
     return [f for f in globals().values() if getattr(getattr(f, "_cache", None), "_cache_file", None) is not None]
+
+
+for _dispatcher in _kernel_dispatchers():  # a cached kernel loads without numba's compiler registries (~0.35 s)
+    load_without_registries(_dispatcher)
 
 
 def _remove_cache_files() -> int:
