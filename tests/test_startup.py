@@ -13,13 +13,15 @@ from typer.testing import CliRunner
 
 #: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
 #: imports) are needed only to compile, and a cached kernel loads without them (sim/kernel_cache.py).
-WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath")
+#: pydantic: typer 0.29 imports it to parse a command's parameters, which ``heli run`` skips (cli/app.py: main).
+WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath", "pydantic")
 
 PROBE = """
 import atexit, sys
 atexit.register(lambda: print("LOADED", *sorted(m for m in {watched!r} if m in sys.modules)))
-from heli_cli.cli.app import app
-app({args})
+sys.argv = ["heli", *{args}]
+from heli_cli.cli.app import main
+main()
 """
 
 
@@ -125,3 +127,41 @@ def test_a_single_run_pauses_the_collector_and_a_sweep_keeps_it(monkeypatch):
     assert seen.pop("single") is False and gc.isenabled()
     assert runner.invoke(app, ["run", "-m", "case=1,2"]).exit_code == 0
     assert seen.pop("sweep") is True and gc.isenabled()
+
+
+@pytest.mark.parametrize("args", [
+    ["case=1"], [], ["-m", "case=1,2", "--cfg", "job", "x=1"], ["--multirun", "a=1", "-cd", "/tmp", "b=2"],
+    ["-sc", "query=bash"], ["--hydra-help"], ["a", "-", "--info", "all"], ["--cfg=job", "a=1"], ["-mcase=1"],
+    ["controller.c1=[10,15]", "+x='-h'"],
+])
+def test_heli_run_hands_over_what_typer_would(monkeypatch, args):
+    from heli_cli.cli import app as cli
+
+    seen = []
+    monkeypatch.setattr(cli, "run_arguments", lambda arguments, resume=None: seen.append((arguments, resume)))
+    assert CliRunner().invoke(cli.app, ["run", *args]).exit_code == 0
+    assert cli.plain_run_arguments(["run", *args], {}) == seen[0][0] == args and seen[0][1] is None
+
+
+@pytest.mark.parametrize("args", [["-h"], ["case=1", "--help"], ["-mh"], ["--resume", "x"], ["--resume=x", "-m"],
+                                  ["a=1", "--", "b=2"]])
+def test_typer_parses_heli_run_when_its_own_options_are_there(args):
+    from heli_cli.cli.app import plain_run_arguments
+
+    assert plain_run_arguments(["run", *args], {}) is None
+
+
+def test_typer_parses_other_commands_and_shell_completion():
+    from heli_cli.cli.app import plain_run_arguments
+
+    assert plain_run_arguments(["table", "outputs"], {}) is None
+    assert plain_run_arguments(["--version"], {}) is None
+    assert plain_run_arguments(["run", "case=1"], {"_HELI_COMPLETE": "complete_bash"}) is None
+    assert plain_run_arguments(["run", "case=1"], {"HOME": "/root"}) == ["case=1"]
+
+
+def test_heli_run_outside_typer_fails_in_one_line_with_exit_2(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "heli_cli", "run", "case=7"], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2 and out.stderr == "heli: error: case=7: unknown option; allowed: 1, 2, 3\n"
+    assert not (tmp_path / "outputs").exists()

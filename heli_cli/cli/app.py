@@ -6,6 +6,8 @@ imports happen inside the commands, so ``heli --help`` stays fast.
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
 from typing import List, Optional
 
@@ -70,12 +72,16 @@ def run(ctx: typer.Context,
         resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
                                               help="Re-run the sweep in SWEEP_DIR with its recorded overrides, "
                                                    "skipping jobs that already have a result.")) -> None:
+    run_arguments([*(overrides or []), *ctx.args], resume)
+
+
+def run_arguments(arguments: list[str], resume: Optional[Path] = None) -> None:
+    """``heli run`` once typer has parsed it: the overrides and flags for Hydra, ``--resume``'s folder."""
     from heli_cli.errors import KeyedError
     from heli_cli.launch import run as launch_run
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
-    arguments = [*(overrides or []), *ctx.args]
     with launch_run.collector_paused(resume is None and not sweep.is_multirun(arguments)):
         try:
             args = launch_run.prepare(arguments, resume)
@@ -136,8 +142,42 @@ app.command("clean")(clean)
 app.add_typer(export_app, name="export")
 
 
+def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
+    """``ARGS`` of ``heli run ARGS`` when typer would hand them to ``run`` unchanged; None otherwise.
+
+    typer hands every argument of ``heli run`` through as it is (``HYDRA_ARGS``)
+    except its own: ``-h``/``--help`` (also within short flags such as ``-mh``),
+    ``--resume``, the first ``--`` and shell completion (an ``..._COMPLETE``
+    variable). Without those, ``main`` calls ``run_arguments`` directly: parsing
+    with typer 0.29 builds a pydantic adapter per parameter, and importing
+    pydantic for that cost ~0.1 s of a 1.2 s run.
+    """
+    if argv[:1] != ["run"] or any(name.endswith("_COMPLETE") for name in environ):
+        return None
+    args = argv[1:]
+    for arg in args:
+        if arg in ("--", "--help") or arg.startswith("--resume") or (
+                arg.startswith("-") and not arg.startswith("--") and "h" in arg):
+            return None
+    return args
+
+
 def main() -> None:
-    app()
+    args = plain_run_arguments(sys.argv[1:], os.environ)
+    if args is None:
+        app()
+        return
+    try:  # what typer's standalone mode does with the command's outcome
+        run_arguments(args)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    except EOFError:
+        typer.echo("", err=True)
+        typer.echo("Aborted!", err=True)
+        sys.exit(1)
+    sys.exit(0)
 
 
 if __name__ == "__main__":
