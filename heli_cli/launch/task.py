@@ -66,11 +66,13 @@ def run_job(cfg, handed=None) -> dict:
     # a Monte Carlo study shows its own bar over scenarios (sinks/mc_report.py: study_progress)
     show = in_process and plan is not None and plan.study is None and result is None and sys.stderr.isatty()
     try:
-        from heli_cli.launch.job import kernel_compiles
-        from heli_cli.sinks.terminal import progress_bar
+        if show:  # rich (terminal.py) only when a bar is drawn
+            from heli_cli.launch.job import kernel_compiles
+            from heli_cli.sinks.terminal import progress_bar
 
-        bar = (progress_bar(plan.experiment.solver.horizon, "simulating", compiling=kernel_compiles(plan))
-               if show else nullcontext())
+            bar = progress_bar(plan.experiment.solver.horizon, "simulating", compiling=kernel_compiles(plan))
+        else:
+            bar = nullcontext()
         with bar as progress:
             payload = execute(cfg, run_dir, overrides, progress, plan=plan, result=result, defer=defer)
     except KeyboardInterrupt:
