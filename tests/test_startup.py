@@ -165,3 +165,32 @@ def test_heli_run_outside_typer_fails_in_one_line_with_exit_2(tmp_path):
                          text=True, timeout=120)
     assert out.returncode == 2 and out.stderr == "heli: error: case=7: unknown option; allowed: 1, 2, 3\n"
     assert not (tmp_path / "outputs").exists()
+
+
+def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
+    from dataclasses import dataclass
+
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf, ValidationError
+
+    from heli_cli.config.schema import SchemaEntry, store_schema
+
+    @dataclass
+    class Probe:
+        gain: float = 1.5
+        name: str = "x"
+
+    store_schema("probe", Probe, group="startup_test/sub")
+    cs = ConfigStore.instance()
+    entry = cs.repo["startup_test"]["sub"]["probe.yaml"]
+    assert isinstance(entry, SchemaEntry) and entry._cell[0] is None  # nothing built before a load
+    first = cs.load("startup_test/sub/probe.yaml")
+    assert first.name == "probe.yaml" and first.group == "startup_test/sub"
+    assert OmegaConf.to_yaml(first.node) == OmegaConf.to_yaml(OmegaConf.structured(Probe))
+    first.node.gain = 3.0
+    with pytest.raises(ValidationError):  # still typed by the dataclass
+        first.node.gain = "fast"
+    second = cs.load("startup_test/sub/probe.yaml")
+    assert second.node.gain == 1.5 and second.node is not first.node  # loads are independent copies
+    assert cs.list("startup_test/sub") == ["probe.yaml"]
+    del cs.repo["startup_test"]

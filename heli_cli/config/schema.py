@@ -13,8 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional
 
-from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from hydra.core.config_store import ConfigNode, ConfigStore
+from omegaconf import MISSING, OmegaConf
 
 from heli_cli.config.controller import ControllerOption, NominalConfig, PaperNominalConfig
 from heli_cli.config.disturbance import DisturbanceOption
@@ -165,13 +165,47 @@ _GROUP_SCHEMAS = {
 }
 
 
+class SchemaEntry(ConfigNode):
+    """A ConfigStore entry whose config is made from its dataclass when Hydra first loads it.
+
+    ``ConfigStore.store`` converts a schema at once (``OmegaConf.structured``:
+    ~40 ms for heli's 22 at every start-up, and Hydra's config repository then
+    deep-copies the whole store); one composition loads fewer than half of them.
+    Hydra reads an entry only through ``ConfigStore.load``, which takes ``node``
+    and deep-copies it, so the composed config is the same. The built config is
+    kept for later loads (``_cell`` is shared by the shallow copy ``load`` makes;
+    assigning ``node`` gives that copy a cell of its own).
+    """
+
+    def __init__(self, name: str, group: str | None, schema: type):
+        super().__init__(name=name, node=None, group=group, package=None, provider=None)
+        self.schema = schema
+
+    @property
+    def node(self):
+        if self._cell[0] is None:
+            self._cell[0] = OmegaConf.structured(self.schema)
+        return self._cell[0]
+
+    @node.setter
+    def node(self, value) -> None:
+        self._cell = [value]
+
+
+def store_schema(name: str, schema: type, group: str | None = None) -> None:
+    """``ConfigStore.instance().store(name=name, node=schema, group=group)``, with the conversion left to the first load."""
+    entries = ConfigStore.instance().repo
+    for part in group.split("/") if group else ():
+        entries = entries.setdefault(part, {})
+    entries[f"{name}.yaml"] = SchemaEntry(f"{name}.yaml", group, schema)
+
+
 def register() -> None:
     """Store every schema in Hydra's ConfigStore (idempotent)."""
-    cs = ConfigStore.instance()
-    cs.store(name="base_config", node=HeliConfig)
+    store_schema("base_config", HeliConfig)
     for group, schemas in _GROUP_SCHEMAS.items():
         for name, node in schemas.items():
-            cs.store(group=group, name=name, node=node)
+            store_schema(name, node, group)
     register_launcher()
 
 
