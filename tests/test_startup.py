@@ -46,9 +46,45 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_rerun_and_no_solver_or_plotting(tmp_path, warm_kernel):
-    # pandas may come with it: pyarrow imports it when rerun hands it numpy columns
-    assert loaded(tmp_path, "case=1", "sim.T=0.1") - {"pandas"} == {"rerun"}
+def test_a_recording_brings_rerun_and_no_pandas_solver_or_plotting(tmp_path, warm_kernel):
+    # no pandas: the recording is written without it (rerun_sink.without_pandas)
+    assert loaded(tmp_path, "case=1", "sim.T=0.1") == {"rerun"}
+
+
+WITHOUT_PANDAS = """
+import sys, threading
+import numpy as np
+import pyarrow as pa
+from heli_cli.sinks.rerun_sink import without_pandas
+
+with without_pandas():
+    pa.scalar("a name"), pa.array([1, 2, 3], type=pa.uint8()), pa.array(np.arange(3.0))
+    try:
+        import pandas
+        print("BLOCKED False")
+    except ImportError:
+        print("BLOCKED True")
+print("IMPORTED", "pandas" in sys.modules)
+frame = pa.table({"a": np.arange(3.0)}).to_pandas()  # an API that needs pandas imports it afterwards
+import pandas as pd
+print("FRAME", type(frame) is pd.DataFrame)
+print("CATEGORICAL", pa.array(pd.Series(pd.Categorical(["a", "b", "a"]))).type)
+del sys.modules["pandas"]  # (only to see that a running thread turns the block off)
+worker = threading.Thread(target=threading.Event().wait, args=(30,), daemon=True)
+worker.start()
+with without_pandas():
+    import pandas
+    print("WITH A THREAD", "pandas" in sys.modules)
+"""
+
+
+def test_a_recording_is_written_without_pandas_and_pandas_works_afterwards():
+    out = subprocess.run([sys.executable, "-c", WITHOUT_PANDAS], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = dict(line.split(" ", 1) for line in out.stdout.splitlines() if not line.startswith("WITH"))
+    assert lines == {"BLOCKED": "True", "IMPORTED": "False", "FRAME": "True",
+                     "CATEGORICAL": "dictionary<values=large_string, indices=int8, ordered=0>"}
+    assert "WITH A THREAD True" in out.stdout
 
 
 def test_the_arrow_table_is_the_pandas_frame(tmp_path):

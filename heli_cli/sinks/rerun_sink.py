@@ -18,6 +18,9 @@ from __future__ import annotations
 import json
 import math
 import re
+import sys
+import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -123,8 +126,9 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
         if bands is not None:
             send_bands(rec, bands)
 
-    return write_stream(Path(target), layout.APPLICATION_ID, recording_id(overrides),
-                        layout.blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
+    with without_pandas():
+        return write_stream(Path(target), layout.APPLICATION_ID, recording_id(overrides),
+                            layout.blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
 
 
 def write_stream(target: Path, application_id: str, rec_id: str, default_blueprint, send) -> Path:
@@ -177,6 +181,40 @@ def _send_default_blueprint(rec, blueprint) -> None:
         bindings.send_blueprint(storage, make_active=False, make_default=True, recording=rec.to_native())
     finally:
         blueprint_stream.disconnect()
+
+
+class _NoPandas:
+    """A meta-path finder under which ``import pandas`` fails (``without_pandas``)."""
+
+    @staticmethod
+    def find_spec(name, path=None, target=None):
+        if name == "pandas" or name.startswith("pandas."):
+            raise ImportError("heli writes this recording without pandas")
+        return None
+
+
+@contextmanager
+def without_pandas():
+    """``import pandas`` fails inside, if this process has not imported pandas and runs no other thread.
+
+    pyarrow imports pandas (~0.25 s of a run) when it first converts Python
+    objects (every rerun blueprint component, the metadata values), only to see
+    whether they are pandas ones or pandas' missing values: a recording hands it
+    lists, strings and numpy arrays only, so the bytes are the same without it.
+    pyarrow takes a failed import as "no pandas" where pandas is optional and
+    tries again where it needs it (``to_pandas``, ``from_pandas``), so later
+    pandas work in the process is unchanged. With another Python thread running
+    (a sweep's writer or simulations) nothing is blocked: that thread might be
+    importing pandas itself.
+    """
+    block = "pandas" not in sys.modules and threading.active_count() == 1
+    if block:
+        sys.meta_path.insert(0, _NoPandas)
+    try:
+        yield
+    finally:
+        if block:
+            sys.meta_path.remove(_NoPandas)
 
 
 def release() -> None:
