@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
+from heli_cli.launch import recordings
+
 SWEEP_ROOT = Path("outputs") / "sweeps"
 RUN_ROOT = Path("outputs") / "runs"
 MULTIRUN_FLAGS = ("-m", "--multirun")
@@ -77,46 +79,6 @@ def shown(path: Path) -> str:
         return str(path.relative_to(Path.cwd()))
     except ValueError:
         return str(path)
-
-
-def check_hydra(args: list[str]) -> None:
-    """Compose the Hydra settings (launcher, sweeper, their fields) once; raise ConfigError naming the key.
-
-    ``check_overrides`` checks the job config only; this catches ``hydra/launcher=nope``
-    or ``hydra.launcher.n_jobs=two`` before any folder is made, and checks that the
-    composed ``hydra`` node names only launchers, sweepers, callbacks and logging
-    classes heli allows (``guard.check_hydra_node``; ``check_overrides`` does the same
-    for every set of group choices, which covers what a ``--config-dir`` brings).
-    """
-    from hydra import compose, initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-
-    from heli_cli.config.compose import one_line
-    from heli_cli.errors import ConfigError
-    from heli_cli.overrides import is_hydra, split_args
-    from heli_cli.config.guard import GuardError, check_hydra_node
-    from heli_cli.config.schema import register
-
-    overrides, flags, _ = split_args(args)
-    settings = [o for o in overrides if is_hydra(o)]
-    if not settings:
-        return
-    config_dir = flags.get("--config-dir") or flags.get("-cd")
-    if config_dir:
-        settings.append(f"hydra.searchpath=[file://{Path(config_dir).resolve()}]")
-    register()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
-            cfg = compose(config_name=flags.get("--config-name") or flags.get("-cn") or "config",
-                          overrides=settings, return_hydra_config=True)
-        check_hydra_node(cfg.hydra)
-    except GuardError as exc:
-        raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
-    except Exception as exc:
-        raise ConfigError("override", one_line(exc)) from exc
-    finally:
-        GlobalHydra.instance().clear()
 
 
 def expected_jobs(args: list[str]) -> int | None:
@@ -207,6 +169,16 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     return outcome
 
 
+def _recordings_left(outcome: SweepOutcome) -> bool:
+    """Whether the sweep left its jobs' recordings to ``heli view`` (``launch.recordings``; its first job tells)."""
+    if outcome.jobs <= recordings.SWEEP_RECORDINGS_MAX:
+        return False
+    try:
+        return bool(recordings.missing_recordings(Path(str(outcome.table["path"].iloc[0]))))
+    except Exception:  # noqa: BLE001  a note on the terminal, not a result
+        return False
+
+
 def report(outcome: SweepOutcome) -> str | None:
     """Print the sweep's one-line summary; return the failure message, if any."""
     import typer
@@ -216,6 +188,9 @@ def report(outcome: SweepOutcome) -> str | None:
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
     where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
     typer.echo(f"sweep {shown(outcome.sweep_dir)}: {outcome.jobs} job(s): {counts}; table: {where}")
+    if _recordings_left(outcome):
+        typer.echo(f"recordings: made on request (a sweep of more than {recordings.SWEEP_RECORDINGS_MAX} jobs): "
+                   f"heli view {shown(outcome.sweep_dir)} makes them")
     if outcome.jobs:
         from rich.console import Console
 
