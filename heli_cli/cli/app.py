@@ -177,6 +177,8 @@ def main() -> None:
         typer.echo("", err=True)
         typer.echo("Aborted!", err=True)
         sys.exit(1)
+    except BrokenPipeError:  # the reader of our output went away
+        sys.exit(1)
     sys.exit(0)
 
 
