@@ -10,6 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from heli_cli.config.plain import PlainJobs
 from heli_cli.errors import ConfigError
 from heli_cli.overrides import is_hydra, split_args, split_jobs
 
@@ -38,6 +39,15 @@ class _Composer:
         self.parsed: dict[str, object] = {}
         self.bases: dict[tuple[str, ...], bytes] = {}
         self.keys_checked: set[tuple[str, ...]] = set()
+        self.plain = PlainJobs(self._base)
+
+    def _base(self, choices: tuple):
+        """A fresh copy of the job config of these group choices (composed once)."""
+        import pickle
+
+        if choices not in self.bases:
+            self._compose(list(choices))
+        return pickle.loads(self.bases[choices])
 
     def _is_group(self, override) -> bool:
         key = override.key_or_group
@@ -83,8 +93,15 @@ class _Composer:
         Unknown keys can come only from the group options (checked once per set of
         choices) or from ``+``/``++`` overrides (checked in every job that has one).
         """
-        from heli_cli.config.plan import check_plan
+        from heli_cli.config.plan import check_plain, check_plan
 
+        parsed = [self._parse(line) for line in overrides]
+        choices = tuple(o.input_line for o in parsed if self._is_group(o))
+        values = [o for o in parsed if not self._is_group(o)]
+        if choices in self.keys_checked:  # no key to walk: the plain containers suffice
+            plain = self.plain.job(choices, values)
+            if plain is not None:
+                return check_plain(plain)
         cfg, choices, values = self._compose(overrides)
         appends = any(o.is_add() or o.is_force_add() for o in values)
         check_plan(cfg, check_keys=appends or choices not in self.keys_checked)
@@ -119,6 +136,63 @@ class SweepComposer(_Composer):
         self.groups, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}
         self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
         self.keys_checked: set[tuple[str, ...]] = set()
+        self.plain = PlainJobs(self._base)
+        self.texts: dict = {}  #: per set of choices: its ``Fragments``; per ("hydra", *choices): its Hydra node's
+
+    def _base(self, choices: tuple):
+        """A fresh copy of the job config (without ``hydra``) of these group choices (composed once)."""
+        import pickle
+
+        if choices not in self.bases:
+            self.sweep_config(list(choices), job=False)
+        return pickle.loads(self.bases[choices][1])
+
+    def plain_job(self, overrides: list[str]) -> dict | None:
+        """The job config of ``overrides`` as plain containers (``PlainJobs``), or None (``job_config`` gives it)."""
+        split = self._split(overrides)
+        return None if split is None else self.plain.job(split[1], split[2])
+
+    def fragments(self, overrides: list[str]):
+        """The ``Fragments`` of this job's set of group choices (its base's texts), or None without a plain job."""
+        from heli_cli.config.yaml_text import Fragments
+
+        split = self._split(overrides)
+        base = None if split is None else self.plain.bases.get(split[1])
+        if base is None:
+            return None
+        if split[1] not in self.texts:
+            self.texts[split[1]] = Fragments(base)
+        return self.texts[split[1]]
+
+    def hydra_yaml(self, overrides: list[str]):
+        """``to_yaml`` of the Hydra config ``hydra_config`` gives for ``overrides``, as a function of that config
+        (it changes from job to job in five keys only, so the rest is dumped once), or None without one."""
+        from omegaconf import OmegaConf
+
+        from heli_cli.config.yaml_text import Fragments
+
+        split = self._split(overrides)
+        hydra_cfg = None if split is None else self.hydra_nodes.get(split[1])
+        if hydra_cfg is None:
+            return None
+        if ("hydra",) + split[1] not in self.texts:
+            base = OmegaConf.to_container(hydra_cfg.hydra, resolve=False, enum_to_str=True)
+            self.texts[("hydra",) + split[1]] = (base, Fragments(base, nest="hydra"))
+        base, fragments = self.texts[("hydra",) + split[1]]
+
+        def text(config) -> str:
+            node = config.hydra
+            job = dict(base["job"], id=node.job.id, num=node.job.num, override_dirname=node.job.override_dirname)
+            runtime = dict(base["runtime"], output_dir=node.runtime.output_dir)
+            overrides_ = dict(base["overrides"], task=list(node.overrides.task))
+            return fragments.dump(dict(base, job=job, runtime=runtime, overrides=overrides_))
+
+        return text
+
+    def validate(self, overrides: list[str]) -> None:
+        """Raise what composing the job would raise (the sweeper's check of its batch), composing only if needed."""
+        if self.plain_job(overrides) is None:
+            self.job_config(overrides)
 
     def reads_hydra(self, overrides: list[str]) -> bool:
         """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""
@@ -204,6 +278,7 @@ class SweepComposer(_Composer):
                                                                item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
             hydra.job.id = num
             hydra.job.num = num
+            hydra.runtime.output_dir = "???"  # missing until run_job sets it, as in Hydra's sweep config
         return hydra_cfg
 
     def _hydra_node(self, overrides: list[str]):
