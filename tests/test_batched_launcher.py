@@ -68,7 +68,7 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
 
     from omegaconf import read_write
 
-    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.sweep_compose import SweepComposer
     from heli_cli.config.yaml_text import ConfigText
     from heli_cli.launch.batched import JOB_SUBDIR, _run_dir
 
@@ -139,7 +139,7 @@ def test_a_hydra_node_that_reads_job_keys_takes_hydras_own_composition(tmp_path)
     from hydra.types import RunMode
     from omegaconf import OmegaConf
 
-    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.sweep_compose import SweepComposer
     from heli_cli.config.schema import register
     from heli_cli.launch.task import CONFIG_PATH
 
@@ -164,7 +164,7 @@ def test_the_snapshot_emitter_writes_omegaconfs_text(sweep_loader):
     long lines, unicode, special floats, sorted and resolved (the config hash's form)."""
     from omegaconf import OmegaConf, open_dict
 
-    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.sweep_compose import SweepComposer
     from heli_cli.config.yaml_text import to_yaml
 
     loader, master = sweep_loader
@@ -369,7 +369,7 @@ def test_an_interrupted_batched_sweep_resumes_to_the_uninterrupted_table(tmp_pat
 def test_plain_jobs_decline_what_only_a_composition_gives_and_raise_hydras_error(sweep_loader):
     """Two overrides of one key (or of a key inside another), an added key, an interpolation: composed
     instead (None); an override Hydra refuses raises Hydra's own error, every time it is asked for."""
-    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.sweep_compose import SweepComposer
 
     loader, master = sweep_loader
     composer = SweepComposer(loader, master)

@@ -362,7 +362,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     from hydra.core.utils import configure_log
     from omegaconf import open_dict
 
-    from heli_cli.config.compose import SweepComposer
+    from heli_cli.config.sweep_compose import SweepComposer
     from heli_cli.config.plain import PlainNode
     from heli_cli.config.plan import build_plan
     from heli_cli.config.yaml_text import ConfigText

@@ -3,7 +3,7 @@
 ``BasicSweeper.validate_batch_is_legal`` composes every job's sweep config with
 Hydra's loader (~0.1 s a job, half of a sweep job's cost besides its simulation)
 before the launcher composes it again. This sweeper checks the same jobs with
-``heli_cli.config.compose.SweepComposer`` (Hydra's result, composed once per set
+``heli_cli.config.sweep_compose.SweepComposer`` (Hydra's result, composed once per set
 of group choices); everything else is the basic sweeper's.
 """
 
@@ -16,7 +16,7 @@ import heli_cli.config.plugins  # noqa: F401  (stores hydra/sweeper=heli)
 
 class HeliSweeper(BasicSweeper):
     def validate_batch_is_legal(self, batch: Sequence[Sequence[str]]) -> None:
-        from heli_cli.config.compose import SweepComposer
+        from heli_cli.config.sweep_compose import SweepComposer
 
         assert self.config is not None and self.hydra_context is not None
         composer = SweepComposer(self.hydra_context.config_loader, self.config)

@@ -1,0 +1,268 @@
+"""A sweep job's config as Hydra's ``load_sweep_config`` gives it, at the cost of one composition per set of
+group choices: the batched launcher's and the heli sweeper's (``SweepComposer``).
+
+What ``config.compose._Composer`` does for the check before Hydra runs, this does for the configs
+Hydra's launcher hands its jobs, with their ``hydra`` node; ``config.plain.PlainJobs`` reads them as
+plain containers where that is exact.
+"""
+
+from __future__ import annotations
+
+import re
+
+from heli_cli.config.compose import _Composer
+from heli_cli.config.plain import PlainJobs
+
+
+class SweepComposer(_Composer):
+    """Hydra's ``load_sweep_config`` (a sweep job's config with its ``hydra`` node) at the cost of one
+    composition per distinct set of group choices.
+
+    ``ConfigLoaderImpl.load_sweep_config`` composes the primary config with the sweep's Hydra overrides
+    and the job's overrides (``RunMode.RUN``). What differs between two jobs with the same group choices
+    is only: the value overrides applied to the merged config (in order, in struct mode), the job's
+    ``hydra.overrides.task`` and ``hydra.job.override_dirname``. So the config is composed once per set
+    of choices (with Hydra's loader, so ``hydra.runtime.choices``, ``config_sources``, ... are Hydra's)
+    and each job gets a copy with its values applied and those two keys set as Hydra sets them.
+    ``tests/test_batched_launcher.py`` checks the result against ``load_sweep_config`` key for key.
+    Job lists with a Hydra override (never made by the basic sweeper) go to Hydra's own loader.
+    """
+
+    def __init__(self, config_loader, master_config):
+        from omegaconf import OmegaConf
+
+        self.master = master_config
+        self.loader = config_loader
+        self.config_name = master_config.hydra.job.config_name
+        self.hydra_overrides = list(OmegaConf.to_container(master_config.hydra.overrides.hydra))
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        self.parser = OverridesParser.create()
+        self.repo = self.loader._parse_overrides_and_create_caching_repo(self.config_name, self.hydra_overrides)[1]
+        self.groups, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}
+        self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
+        self.keys_checked: set[tuple[str, ...]] = set()
+        self.plain = PlainJobs(self._base)
+        self.texts: dict = {}  #: per set of choices: its ``Fragments``; per ("hydra", *choices): its Hydra node's
+
+    def _base(self, choices: tuple):
+        """A fresh copy of the job config (without ``hydra``) of these group choices (composed once)."""
+        import pickle
+
+        if choices not in self.bases:
+            self.sweep_config(list(choices), job=False)
+        return pickle.loads(self.bases[choices][1])
+
+    def plain_job(self, overrides: list[str]) -> dict | None:
+        """The job config of ``overrides`` as plain containers (``PlainJobs``), or None (``job_config`` gives it)."""
+        split = self._split(overrides)
+        return None if split is None else self.plain.job(split[1], split[2])
+
+    def fragments(self, overrides: list[str]):
+        """The ``Fragments`` of this job's set of group choices (its base's texts), or None without a plain job."""
+        from heli_cli.config.yaml_text import Fragments
+
+        split = self._split(overrides)
+        base = None if split is None else self.plain.bases.get(split[1])
+        if base is None:
+            return None
+        if split[1] not in self.texts:
+            self.texts[split[1]] = Fragments(base)
+        return self.texts[split[1]]
+
+    def hydra_yaml(self, overrides: list[str]):
+        """``to_yaml`` of the Hydra config ``hydra_config`` gives for ``overrides``, as a function of that config
+        (it changes from job to job in five keys only, so the rest is dumped once), or None without one."""
+        from omegaconf import OmegaConf
+
+        from heli_cli.config.yaml_text import Fragments
+
+        split = self._split(overrides)
+        hydra_cfg = None if split is None else self.hydra_nodes.get(split[1])
+        if hydra_cfg is None:
+            return None
+        if ("hydra",) + split[1] not in self.texts:
+            base = OmegaConf.to_container(hydra_cfg.hydra, resolve=False, enum_to_str=True)
+            self.texts[("hydra",) + split[1]] = (base, Fragments(base, nest="hydra"))
+        base, fragments = self.texts[("hydra",) + split[1]]
+
+        def text(config) -> str:
+            node = config.hydra
+            job = dict(base["job"], id=node.job.id, num=node.job.num, override_dirname=node.job.override_dirname)
+            runtime = dict(base["runtime"], output_dir=node.runtime.output_dir)
+            overrides_ = dict(base["overrides"], task=list(node.overrides.task))
+            return fragments.dump(dict(base, job=job, runtime=runtime, overrides=overrides_))
+
+        return text
+
+    def validate(self, overrides: list[str]) -> None:
+        """Raise what composing the job would raise (the sweeper's check of its batch), composing only if needed."""
+        if self.plain_job(overrides) is None:
+            self.job_config(overrides)
+
+    def reads_hydra(self, overrides: list[str]) -> bool:
+        """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""
+        import pickle
+
+        from omegaconf import OmegaConf
+
+        parsed = [self._parse(line) for line in overrides]
+        choices = tuple(o.input_line for o in parsed if self._is_group(o))
+        if choices not in self.bases:
+            self.sweep_config(overrides)
+        if choices not in self.hydra_refs:
+            job = pickle.loads(self.bases[choices][1])
+            self.hydra_refs[choices] = "${hydra:" in str(OmegaConf.to_container(job, resolve=False))
+        return self.hydra_refs[choices] or any("hydra:" in line for line in overrides)
+
+    def _split(self, overrides: list[str]):
+        """(parsed overrides, group choices, value overrides), or None for a list with a Hydra override."""
+        parsed = [self._parse(line) for line in overrides]
+        if any(o.is_hydra_override() or o.is_sweep_override() for o in parsed):
+            return None
+        return parsed, tuple(o.input_line for o in parsed if self._is_group(o)), [o for o in parsed if not self._is_group(o)]
+
+    def must_check_keys(self, overrides: list[str]) -> bool:
+        """Whether this job's plan must walk its schema keys (``build_plan(check_keys=...)``): unknown keys come
+        only from group options (walked once per set of choices, ``keys_are_known``) or ``+``/``++`` overrides."""
+        split = self._split(overrides)
+        return split is None or split[1] not in self.keys_checked or any(o.is_add() or o.is_force_add() for o in split[2])
+
+    def keys_are_known(self, overrides: list[str]) -> None:
+        """A plan of these overrides passed the schema-key walk: their set of choices adds no unknown key."""
+        split = self._split(overrides)
+        if split is not None and not any(o.is_add() or o.is_force_add() for o in split[2]):
+            self.keys_checked.add(split[1])
+
+    def job_config(self, overrides: list[str]):
+        """The job config of ``overrides`` (``sweep_config``'s second half) alone: a check that the list composes."""
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+        import pickle
+
+        from omegaconf import OmegaConf
+
+        split = self._split(overrides)
+        if split is None:
+            return self.sweep_config(overrides)[1]
+        _, choices, values = split
+        if choices not in self.bases:
+            self.sweep_config(overrides, job=False)
+        job = pickle.loads(self.bases[choices][1])
+        ConfigLoaderImpl._apply_overrides_to_config(values, job)
+        OmegaConf.copy_cache(from_config=self.master, to_config=job)
+        return job
+
+    def hydra_config(self, overrides: list[str], num: int):
+        """The Hydra config of job ``num`` (``sweep_config``'s ``hydra`` node) without a copy of the node, or
+        None where only ``sweep_config`` gives it (a Hydra override; a node that refers to job keys, or an
+        override with an interpolation, which the node's ``overrides.task`` and folder name would hold).
+
+        It is ``{"hydra": node}``, as ``HydraConfig.set_config`` makes it, with the job's
+        ``overrides.task``, ``job.override_dirname``, ``job.id`` and ``job.num`` set: one object per
+        set of group choices, set again for each job, so it holds until the next call (read-only
+        meanwhile). The job's value overrides apply to job keys only, so the ``hydra`` node is the
+        same for every job of its choices but for those four keys (and the ``runtime.output_dir``
+        that ``run_job`` sets).
+        """
+        from hydra._internal.config_loader_impl import get_overrides_dirname
+        from omegaconf import read_write
+
+        split = self._split(overrides)
+        if split is None or any("${" in line for line in overrides):  # in the node, it would resolve there alone
+            return None
+        parsed, choices, _ = split
+        if choices not in self.hydra_nodes:
+            self.hydra_nodes[choices] = self._hydra_node(overrides)
+        hydra_cfg = self.hydra_nodes[choices]
+        if hydra_cfg is None:
+            return None
+        hydra = hydra_cfg.hydra
+        with read_write(hydra):
+            hydra.overrides.task = list(overrides)
+            naming = hydra.job.config.override_dirname
+            hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
+                                                               item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
+            hydra.job.id = num
+            hydra.job.num = num
+            hydra.runtime.output_dir = "???"  # missing until run_job sets it, as in Hydra's sweep config
+        return hydra_cfg
+
+    def _hydra_node(self, overrides: list[str]):
+        """The Hydra config of these group choices (``{"hydra": node}``, read-only, with the sweep's resolver
+        cache), or None if the node refers to a key outside it (only the full config resolves it)."""
+        from omegaconf import OmegaConf, open_dict
+
+        full, _ = self.sweep_config(overrides, job=False)
+        node = OmegaConf.to_container(full.hydra, resolve=False)
+        if not _refers_only_to_hydra(node):
+            return None
+        with open_dict(full):
+            for key in [k for k in full if k != "hydra"]:
+                del full[key]
+        OmegaConf.set_readonly(full.hydra, True)
+        return full
+
+    def sweep_config(self, overrides: list[str], job: bool = True):
+        """``(sweep config, job config)``: what ``load_sweep_config(master, overrides)`` gives, and the same
+        without its ``hydra`` node (what the task function receives), as two independent objects
+        (``job=False``: None for the second, for a check that needs only the first)."""
+        import pickle
+
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
+        from hydra.types import RunMode
+        from omegaconf import OmegaConf, open_dict, read_write
+
+        parsed = [self._parse(line) for line in overrides]
+        if any(o.is_hydra_override() or o.is_sweep_override() for o in parsed):
+            full = self.loader.load_sweep_config(self.master, list(overrides))
+            return full, _without_hydra(full) if job else None
+        choices = tuple(o.input_line for o in parsed if self._is_group(o))
+        values = [o for o in parsed if not self._is_group(o)]
+        if choices not in self.bases:
+            base = self.loader.load_configuration(config_name=self.config_name, overrides=[*self.hydra_overrides, *choices],
+                                                  run_mode=RunMode.RUN)
+            self.bases[choices] = (pickle.dumps(base), pickle.dumps(_without_hydra(base)))
+        full_bytes, job_bytes = self.bases[choices]
+        full = pickle.loads(full_bytes)
+        ConfigLoaderImpl._apply_overrides_to_config(values, full)
+        if job:
+            job = pickle.loads(job_bytes)
+            ConfigLoaderImpl._apply_overrides_to_config(values, job)
+            OmegaConf.copy_cache(from_config=self.master, to_config=job)
+        else:
+            job = None
+        hydra = full.hydra
+        with read_write(hydra), open_dict(hydra):
+            hydra.overrides.task = list(overrides)
+            naming = hydra.job.config.override_dirname
+            hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
+                                                               item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
+        OmegaConf.copy_cache(from_config=self.master, to_config=full)
+        return full, job
+
+
+#: What an interpolation in the ``hydra`` node may name for the node alone to resolve it: its own keys
+#: and resolvers that read no config key (Hydra's own ``${hydra:...}`` reads the Hydra config).
+_HYDRA_ONLY = re.compile(r"\$\{(?!hydra\.|hydra:|now:|heli_slug:)")
+
+
+def _refers_only_to_hydra(node) -> bool:
+    if isinstance(node, str):
+        return _HYDRA_ONLY.search(node) is None
+    if isinstance(node, dict):
+        return all(_refers_only_to_hydra(v) for v in node.values())
+    if isinstance(node, list):
+        return all(_refers_only_to_hydra(v) for v in node)
+    return True
+
+
+def _without_hydra(cfg):
+    """A deep copy of ``cfg`` without its ``hydra`` node (as Hydra's ``run_job`` hands it to the task)."""
+    import copy
+
+    from omegaconf import open_dict, read_write
+
+    out = copy.deepcopy(cfg)
+    with read_write(out), open_dict(out):
+        del out["hydra"]
+    return out
