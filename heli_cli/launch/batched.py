@@ -5,8 +5,10 @@ override lists, the first job's number) and returns Hydra's ``JobReturn`` list,
 so the local launcher plugin (``hydra_plugins/heli_plugins``) and a
 Slurm task that runs several jobs can both call it. For each job, in order:
 
-1. its sweep config (``SweepComposer``: Hydra's ``load_sweep_config``, composed
-   once per set of group choices) and its run plan (``build_plan``);
+1. its Hydra config (``SweepComposer.hydra_config``: Hydra's ``load_sweep_config``,
+   composed once per set of group choices), its job config (as plain containers,
+   ``config.plain.PlainJobs``, where that is exact; else composed) and its run
+   plan (``build_plan``);
 2. if the compiled kernel can take the plan (``kernel_can_take``), its
    simulation and metrics on a pool of worker threads, one per core, up to
    ``2 * window`` jobs ahead (the kernel releases the GIL);
