@@ -95,7 +95,7 @@ def test_deleting_a_node_is_bad_input(in_tmp, node):
 def test_a_failure_while_writing_the_time_series_makes_the_run_error(in_tmp, monkeypatch):
     import heli_cli.sinks.run_folder
 
-    def full_disk(target, frame):
+    def full_disk(target, frame, **kwargs):
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(heli_cli.sinks.run_folder, "write_parquet", full_disk)
