@@ -110,3 +110,31 @@ def test_a_sweep_in_one_process_keeps_nothing_per_job(tmp_path, monkeypatch):
     assert code == 0 and len(traced) == 16
     grown = (traced[16] - traced[6]) / 2**20  # job 5 still makes first-time allocations
     assert grown < 0.5, f"{grown:.2f} MB kept by 10 jobs"
+
+
+
+def test_recordings_share_one_blueprint_per_layout(tmp_path, monkeypatch):
+    """Rerun keeps native memory for every blueprint object logged in a process (the views' fresh ids: ~12 KB
+    each, invisible to tracemalloc), so one per recording made a 2000-job sweep grow by ~25 MB (issue 15
+    item 6). Recordings with the same layout (limits, bands, measured) log one shared object."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_rerun_sink import LIMITS, synthetic_trajectory
+
+    import heli_cli.sinks.rerun_layout as layout
+    import heli_cli.sinks.rerun_sink as sink
+
+    built = []
+    original = layout.blueprint
+
+    def blueprint(*args, **kwargs):
+        built.append(args)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(layout, "blueprint", blueprint)
+    monkeypatch.setattr(sink, "_BLUEPRINTS", {})
+    traj = synthetic_trajectory(n=51)
+    other = ([-10.0, -10.0], [10.0, 10.0])
+    for k in range(12):
+        sink.write_recording(tmp_path / f"{k}.rrd", traj, overrides=[f"k={k}"], limits=LIMITS if k % 2 else other)
+    assert len(built) == 2 and {a[0] == LIMITS for a in built} == {True, False}
+    assert all((tmp_path / f"{k}.rrd").stat().st_size > 0 for k in range(12))

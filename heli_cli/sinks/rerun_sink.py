@@ -124,7 +124,30 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
             send_bands(rec, bands)
 
     return write_stream(Path(target), layout.APPLICATION_ID, recording_id(overrides),
-                        layout.blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
+                        default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
+
+
+#: The default blueprints built in this process, by (limits, bands, measured); a few at most.
+_BLUEPRINTS: dict = {}
+_BLUEPRINTS_MAX = 16
+
+
+def default_blueprint(limits: tuple | None, bands: bool, measured: bool):
+    """``rerun_layout.blueprint(limits, bands, measured)``, built once per process for each set of arguments.
+
+    Rerun 0.41 keeps native memory for every blueprint object it logs (~12 KB
+    for this one: its views' fresh ids), for the life of the process: a new
+    blueprint per recording made a sweep's memory grow with its length. The same
+    object logged again costs nothing more, and gives the same file content apart
+    from those ids (random either way). ``tests/test_sweep_memory.py`` checks it.
+    """
+    key = (None if limits is None else tuple(tuple(float(v) for v in side) for side in limits), bool(bands), bool(measured))
+    found = _BLUEPRINTS.get(key)
+    if found is None:
+        if len(_BLUEPRINTS) >= _BLUEPRINTS_MAX:  # many distinct saturation limits in one process: bounded all the same
+            _BLUEPRINTS.clear()
+        found = _BLUEPRINTS[key] = layout.blueprint(limits, bands=bands, measured=measured)
+    return found
 
 
 def write_stream(target: Path, application_id: str, rec_id: str, default_blueprint, send) -> Path:
