@@ -1,6 +1,7 @@
 """Peak memory of one sweep process against the sweep's length (issue 11, defect 15).
 
-    python benchmarks/sweep_memory.py [--short 60] [--long 260] [--T 5] [--launcher basic]
+    python benchmarks/sweep_memory.py [--short 60] [--long 260] [--T 5] [--launcher basic] [--no-recordings]
+                                      [OVERRIDE ...]
 
 Runs ``heli run -m 'controller.rbf.seed=range(0,N)' sim.T=T`` (recordings on,
 the default) in a temporary folder for a short and a long N, one subprocess
@@ -21,11 +22,11 @@ import time
 from pathlib import Path
 
 
-def peak_rss_mb(jobs: int, T: float, launcher: str) -> tuple[float, float]:
-    """(peak RSS [MB], wall time [s]) of one ``heli run -m`` over ``jobs`` seeds."""
+def peak_rss_mb(jobs: int, T: float, launcher: str, extra: tuple[str, ...] = ()) -> tuple[float, float]:
+    """(peak RSS [MB], wall time [s]) of one ``heli run -m`` over ``jobs`` seeds (``extra``: more overrides)."""
     heli = str(Path(sys.executable).with_name("heli"))
     args = [heli, "run", "-m", f"controller.rbf.seed=range(0,{jobs})", f"sim.T={T}", "output.summary=false",
-            f"hydra/launcher={launcher}", "hydra.sweep.dir=sweep"]
+            f"hydra/launcher={launcher}", "hydra.sweep.dir=sweep", *extra]
     with tempfile.TemporaryDirectory(prefix="heli-bench-memory-") as tmp:
         started = time.perf_counter()
         proc = subprocess.Popen(args, cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -44,13 +45,17 @@ def main() -> None:
     parser.add_argument("--long", type=int, default=260, help="jobs in the long sweep")
     parser.add_argument("--T", type=float, default=5.0, help="simulated horizon of each job [s]")
     parser.add_argument("--launcher", default="basic", help="hydra/launcher (basic: every job in the heli process)")
+    parser.add_argument("--no-recordings", action="store_true", help="rerun.enabled=false")
+    parser.add_argument("overrides", nargs="*", help="more overrides for both sweeps (e.g. hydra.launcher.window=32)")
     a = parser.parse_args()
-    rows = [(n, *peak_rss_mb(n, a.T, a.launcher)) for n in (a.short, a.long)]
+    extra = (*a.overrides, *(["rerun.enabled=false"] if a.no_recordings else []))
+    rows = [(n, *peak_rss_mb(n, a.T, a.launcher, extra)) for n in (a.short, a.long)]
     print(f"{'jobs':>6} {'peak RSS [MB]':>14} {'wall [s]':>9}")
     for n, rss, wall in rows:
         print(f"{n:>6} {rss:>14.0f} {wall:>9.1f}")
     print(f"ratio long/short peak RSS: {rows[1][1] / rows[0][1]:.2f} (jobs ratio {a.long / a.short:.2f}, "
-          f"sim.T={a.T:g}, launcher={a.launcher})")
+          f"sim.T={a.T:g}, launcher={a.launcher}, recordings {'off' if a.no_recordings else 'on'}"
+          + (f", {' '.join(a.overrides)}" if a.overrides else "") + ")")
 
 
 if __name__ == "__main__":

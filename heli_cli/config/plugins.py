@@ -1,4 +1,4 @@
-"""The plugins' configs: ``hydra/launcher=batched`` (``hydra.launcher.window=64``), ``hydra/launcher=heli_slurm``
+"""The plugins' configs: ``hydra/launcher=batched`` (``hydra.launcher.window``), ``hydra/launcher=heli_slurm``
 (the base of the ``slurm`` preset: ``hydra.launcher.jobs_per_task``) and ``hydra/sweeper=heli``.
 
 Configs only (hydra and the submitit plugin's dataclasses): ``config.schema.register`` stores them for
@@ -16,8 +16,10 @@ from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
 @dataclass
 class BatchedLauncherConf:
     _target_: str = "hydra_plugins.heli_plugins.batched_launcher.BatchedLauncher"
-    #: jobs prepared and simulated ahead of the one being written (memory grows with it, not with the sweep)
-    window: int = 32
+    #: jobs prepared and simulated ahead of the one being written (memory grows with it, not with the sweep).
+    #: Up to 2 x window jobs are held at once (~0.5 MB each: their configs, plan, result); 8 keeps a sweep of
+    #: more than 16 jobs at the memory of a 20-job one (issue 15 item 6) and two cores as busy as 32 did.
+    window: int = 8
     #: threads of the batch; null: every core this process may use
     threads: Optional[int] = None
 

@@ -309,7 +309,7 @@ def _already_done(job_config, run_dir: str) -> bool:
 
 
 def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
-             window: int = 32, threads: int | None = None, composer=None, comparison: Path | None = None) -> list:
+             window: int = 8, threads: int | None = None, composer=None, comparison: Path | None = None) -> list:
     """Run these jobs of the sweep ``config`` in order, simulating kernel jobs in batches; Hydra's JobReturns.
 
     ``window``: jobs prepared and simulated ahead of the one being written (memory

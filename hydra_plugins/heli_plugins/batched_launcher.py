@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 
 
 class BatchedLauncher(Launcher):
-    def __init__(self, window: int = 32, threads: Optional[int] = None) -> None:
+    def __init__(self, window: int = 8, threads: Optional[int] = None) -> None:
         super().__init__()
         self.window, self.threads = window, threads
         self.composer = None  #: the sweeper's SweepComposer (hydra/sweeper=heli), reused
