@@ -1,40 +1,90 @@
-"""`heli run` imports what the run needs and no more (issue 15, item 5): behaviour, not timing.
-
-(numba itself imports scipy.linalg's BLAS bindings when the kernel loads; that is not heli's choice.)
-"""
+"""`heli run` imports what the run needs and no more (issue 15, item 5): behaviour, not timing."""
 
 from __future__ import annotations
 
+import gc
 import subprocess
 import sys
 
 import numpy as np
 import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+#: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
+#: imports) are needed only to compile, and a cached kernel loads without them (sim/kernel_cache.py).
+#: pydantic: typer 0.29 imports it to parse a command's parameters, which ``heli run`` skips (cli/app.py: main).
+WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath", "pydantic")
 
 PROBE = """
 import atexit, sys
-atexit.register(lambda: print("LOADED", *sorted(m for m in ("pandas", "rerun", "matplotlib", "scipy.integrate")
-                                                if m in sys.modules)))
-from heli_cli.cli.app import app
-app({args})
+atexit.register(lambda: print("LOADED", *sorted(m for m in {watched!r} if m in sys.modules)))
+sys.argv = ["heli", *{args}]
+from heli_cli.cli.app import main
+main()
 """
 
 
 def loaded(tmp_path, *args: str) -> set[str]:
-    code = PROBE.format(args=repr(["run", *args, "output.summary=false"]))
+    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]))
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
-    line = next(line for line in out.stdout.splitlines() if line.startswith("LOADED"))
+    line = next((line for line in out.stdout.splitlines() if line.startswith("LOADED")), None)
+    assert line is not None, out.stderr
     assert "metrics.json" in {p.name for p in tmp_path.glob("outputs/runs/*/*/*")}, out.stderr
     return set(line.split()[1:])
 
 
-def test_a_run_without_recording_imports_neither_pandas_nor_rerun(tmp_path):
+@pytest.fixture(scope="module")
+def warm_kernel(tmp_path_factory) -> None:
+    """One short run, so that the kernel is in numba's disk cache (a cold cache compiles: that needs the registries)."""
+    subprocess.run([sys.executable, "-m", "heli_cli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false",
+                    "output.summary=false"], cwd=tmp_path_factory.mktemp("warm"), capture_output=True, timeout=300,
+                   check=True)
+
+
+def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_compiler(tmp_path, warm_kernel):
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_rerun_and_no_solver_or_plotting(tmp_path):
-    # pandas may come with it: pyarrow imports it when rerun hands it numpy columns
-    assert loaded(tmp_path, "case=1", "sim.T=0.1") - {"pandas"} == {"rerun"}
+def test_a_recording_brings_rerun_and_no_pandas_solver_or_plotting(tmp_path, warm_kernel):
+    # no pandas: the recording is written without it (rerun_sink.without_pandas)
+    assert loaded(tmp_path, "case=1", "sim.T=0.1") == {"rerun"}
+
+
+WITHOUT_PANDAS = """
+import sys, threading
+import numpy as np
+import pyarrow as pa
+from heli_cli.sinks.rerun_sink import without_pandas
+
+with without_pandas():
+    pa.scalar("a name"), pa.array([1, 2, 3], type=pa.uint8()), pa.array(np.arange(3.0))
+    try:
+        import pandas
+        print("BLOCKED False")
+    except ImportError:
+        print("BLOCKED True")
+print("IMPORTED", "pandas" in sys.modules)
+frame = pa.table({"a": np.arange(3.0)}).to_pandas()  # an API that needs pandas imports it afterwards
+import pandas as pd
+print("FRAME", type(frame) is pd.DataFrame)
+print("CATEGORICAL", pa.array(pd.Series(pd.Categorical(["a", "b", "a"]))).type)
+del sys.modules["pandas"]  # (only to see that a running thread turns the block off)
+worker = threading.Thread(target=threading.Event().wait, args=(30,), daemon=True)
+worker.start()
+with without_pandas():
+    import pandas
+    print("WITH A THREAD", "pandas" in sys.modules)
+"""
+
+
+def test_a_recording_is_written_without_pandas_and_pandas_works_afterwards():
+    out = subprocess.run([sys.executable, "-c", WITHOUT_PANDAS], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = dict(line.split(" ", 1) for line in out.stdout.splitlines() if not line.startswith("WITH"))
+    assert lines == {"BLOCKED": "True", "IMPORTED": "False", "FRAME": "True",
+                     "CATEGORICAL": "dictionary<values=large_string, indices=int8, ordered=0>"}
+    assert "WITH A THREAD True" in out.stdout
 
 
 def test_the_arrow_table_is_the_pandas_frame(tmp_path):
@@ -45,3 +95,138 @@ def test_the_arrow_table_is_the_pandas_frame(tmp_path):
     write_parquet(tmp_path / "a.parquet", traj.to_arrow())
     back = pd.read_parquet(tmp_path / "a.parquet")
     pd.testing.assert_frame_equal(back, traj.to_pandas())
+
+
+COMPILE_AFTER_LOAD = """
+import math, sys
+import numpy as np
+from heli_cli.api import simulate
+traj, _ = simulate("case=1", "sim.T=0.1")
+print("REGISTRIES", "numba.np.arraymath" in sys.modules)
+from numba import njit
+
+@njit
+def fresh(a):  # needs the lowering registries a cached load skipped (ufuncs, reductions, math)
+    return np.tanh(a).sum() + math.exp(a[0])
+
+a = np.linspace(-2.0, 2.0, 7)
+print("FRESH", fresh(a) == np.tanh(a).sum() + math.exp(a[0]))
+"""
+
+
+def test_numba_compiles_new_code_after_a_kernel_loaded_without_registries(tmp_path, warm_kernel):
+    out = subprocess.run([sys.executable, "-c", COMPILE_AFTER_LOAD], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "REGISTRIES False" in out.stdout and "FRESH True" in out.stdout, out.stdout + out.stderr
+
+
+def test_only_an_njit_disk_cache_is_switched_to_the_load_only_cache():
+    from numba import njit
+
+    from heli_cli.sim import compiled
+    from heli_cli.sim.kernel_cache import LoadOnlyCache, load_without_registries
+
+    assert type(compiled.rk4_chunk._cache) is LoadOnlyCache
+    assert {type(d._cache) for d in compiled._kernel_dispatchers()} == {LoadOnlyCache}
+
+    @njit  # no cache=True: numba's NullCache stays
+    def uncached(x):
+        return x + 1
+
+    assert load_without_registries(uncached) is False and type(uncached._cache) is not LoadOnlyCache
+    assert uncached(np.float64(1.0)) == 2.0
+
+
+def test_a_single_run_pauses_the_collector_and_a_sweep_keeps_it(monkeypatch):
+    from heli_cli.cli.app import app
+    from heli_cli.launch import run as launch_run
+    from heli_cli.launch import sweep
+    from heli_cli.launch.run import RunOutcome
+
+    seen = {}
+
+    def single(args):
+        seen["single"] = gc.isenabled()
+        return RunOutcome(None, {"status": "ok", "error": None, "run_dir": "x"})
+
+    def many(args):
+        seen["sweep"] = gc.isenabled()
+        return None
+
+    monkeypatch.setattr(launch_run, "run_single", single)
+    monkeypatch.setattr(sweep, "run_sweep", many)
+    monkeypatch.setattr(sweep, "report", lambda outcome: None)
+    assert gc.isenabled()
+    runner = CliRunner()
+    assert runner.invoke(app, ["run", "case=1"]).exit_code == 0
+    assert seen.pop("single") is False and gc.isenabled()
+    assert runner.invoke(app, ["run", "-m", "case=1,2"]).exit_code == 0
+    assert seen.pop("sweep") is True and gc.isenabled()
+
+
+@pytest.mark.parametrize("args", [
+    ["case=1"], [], ["-m", "case=1,2", "--cfg", "job", "x=1"], ["--multirun", "a=1", "-cd", "/tmp", "b=2"],
+    ["-sc", "query=bash"], ["--hydra-help"], ["a", "-", "--info", "all"], ["--cfg=job", "a=1"], ["-mcase=1"],
+    ["controller.c1=[10,15]", "+x='-h'"],
+])
+def test_heli_run_hands_over_what_typer_would(monkeypatch, args):
+    from heli_cli.cli import app as cli
+
+    seen = []
+    monkeypatch.setattr(cli, "run_arguments", lambda arguments, resume=None: seen.append((arguments, resume)))
+    assert CliRunner().invoke(cli.app, ["run", *args]).exit_code == 0
+    assert cli.plain_run_arguments(["run", *args], {}) == seen[0][0] == args and seen[0][1] is None
+
+
+@pytest.mark.parametrize("args", [["-h"], ["case=1", "--help"], ["-mh"], ["--resume", "x"], ["--resume=x", "-m"],
+                                  ["a=1", "--", "b=2"]])
+def test_typer_parses_heli_run_when_its_own_options_are_there(args):
+    from heli_cli.cli.app import plain_run_arguments
+
+    assert plain_run_arguments(["run", *args], {}) is None
+
+
+def test_typer_parses_other_commands_and_shell_completion():
+    from heli_cli.cli.app import plain_run_arguments
+
+    assert plain_run_arguments(["table", "outputs"], {}) is None
+    assert plain_run_arguments(["--version"], {}) is None
+    assert plain_run_arguments(["run", "case=1"], {"_HELI_COMPLETE": "complete_bash"}) is None
+    assert plain_run_arguments(["run", "case=1"], {"HOME": "/root"}) == ["case=1"]
+
+
+def test_heli_run_outside_typer_fails_in_one_line_with_exit_2(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "heli_cli", "run", "case=7"], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2 and out.stderr == "heli: error: case=7: unknown option; allowed: 1, 2, 3\n"
+    assert not (tmp_path / "outputs").exists()
+
+
+def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
+    from dataclasses import dataclass
+
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf, ValidationError
+
+    from heli_cli.config.schema import SchemaEntry, store_schema
+
+    @dataclass
+    class Probe:
+        gain: float = 1.5
+        name: str = "x"
+
+    store_schema("probe", Probe, group="startup_test/sub")
+    cs = ConfigStore.instance()
+    entry = cs.repo["startup_test"]["sub"]["probe.yaml"]
+    assert isinstance(entry, SchemaEntry) and entry._cell[0] is None  # nothing built before a load
+    first = cs.load("startup_test/sub/probe.yaml")
+    assert first.name == "probe.yaml" and first.group == "startup_test/sub"
+    assert OmegaConf.to_yaml(first.node) == OmegaConf.to_yaml(OmegaConf.structured(Probe))
+    first.node.gain = 3.0
+    with pytest.raises(ValidationError):  # still typed by the dataclass
+        first.node.gain = "fast"
+    second = cs.load("startup_test/sub/probe.yaml")
+    assert second.node.gain == 1.5 and second.node is not first.node  # loads are independent copies
+    assert cs.list("startup_test/sub") == ["probe.yaml"]
+    del cs.repo["startup_test"]
