@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -196,8 +195,7 @@ def read_job(job: JobFolder) -> dict:
             error = "no job folder: the job never started, or its folder was deleted"
         record.update(status=status, error=error, message=None, metrics={}, provenance={})
         return record
-    # one key object for every job's same metric (json gives each file its own): a 2000-job table held ~3 kB a job less
-    metrics = {sys.intern(k): v for k, v in (payload.get("metrics") or {}).items() if k != "status"}
+    metrics = {k: v for k, v in (payload.get("metrics") or {}).items() if k != "status"}
     prov = dict(payload.get("provenance") or {})
     flat = {"wall_time_s": payload.get("wall_time_s"), "config_hash": prov.get("config_hash")}
     flat.update({f"seed_{k}": v for k, v in (prov.get("seeds") or {}).items()})
@@ -224,37 +222,61 @@ def _labels(payload: dict, overrides: dict) -> dict:
             "tags": text(",".join(t.strip() for t in tags.split(",") if t.strip())), "notes": text(overrides.get("notes"))}
 
 
-def frame(records: list[dict], fill: bool = True) -> pd.DataFrame:
-    """Records of ``read_job`` -> the tidy table (see the module docstring for its columns)."""
-    override_keys = _ordered(r["overrides"] for r in records)
-    metric_keys = _ordered(r["metrics"] for r in records)
-    prov_keys = _ordered(r["provenance"] for r in records)
+#: A key a record does not have (its cell: the job's effective value for an override, else empty).
+_ABSENT = object()
+_GROUPS = ("overrides", "metrics", "provenance")
+
+
+def frame(records, fill: bool = True) -> pd.DataFrame:
+    """Records of ``read_job`` (any iterable: a generator is read once, one record at a time) -> the tidy table
+    (see the module docstring for its columns).
+
+    The records are taken apart into columns as they come, so a long sweep's table
+    holds its cells, not every job's dicts (~6 kB a job: a 2000-job sweep's peak
+    memory grew with them, issue 15 item 6). Keys keep their order of first appearance.
+    """
+    rows = 0
+    meta: dict[str, list] = {"sweep": [], "job": [], "path": [], "folder": []}
+    labels: dict[str, list] = {key: [] for key in LABEL_KEYS}
+    outcome: dict[str, list] = {key: [] for key in OUTCOME}
+    groups: dict[str, dict[str, list]] = {name: {} for name in _GROUPS}
+    for r in records:
+        for key, column in meta.items():
+            column.append(r[key])
+        for key, column in labels.items():
+            column.append(r.get("labels", {}).get(key))
+        for key, column in outcome.items():
+            column.append(r[key])
+        for name, columns in groups.items():
+            for key, value in r[name].items():
+                column = columns.get(key)
+                if column is None:
+                    column = columns[key] = [_ABSENT] * rows
+                column.append(value)
+            for column in columns.values():
+                if len(column) == rows:  # a key this record has not
+                    column.append(_ABSENT)
+        rows += 1
+    if not rows:
+        return pd.DataFrame({k: pd.Series([], dtype=object) for k in (*META_FRONT, *OUTCOME, "path")})
     cache: dict = {}
     columns: dict[str, pd.Series] = {
-        "sweep": _typed([r["sweep"] for r in records], "sweep"),
-        "job": pd.Series([r["job"] for r in records], name="job", dtype="Int64"),
+        "sweep": _typed(meta["sweep"], "sweep"),
+        "job": pd.Series(meta["job"], name="job", dtype="Int64"),
     }
-    for key in LABEL_KEYS:  # only when some job has one: a table of unlabelled runs stays as it was
-        values = [r.get("labels", {}).get(key) for r in records]
+    for key, values in labels.items():  # only when some job has one: a table of unlabelled runs stays as it was
         if any(v is not None for v in values):
             columns[key] = pd.Series(values, name=key)  # text always (a name "2" stays "2"): not _typed
-    for key in override_keys:
-        values = []
-        for r in records:
-            if key in r["overrides"]:
-                values.append(r["overrides"][key])
-            else:
-                values.append(effective_value(r["folder"], key, cache) if fill else None)
+    for key, values in groups["overrides"].items():
+        columns[key] = _typed([(effective_value(folder, key, cache) if fill else None) if v is _ABSENT else v
+                               for v, folder in zip(values, meta["folder"])], key)
+    for key, values in outcome.items():
         columns[key] = _typed(values, key)
-    for key in OUTCOME:
-        columns[key] = _typed([r[key] for r in records], key)
-    for key in metric_keys:
-        columns[key] = _typed([r["metrics"].get(key) for r in records], key, empty="float64")
-    for key in prov_keys:
-        columns[key] = _typed([r["provenance"].get(key) for r in records], key)
-    columns["path"] = _typed([r["path"] for r in records], "path")
-    if not records:
-        return pd.DataFrame({k: pd.Series([], dtype=object) for k in (*META_FRONT, *OUTCOME, "path")})
+    for key, values in groups["metrics"].items():
+        columns[key] = _typed([None if v is _ABSENT else v for v in values], key, empty="float64")
+    for key, values in groups["provenance"].items():
+        columns[key] = _typed([None if v is _ABSENT else v for v in values], key)
+    columns["path"] = _typed(meta["path"], "path")
     return pd.DataFrame(columns)
 
 
@@ -268,7 +290,7 @@ def _ordered(dicts) -> list[str]:
 
 def collect(paths, fill: bool = True) -> pd.DataFrame:
     """Every job under ``paths`` as one table (see the module docstring)."""
-    return frame([read_job(j) for j in find_jobs(paths)], fill)
+    return frame((read_job(j) for j in find_jobs(paths)), fill)
 
 
 def override_columns(table: pd.DataFrame) -> list[str]:
