@@ -280,14 +280,6 @@ def frame(records, fill: bool = True) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
-def _ordered(dicts) -> list[str]:
-    seen: dict[str, None] = {}
-    for d in dicts:
-        for k in d:
-            seen.setdefault(k, None)
-    return list(seen)
-
-
 def collect(paths, fill: bool = True) -> pd.DataFrame:
     """Every job under ``paths`` as one table (see the module docstring)."""
     return frame((read_job(j) for j in find_jobs(paths)), fill)
