@@ -235,3 +235,23 @@ def test_the_hydra_callback_alone_writes_the_sweep_table(in_tmp, monkeypatch):
     hydra_app.hydra_task()
     table = assert_table_matches_jobs(in_tmp / "sw", 1)
     assert table["case"].tolist() == [1]
+
+
+def test_heli_run_m_builds_the_sweep_table_once(in_tmp, monkeypatch):
+    """``heli run -m`` writes the table after the multirun whatever happened, so Hydra's callback leaves it
+    (a long sweep's table is built once); the table is that of the jobs."""
+    import heli_cli.tables.sweep_table as sweep_table
+
+    built = []
+    real = sweep_table.write_sweep_table
+
+    def counting(sweep_dir):
+        built.append(str(sweep_dir))
+        return real(sweep_dir)
+
+    monkeypatch.setattr(sweep_table, "write_sweep_table", counting)
+    result = CliRunner().invoke(app, ["run", "-m", "controller.rbf.seed=0,1", "sim.T=0.05", "output.summary=false",
+                                      "hydra.sweep.dir=sw"])
+    assert result.exit_code == 0, result.output
+    assert len(built) == 1
+    assert_table_matches_jobs(in_tmp / "sw", 2)

@@ -5,22 +5,41 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig
 
+#: True while a caller that writes the sweep table itself runs the multirun (``caller_writes_table``).
+_CALLER_WRITES_TABLE: ContextVar[bool] = ContextVar("heli_caller_writes_table", default=False)
+
+
+@contextmanager
+def caller_writes_table():
+    """Within this block ``SweepTable`` leaves the table to the caller (``heli run -m`` writes it after the
+    multirun returns, whatever happened): a long sweep's table is then built once, not twice."""
+    token = _CALLER_WRITES_TABLE.set(True)
+    try:
+        yield
+    finally:
+        _CALLER_WRITES_TABLE.reset(token)
+
 
 class SweepTable(Callback):
     """Write the sweep table when a multirun ends.
 
-    Hydra skips ``on_multirun_end`` when a job raised, so ``heli run -m`` also writes
-    the table itself after the multirun returns; this callback covers sweeps started
-    some other way (``heli_cli.launch.task.hydra_task`` called from Python). Imports
-    pandas only when it fires.
+    Hydra skips ``on_multirun_end`` when a job raised, so ``heli run -m`` writes
+    the table itself after the multirun returns (and this callback then does
+    nothing: ``caller_writes_table``); it covers sweeps started some other way
+    (``heli_cli.launch.task.hydra_task`` called from Python). Imports pandas only
+    when it fires.
     """
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        if _CALLER_WRITES_TABLE.get():
+            return
         from heli_cli.tables.sweep_table import write_sweep_table
 
         write_sweep_table(str(config.hydra.sweep.dir))

@@ -148,6 +148,7 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     from heli_cli.tables.collect import FAILED
     from heli_cli.launch.job_env import JOBS_ENV
     from heli_cli.launch.resume import RESUME_OVERRIDE
+    from heli_cli.launch.callbacks import caller_writes_table
     from heli_cli.tables.sweep_table import write_sweep_table
 
     args, sweep_dir = with_sweep_dir(args, root)
@@ -157,7 +158,8 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
         args = [*args, f"++hydra.job.env_set.{JOBS_ENV}={outcome.expected}"]
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
         try:
-            outcome.hydra_exit = call_hydra(args)
+            with caller_writes_table():  # below, once
+                outcome.hydra_exit = call_hydra(args)
         finally:
             if any(sweep_dir.iterdir()):
                 outcome.table = write_sweep_table(sweep_dir)
