@@ -23,7 +23,7 @@ def test_a_long_sweep_leaves_recordings_to_heli_view_which_makes_the_runs_own(in
     from test_rerun_sink import read_back
 
     import heli_cli.launch.recordings as recordings
-    from heli_cli.cli.view import make_missing_recordings
+    from heli_cli.cli.view import make_recordings
     from heli_cli.sinks import rerun_layout as layout
 
     assert CliRunner().invoke(app, ["run", *SWEEP, "hydra.sweep.dir=written"]).exit_code == 0
@@ -34,8 +34,8 @@ def test_a_long_sweep_leaves_recordings_to_heli_view_which_makes_the_runs_own(in
     assert all((j / RECORDING).is_file() for j in written)
     assert not any((j / RECORDING).exists() for j in left) and all((j / TIMESERIES).is_file() for j in left)
 
-    assert make_missing_recordings([in_tmp / "left"]) == 2
-    assert make_missing_recordings([in_tmp / "left"]) == 0  # made once; an existing file is never replaced
+    assert make_recordings(recordings.missing_recordings(in_tmp / "left")) == 2
+    assert make_recordings(recordings.missing_recordings(in_tmp / "left")) == 0  # made once; an existing file is never replaced
     for a, b in zip(written, left):
         (timed_a, static_a), (timed_b, static_b) = read_back(a / RECORDING), read_back(b / RECORDING)
         columns = sorted(c for c in timed_a.column_names if c.endswith(":Scalars:scalars"))

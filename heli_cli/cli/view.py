@@ -95,13 +95,6 @@ def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> li
     return found
 
 
-def make_missing_recordings(folders: list[Path]) -> int:
-    """Write the recordings a long sweep left to be made on request (``launch.recordings``); returns how many."""
-    from heli_cli.launch.recordings import missing_recordings
-
-    return make_recordings([job for folder in folders for job in missing_recordings(folder)])
-
-
 def make_recordings(jobs: list[Path]) -> int:
     """Write these jobs' recordings from their folders; returns how many were made.
 

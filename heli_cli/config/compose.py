@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from heli_cli.config.plain import PlainJobs
+from heli_cli.config.plain import PlainJobs, PlainNode
 from heli_cli.errors import ConfigError
 from heli_cli.overrides import is_hydra, split_args, split_jobs
 
@@ -93,7 +93,7 @@ class _Composer:
         Unknown keys can come only from the group options (checked once per set of
         choices) or from ``+``/``++`` overrides (checked in every job that has one).
         """
-        from heli_cli.config.plan import check_plain, check_plan
+        from heli_cli.config.plan import check_plan
 
         parsed = [self._parse(line) for line in overrides]
         choices = tuple(o.input_line for o in parsed if self._is_group(o))
@@ -101,7 +101,7 @@ class _Composer:
         if choices in self.keys_checked:  # no key to walk: the plain containers suffice
             plain = self.plain.job(choices, values)
             if plain is not None:
-                return check_plain(plain)
+                return check_plan(PlainNode(plain), check_keys=False)
         cfg, choices, values = self._compose(overrides)
         appends = any(o.is_add() or o.is_force_add() for o in values)
         check_plan(cfg, check_keys=appends or choices not in self.keys_checked)

@@ -46,15 +46,21 @@ class PlainNode(Mapping):
         return self._data
 
 
+def strings(value):
+    """Every string value in these plain containers (dicts' values, lists' items), depth first."""
+    if isinstance(value, str):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from strings(v)
+    elif isinstance(value, list):
+        for v in value:
+            yield from strings(v)
+
+
 def has_interpolation(value) -> bool:
     """Whether any string in these plain containers holds ``${`` (an OmegaConf interpolation)."""
-    if isinstance(value, str):
-        return "${" in value
-    if isinstance(value, dict):
-        return any(has_interpolation(v) for v in value.values())
-    if isinstance(value, list):
-        return any(has_interpolation(v) for v in value)
-    return False
+    return any("${" in text for text in strings(value))
 
 
 def _view(value):

@@ -115,16 +115,10 @@ def build_plan(cfg, check_keys: bool = True, text: ConfigText | None = None) -> 
     return RunPlan(experiment, study, build_output(node, text), identity)
 
 
-def check_plain(plain: dict) -> None:
-    """``check_plan`` of a job config given as plain containers without interpolation (``config.plain.PlainJobs``),
-    whose keys are known to be the schema's."""
-    node = PlainNode(plain)
-    build_study(node.mc, build_experiment(node, check_keys=False, plain=plain))
-    _max_points(node)
-
-
 def check_plan(cfg, check_keys: bool = True) -> None:
-    """``build_plan`` without what only a running job needs (the hash, the config text): the sweep check."""
+    """``build_plan`` without what only a running job needs (the hash, the config text): the sweep check.
+
+    ``cfg`` may be a ``PlainNode`` (a job read from plain containers, ``config.plain.PlainJobs``)."""
     text = ConfigText(cfg)
     node = cfg if text.plain is None else PlainNode(text.plain)
     build_study(node.mc, build_experiment(cfg, check_keys=check_keys, plain=text.plain))

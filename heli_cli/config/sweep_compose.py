@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 
 from heli_cli.config.compose import _Composer
-from heli_cli.config.plain import PlainJobs
+from heli_cli.config.plain import PlainJobs, strings
 
 
 class SweepComposer(_Composer):
@@ -102,16 +102,12 @@ class SweepComposer(_Composer):
 
     def reads_hydra(self, overrides: list[str]) -> bool:
         """Whether the job config refers to the Hydra config (``${hydra:...}``), which only its own run sets."""
-        import pickle
-
         from omegaconf import OmegaConf
 
         parsed = [self._parse(line) for line in overrides]
         choices = tuple(o.input_line for o in parsed if self._is_group(o))
-        if choices not in self.bases:
-            self.sweep_config(overrides)
         if choices not in self.hydra_refs:
-            job = pickle.loads(self.bases[choices][1])
+            job = self._base(choices)
             self.hydra_refs[choices] = "${hydra:" in str(OmegaConf.to_container(job, resolve=False))
         return self.hydra_refs[choices] or any("hydra:" in line for line in overrides)
 
@@ -136,18 +132,17 @@ class SweepComposer(_Composer):
 
     def job_config(self, overrides: list[str]):
         """The job config of ``overrides`` (``sweep_config``'s second half) alone: a check that the list composes."""
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl
-        import pickle
-
-        from omegaconf import OmegaConf
-
         split = self._split(overrides)
         if split is None:
             return self.sweep_config(overrides)[1]
-        _, choices, values = split
-        if choices not in self.bases:
-            self.sweep_config(overrides, job=False)
-        job = pickle.loads(self.bases[choices][1])
+        return self._job(split[1], split[2])
+
+    def _job(self, choices: tuple, values: list):
+        """The job config of these group choices with these parsed value overrides applied, as Hydra applies them."""
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+        from omegaconf import OmegaConf
+
+        job = self._base(choices)
         ConfigLoaderImpl._apply_overrides_to_config(values, job)
         OmegaConf.copy_cache(from_config=self.master, to_config=job)
         return job
@@ -222,15 +217,9 @@ class SweepComposer(_Composer):
             base = self.loader.load_configuration(config_name=self.config_name, overrides=[*self.hydra_overrides, *choices],
                                                   run_mode=RunMode.RUN)
             self.bases[choices] = (pickle.dumps(base), pickle.dumps(_without_hydra(base)))
-        full_bytes, job_bytes = self.bases[choices]
-        full = pickle.loads(full_bytes)
+        full = pickle.loads(self.bases[choices][0])
         ConfigLoaderImpl._apply_overrides_to_config(values, full)
-        if job:
-            job = pickle.loads(job_bytes)
-            ConfigLoaderImpl._apply_overrides_to_config(values, job)
-            OmegaConf.copy_cache(from_config=self.master, to_config=job)
-        else:
-            job = None
+        job = self._job(choices, values) if job else None
         hydra = full.hydra
         with read_write(hydra), open_dict(hydra):
             hydra.overrides.task = list(overrides)
@@ -247,13 +236,7 @@ _HYDRA_ONLY = re.compile(r"\$\{(?!hydra\.|hydra:|now:|heli_slug:)")
 
 
 def _refers_only_to_hydra(node) -> bool:
-    if isinstance(node, str):
-        return _HYDRA_ONLY.search(node) is None
-    if isinstance(node, dict):
-        return all(_refers_only_to_hydra(v) for v in node.values())
-    if isinstance(node, list):
-        return all(_refers_only_to_hydra(v) for v in node)
-    return True
+    return all(_HYDRA_ONLY.search(text) is None for text in strings(node))
 
 
 def _without_hydra(cfg):
