@@ -9,6 +9,7 @@ resident set size. The full measurement is ``benchmarks/sweep_memory.py``.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import sys
 from pathlib import Path
@@ -22,7 +23,15 @@ def threads() -> int:
     return len(os.listdir("/proc/self/task"))
 
 
-def rss_mb() -> float:
+def live_mb() -> float:
+    """Resident set size [MB] after glibc's malloc returns its free pages to the system.
+
+    Without the trim the figure includes what the allocator keeps of freed
+    memory: its arenas (one per thread that allocated, up to 8 per core) each
+    hold a high-water mark that depends on how threads were scheduled, so a
+    loaded machine read up to 23 MB for 15 recordings that leaked nothing.
+    """
+    ctypes.CDLL("libc.so.6").malloc_trim(0)
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
@@ -34,14 +43,17 @@ def test_recordings_release_their_rerun_streams(tmp_path):
     from heli_cli.sinks.rerun_sink import write_recording
 
     traj = synthetic_trajectory(n=5000)  # ~2.8 MB recording: a leak of it shows in the RSS
-    for k in range(3):  # warm-up: rerun's own threads and caches
-        write_recording(tmp_path / f"warm{k}.rrd", traj, overrides=[f"k={k}"], limits=LIMITS)
-    before_threads, before_rss = threads(), rss_mb()
-    for k in range(15):
-        write_recording(tmp_path / f"{k}.rrd", traj, overrides=[f"k={k}"], limits=LIMITS, bands=None)
+
+    def record(n: int, name: str) -> None:
+        for k in range(n):
+            write_recording(tmp_path / f"{name}{k}.rrd", traj, overrides=[f"k={k}"], limits=LIMITS, bands=None)
+
+    record(10, "warm")  # rerun's own threads and caches, and the allocator's arenas at their working size
+    before_threads, before = threads(), live_mb()
+    record(30, "")
     assert threads() <= before_threads + 1, "RecordingStreams left running (two threads each before the fix)"
-    grown = rss_mb() - before_rss
-    assert grown < 15, f"{grown:.0f} MB kept by 15 recordings (~45 MB before the fix)"
+    grown = live_mb() - before
+    assert grown < 15, f"{grown:.0f} MB kept by 30 recordings (~90 MB before the fix)"
 
 
 def test_comparison_recordings_release_their_streams(tmp_path):
