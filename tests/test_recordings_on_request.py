@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -20,11 +19,10 @@ def _jobs(sweep: Path) -> list[Path]:
 
 
 def test_a_long_sweep_leaves_recordings_to_heli_view_which_makes_the_runs_own(in_tmp, monkeypatch):
-    from test_rerun_sink import read_back
+    from test_rerun_sink import assert_same_recording
 
     import heli_cli.launch.recordings as recordings
     from heli_cli.cli.view import make_recordings
-    from heli_cli.sinks import rerun_layout as layout
 
     assert CliRunner().invoke(app, ["run", *SWEEP, "hydra.sweep.dir=written"]).exit_code == 0
     monkeypatch.setattr(recordings, "SWEEP_RECORDINGS_MAX", 1)  # these 2 jobs are then a long sweep
@@ -37,17 +35,7 @@ def test_a_long_sweep_leaves_recordings_to_heli_view_which_makes_the_runs_own(in
     assert make_recordings(recordings.missing_recordings(in_tmp / "left")) == 2
     assert make_recordings(recordings.missing_recordings(in_tmp / "left")) == 0  # made once; an existing file is never replaced
     for a, b in zip(written, left):
-        (timed_a, static_a), (timed_b, static_b) = read_back(a / RECORDING), read_back(b / RECORDING)
-        columns = sorted(c for c in timed_a.column_names if c.endswith(":Scalars:scalars"))
-        assert columns == sorted(c for c in timed_b.column_names if c.endswith(":Scalars:scalars")) and len(columns) > 10
-        for column in columns:
-            order_a, order_b = (np.argsort(t.column(layout.TIMELINE).to_numpy()) for t in (timed_a, timed_b))
-            cells_a = [timed_a.column(column).to_pylist()[i] for i in order_a]
-            cells_b = [timed_b.column(column).to_pylist()[i] for i in order_b]
-            assert cells_a == cells_b, column
-        for path in (layout.META_OVERRIDES, layout.META_METRICS, layout.META_CONFIG):
-            text_a, text_b = ([c for c in s.column(f"{path}:TextDocument:text").to_pylist() if c] for s in (static_a, static_b))
-            assert text_a == text_b, path
+        assert_same_recording(a / RECORDING, b / RECORDING)
 
 
 @pytest.mark.parametrize("overrides, listed", [([], True), (["rerun.enabled=false"], False),

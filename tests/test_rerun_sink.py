@@ -36,6 +36,21 @@ def read_back(path):
     return timed, static
 
 
+def assert_same_recording(a, b) -> None:
+    """The recordings at ``a`` and ``b`` hold the same series and metadata texts (ids and log times aside)."""
+    (timed_a, static_a), (timed_b, static_b) = read_back(a), read_back(b)
+    columns = sorted(c for c in timed_a.column_names if c.endswith(":Scalars:scalars"))
+    assert columns == sorted(c for c in timed_b.column_names if c.endswith(":Scalars:scalars")) and len(columns) > 10
+    order_a, order_b = (np.argsort(t.column(layout.TIMELINE).to_numpy()) for t in (timed_a, timed_b))
+    for column in columns:
+        cells_a = [timed_a.column(column).to_pylist()[i] for i in order_a]
+        cells_b = [timed_b.column(column).to_pylist()[i] for i in order_b]
+        assert cells_a == cells_b, column
+    for path in (layout.META_OVERRIDES, layout.META_METRICS, layout.META_CONFIG):
+        text_a, text_b = ([c for c in s.column(f"{path}:TextDocument:text").to_pylist() if c] for s in (static_a, static_b))
+        assert text_a == text_b, path
+
+
 def series(table, path: str) -> np.ndarray:
     """One scalar series of the read-back table, ordered by sim_time, nulls dropped."""
     order = np.argsort(table.column(layout.TIMELINE).to_numpy())

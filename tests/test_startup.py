@@ -46,9 +46,9 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_rerun_and_no_pandas_solver_or_plotting(tmp_path, warm_kernel):
-    # no pandas: the recording is written without it (rerun_sink.without_pandas)
-    assert loaded(tmp_path, "case=1", "sim.T=0.1") == {"rerun"}
+def test_a_recording_brings_no_rerun_pandas_solver_or_plotting_into_the_run_process(tmp_path, warm_kernel):
+    # rerun: the child forked at the start imports it and encodes the recording (sinks/rerun_process.py)
+    assert loaded(tmp_path, "case=1", "sim.T=0.1") == set()
 
 
 WITHOUT_PANDAS = """

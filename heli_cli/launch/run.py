@@ -33,6 +33,22 @@ def collector_paused(pause: bool = True):
             gc.enable()
 
 
+def may_record(args: list[str]) -> bool:
+    """Whether one run of ``heli run ARGS`` may write a recording: not when its command line switches it off
+    (``rerun.enabled=false``) or only prints (``--cfg``, ``--help``, ...).
+
+    Read off the text before anything is composed, to fork the process that
+    imports rerun ahead (``sinks/rerun_process.py``); the composed config
+    decides, and a child forked for a run that records nothing is killed at its end.
+    """
+    from heli_cli.overrides import key_of, split_args, unquote, value_of
+
+    overrides, _, prints = split_args(args)
+    off = {"false", "off", "no", "n", "0"}  # what OmegaConf reads as False for a bool
+    return not prints and not any(key_of(o) == "rerun.enabled" and unquote(value_of(o) or "").lower() in off
+                                  for o in overrides)
+
+
 def prepare(args: list[str], resume: Path | None = None) -> list[str]:
     """The Hydra arguments of ``heli run ARGS`` (or of ``--resume SWEEP_DIR``), every job checked.
 

@@ -117,8 +117,21 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
 
     ``limits`` = (low, high) per channel [V] draws the saturation limits of
     eq. (9) and fixes the y range of the applied-input panel; None when the
-    plant input is not saturated.
+    plant input is not saturated. The bytes come from ``encode_recording``, in
+    the process forked for it at ``heli run``'s start when there is one
+    (``rerun_process``), else here; heli writes them itself, atomically.
     """
+    from heli_cli.sinks import rerun_process
+
+    recording = dict(traj=traj, overrides=list(overrides), config_yaml=config_yaml, metrics=metrics, limits=limits,
+                     bands=bands)
+    data = rerun_process.encode_ahead(recording)
+    return _write_bytes(Path(target), encode_recording(**recording) if data is None else data)
+
+
+def encode_recording(traj, *, overrides: list[str], config_yaml: str = "", metrics: dict | None = None,
+                     limits: tuple | None = None, bands: dict | None = None) -> bytes:
+    """The bytes of ``write_recording``'s file (no I/O)."""
     def send(rec):
         rec.send_recording_name(recording_name(overrides) + (" (Monte Carlo: worst case and bands)" if bands else ""))
         send_metadata(rec, overrides, config_yaml, metrics or {})
@@ -127,8 +140,8 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
             send_bands(rec, bands)
 
     with without_pandas():
-        return write_stream(Path(target), layout.APPLICATION_ID, recording_id(overrides),
-                            default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
+        return encode_stream(layout.APPLICATION_ID, recording_id(overrides),
+                             default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
 
 
 #: The default blueprints built in this process, by (limits, bands, measured); a few at most.
@@ -155,14 +168,26 @@ def default_blueprint(limits: tuple | None, bands: bool, measured: bool):
 
 
 def write_stream(target: Path, application_id: str, rec_id: str, default_blueprint, send) -> Path:
-    """Write ``target`` (an .rrd): ``send(rec)`` logs into a new in-memory stream, then its bytes are written atomically.
+    """Write ``target`` (an .rrd): ``send(rec)`` logs into a new in-memory stream (``encode_stream``), written atomically."""
+    return _write_bytes(target, encode_stream(application_id, rec_id, default_blueprint, send))
+
+
+def _write_bytes(target: Path, data: bytes) -> Path:
+    """One ``write`` by heli into a temporary file renamed onto ``target``: an ENOSPC/EFBIG raises ``OSError`` at once
+    and the temporary file is removed."""
+    with atomic_path(target) as tmp:
+        tmp.write_bytes(data)
+    return target
+
+
+def encode_stream(application_id: str, rec_id: str, default_blueprint, send) -> bytes:
+    """The bytes of an .rrd: ``send(rec)`` logs into a new in-memory stream.
 
     The same file content as ``rec.save(target, default_blueprint)`` (the
     blueprint is the application's default, not forced active; the file ends
-    with Rerun's footer), but the only disk I/O is one ``write`` by heli: an
-    ENOSPC/EFBIG raises ``OSError`` at once and the temporary file is removed.
-    Every native stream is released afterwards (``release``), so a sweep's
-    memory does not grow with its length.
+    with Rerun's footer), without Rerun's file sink. Every native stream is
+    released afterwards (``release``), so a sweep's memory does not grow with
+    its length.
     """
     import rerun as rr
 
@@ -179,9 +204,7 @@ def write_stream(target: Path, application_id: str, rec_id: str, default_bluepri
         release()
     if not data:
         raise RuntimeError("rerun encoded no data (is rerun disabled by RERUN=off?)")
-    with atomic_path(target) as tmp:
-        tmp.write_bytes(data)
-    return target
+    return data
 
 
 def _send_default_blueprint(rec, blueprint) -> None:
