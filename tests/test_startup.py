@@ -47,7 +47,7 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
 
 
 def test_a_recording_brings_no_rerun_pandas_solver_or_plotting_into_the_run_process(tmp_path, warm_kernel):
-    # rerun: the child forked at the start imports it and encodes the recording (sinks/rerun_process.py)
+    # rerun: the child forked at the start imports it and encodes the recording (sinks/helper_process.py)
     assert loaded(tmp_path, "case=1", "sim.T=0.1") == set()
 
 

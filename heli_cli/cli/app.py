@@ -82,10 +82,10 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None) -> None:
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
-    from heli_cli.sinks.rerun_process import recorder_ahead
+    from heli_cli.sinks.helper_process import helper_ahead
 
     single = resume is None and not sweep.is_multirun(arguments)
-    with recorder_ahead(single and launch_run.may_record(arguments)), launch_run.collector_paused(single):
+    with helper_ahead(launch_run.ahead_imports(arguments) if single else ()), launch_run.collector_paused(single):
         try:
             args = launch_run.prepare(arguments, resume)
             if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing

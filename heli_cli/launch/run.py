@@ -33,12 +33,22 @@ def collector_paused(pause: bool = True):
             gc.enable()
 
 
+#: What the helper process of one run imports ahead (``sinks/helper_process.py``): the recording's modules.
+RECORDING_IMPORTS = ("rerun", "heli_cli.sinks.rerun_sink")
+
+
+def ahead_imports(args: list[str]) -> tuple[str, ...]:
+    """The modules a helper process should import ahead for one run of ``heli run ARGS``: the recording's when it
+    may record (``may_record``), else none (no helper)."""
+    return RECORDING_IMPORTS if may_record(args) else ()
+
+
 def may_record(args: list[str]) -> bool:
     """Whether one run of ``heli run ARGS`` may write a recording: not when its command line switches it off
     (``rerun.enabled=false``) or only prints (``--cfg``, ``--help``, ...).
 
     Read off the text before anything is composed, to fork the process that
-    imports rerun ahead (``sinks/rerun_process.py``); the composed config
+    imports rerun ahead (``sinks/helper_process.py``); the composed config
     decides, and a child forked for a run that records nothing is killed at its end.
     """
     from heli_cli.overrides import key_of, split_args, unquote, value_of

@@ -118,15 +118,19 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
     ``limits`` = (low, high) per channel [V] draws the saturation limits of
     eq. (9) and fixes the y range of the applied-input panel; None when the
     plant input is not saturated. The bytes come from ``encode_recording``, in
-    the process forked for it at ``heli run``'s start when there is one
-    (``rerun_process``), else here; heli writes them itself, atomically.
+    the helper process forked at ``heli run``'s start when there is one
+    (``helper_process``: it has imported rerun meanwhile), else here; heli
+    writes them itself, atomically.
     """
-    from heli_cli.sinks import rerun_process
+    from heli_cli.sinks import helper_process
 
     recording = dict(traj=traj, overrides=list(overrides), config_yaml=config_yaml, metrics=metrics, limits=limits,
                      bands=bands)
-    data = rerun_process.encode_ahead(recording)
-    return _write_bytes(Path(target), encode_recording(**recording) if data is None else data)
+    try:
+        data = helper_process.call_ahead(encode_recording, recording)
+    except helper_process.NoHelper:
+        data = encode_recording(**recording)
+    return _write_bytes(Path(target), data)
 
 
 def encode_recording(traj, *, overrides: list[str], config_yaml: str = "", metrics: dict | None = None,

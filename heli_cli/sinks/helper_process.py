@@ -1,20 +1,21 @@
-"""A single run's recording encoded in a process forked at ``heli run``'s start (issue 15, item 5).
+"""A helper process forked at ``heli run``'s start that imports slow modules ahead, then makes one call.
 
 ``import rerun`` takes ~0.4 s, a third of a one-run process, and only the
-recording needs it. ``heli run`` (one run, recording not switched off on the
-command line) forks a child before it imports Hydra or numba: the child imports
-rerun on the other core while the parent composes and simulates, then waits.
-``write_recording`` hands it the run's (decimated) trajectory and gets back the
-encoded bytes (``rerun_sink.encode_recording``, the same function), which the
-parent writes itself, atomically, as it always did: the child writes no file.
+recording needs it (issue 15, item 5). ``heli run`` (one run, recording not
+switched off on the command line) forks a child before it imports Hydra or
+numba (``helper_ahead``): the child imports rerun and ``sinks.rerun_sink`` on
+the other core while the parent composes and simulates, then waits.
+``rerun_sink.write_recording`` hands it the run's (decimated) trajectory
+(``call_ahead(encode_recording, ...)``) and gets back the encoded bytes, which
+the parent writes itself, atomically, as it always did: the child writes no file.
 
 The child is a helper, never a source of truth:
 - it ignores Ctrl-C (the parent decides what an interrupt means) and exits when
   its pipe from the parent closes, so it never outlives the run;
-- an exception raised while encoding comes back and is raised in the parent,
-  as if encoded there;
-- a child that died, or gave no answer within ``TIMEOUT_S``, is killed and the
-  parent encodes in-process instead, as without a child.
+- an exception raised by the call comes back and is raised in the parent, as
+  if the call had been made there;
+- a child that died, or gave no answer within ``TIMEOUT_S``, is killed and
+  ``call_ahead`` raises ``NoHelper``: the caller makes the call itself.
 """
 
 from __future__ import annotations
@@ -29,25 +30,26 @@ import time
 from contextlib import contextmanager
 from contextvars import ContextVar
 
-TIMEOUT_S = 120.0  #: bound on the child's answer: its imports (~0.5 s) and the encoding (~0.05 s for a 40 s run)
+TIMEOUT_S = 120.0  #: bound on the child's answer: its imports (~0.5 s for rerun) and the call (~0.05 s to encode a 40 s run)
 
 _HEADER = struct.Struct("<Q")  #: a message's length in bytes, before it
-_ACTIVE: ContextVar["RecorderProcess | None"] = ContextVar("heli_rerun_process", default=None)
+_ACTIVE: ContextVar["HelperProcess | None"] = ContextVar("heli_helper_process", default=None)
 
 
-class ChildGone(Exception):
-    """The child died, closed its pipe or did not answer in time."""
+class NoHelper(Exception):
+    """There is no helper process here, or it died, closed its pipe or did not answer in time."""
 
 
-class RecorderProcess:
-    """The parent's handle on the child: ``encode`` once, then ``close``."""
+class HelperProcess:
+    """The parent's handle on the child: ``call`` once, then ``close``."""
 
     def __init__(self, pid: int, to_child: int, from_child: int):
         self.pid, self._to_child, self._from_child = pid, to_child, from_child
 
     @classmethod
-    def fork(cls) -> RecorderProcess | None:
-        """A child that imports rerun now; None where forking is not safe: not Linux, or another thread runs.
+    def fork(cls, imports: tuple[str, ...]) -> HelperProcess | None:
+        """A child that imports the modules named in ``imports`` now; None where forking is not safe: not Linux,
+        or another thread runs.
 
         Any thread counts, native ones too (numpy's BLAS pool, rerun's, numba's):
         a lock one of them held at the fork would stay locked in the child for good.
@@ -62,7 +64,7 @@ class RecorderProcess:
             try:
                 os.close(request_w)
                 os.close(reply_r)
-                _serve(request_r, reply_w)
+                _serve(imports, request_r, reply_w)
                 code = 0
             finally:
                 os._exit(code)
@@ -70,20 +72,18 @@ class RecorderProcess:
         os.close(reply_w)
         return cls(pid, request_w, reply_r)
 
-    def encode(self, recording: dict, timeout_s: float = TIMEOUT_S) -> bytes:
-        """``rerun_sink.encode_recording(**recording)`` in the child; its exception, if it raised one, raised here.
-
-        Raises ChildGone when the child cannot answer (it is killed then).
-        """
+    def call(self, function, kwargs: dict, timeout_s: float = TIMEOUT_S):
+        """``function(**kwargs)`` in the child (both pickled: a module-level function goes by its name); what it
+        returned, or its exception raised here. Raises NoHelper when the child cannot answer (it is killed then)."""
         deadline = time.monotonic() + timeout_s
         try:
-            _send(self._to_child, pickle.dumps(recording, protocol=pickle.HIGHEST_PROTOCOL), deadline)
+            _send(self._to_child, pickle.dumps((function, kwargs), protocol=pickle.HIGHEST_PROTOCOL), deadline)
             os.close(self._to_child)
             self._to_child = -1
             ok, value = pickle.loads(_receive(self._from_child, deadline))
-        except (OSError, EOFError, pickle.UnpicklingError, ChildGone) as exc:
+        except (OSError, EOFError, pickle.UnpicklingError, NoHelper) as exc:
             self.close()
-            raise ChildGone(f"the recording process gave no answer: {type(exc).__name__}: {exc}") from exc
+            raise NoHelper(f"the helper process gave no answer: {type(exc).__name__}: {exc}") from exc
         self.close()
         if not ok:
             raise value
@@ -105,12 +105,13 @@ class RecorderProcess:
 
 
 @contextmanager
-def recorder_ahead(enabled: bool = True):
-    """Inside, ``write_recording`` encodes in a child forked on entry (if ``enabled`` and forking is safe).
+def helper_ahead(imports: tuple[str, ...]):
+    """Inside, ``call_ahead`` calls in a child forked on entry that imports ``imports`` meanwhile (none forked when
+    ``imports`` is empty or forking is not safe).
 
-    The child is killed on exit if it is still there (the run needed no recording, or was interrupted).
+    The child is killed on exit if it is still there (no call was made, or the run was interrupted).
     """
-    process = RecorderProcess.fork() if enabled else None
+    process = HelperProcess.fork(imports) if imports else None
     token = _ACTIVE.set(process)
     try:
         yield process
@@ -120,19 +121,16 @@ def recorder_ahead(enabled: bool = True):
             process.close()
 
 
-def encode_ahead(recording: dict) -> bytes | None:
-    """The bytes of ``recording`` from this context's child; None when there is none, or it is gone (encode here).
+def call_ahead(function, kwargs: dict):
+    """``function(**kwargs)`` in this context's helper process; NoHelper when there is none or it is gone.
 
-    One recording per child: it is used up by the first call.
+    One call per helper: it is used up by the first.
     """
     process = _ACTIVE.get()
     if process is None:
-        return None
+        raise NoHelper("no helper process here")
     _ACTIVE.set(None)
-    try:
-        return process.encode(recording)
-    except ChildGone:
-        return None
+    return process.call(function, kwargs)
 
 
 def _threads() -> int:
@@ -143,21 +141,22 @@ def _threads() -> int:
         return 0
 
 
-def _serve(request_fd: int, reply_fd: int) -> None:
-    """The child: import rerun, read one request until the parent closes the pipe, answer, return."""
+def _serve(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
+    """The child: import ``imports``, read one request until the parent closes the pipe, answer, return."""
     import gc
+    import importlib
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle; it kills this process
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     gc.disable()  # one short task: its garbage goes with the process
-    from heli_cli.sinks import rerun_sink
-    import rerun  # noqa: F401  the point of this process: imported while the parent works
-
+    for name in imports:  # the point of this process: imported while the parent works
+        importlib.import_module(name)
     request = _read_all(request_fd)
-    if not request:  # the parent closed the pipe without a request: no recording wanted
+    if not request:  # the parent closed the pipe without a request: nothing wanted
         return
     try:
-        reply = (True, rerun_sink.encode_recording(**pickle.loads(request)))
+        function, kwargs = pickle.loads(request)
+        reply = (True, function(**kwargs))
     except Exception as exc:  # noqa: BLE001  raised again in the parent
         reply = (False, _picklable(exc))
     data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
@@ -174,7 +173,7 @@ def _picklable(exc: Exception) -> Exception:
 
 
 def _send(fd: int, data: bytes, deadline: float) -> None:
-    """``data`` with its length before it, written within ``deadline`` (monotonic) or ChildGone."""
+    """``data`` with its length before it, written within ``deadline`` (monotonic) or NoHelper."""
     view = memoryview(_HEADER.pack(len(data)) + data)
     os.set_blocking(fd, False)
     while view:
@@ -186,7 +185,7 @@ def _send(fd: int, data: bytes, deadline: float) -> None:
 
 
 def _receive(fd: int, deadline: float) -> bytes:
-    """One message written by ``_send``, read within ``deadline`` or ChildGone (also on EOF before its end)."""
+    """One message written by ``_send``, read within ``deadline`` or NoHelper (also on EOF before its end)."""
     header = _read_exactly(fd, _HEADER.size, deadline)
     return _read_exactly(fd, _HEADER.unpack(header)[0], deadline)
 
@@ -197,7 +196,7 @@ def _read_exactly(fd: int, n: int, deadline: float) -> bytes:
         _wait(fd, deadline, write=False)
         chunk = os.read(fd, min(left, 1 << 20))
         if not chunk:
-            raise ChildGone("the pipe closed before the message ended")
+            raise NoHelper("the pipe closed before the message ended")
         chunks.append(chunk)
         left -= len(chunk)
     return b"".join(chunks)
@@ -226,8 +225,8 @@ def _read_all(fd: int) -> bytes:
 
 
 def _wait(fd: int, deadline: float, write: bool) -> None:
-    """Until ``fd`` is ready to write (or read), or ChildGone at ``deadline``."""
+    """Until ``fd`` is ready to write (or read), or NoHelper at ``deadline``."""
     left = deadline - time.monotonic()
     ready = left > 0 and any(select.select([], [fd], [], left) if write else select.select([fd], [], [], left))
     if not ready:
-        raise ChildGone("timed out")
+        raise NoHelper("timed out")

@@ -1,4 +1,5 @@
-"""``heli run``'s recording encoded in a child forked at its start (``sinks/rerun_process.py``, issue 15 item 5).
+"""``heli run``'s recording encoded in a helper process forked at its start (``sinks/helper_process.py``, issue 15
+item 5).
 
 The child is forked only where no other thread runs (numpy's BLAS pool is one),
 which a test process that imported numpy never is: each check runs in a fresh
@@ -35,8 +36,9 @@ def test_the_child_encodes_what_this_process_would_and_the_parent_never_imports_
     from test_rerun_sink import assert_same_recording
 
     out = in_fresh_python(tmp_path, """
-        from heli_cli.sinks import rerun_process
-        with rerun_process.recorder_ahead() as child:  # before numpy is imported, as in heli run
+        from heli_cli.sinks import helper_process
+        from heli_cli.launch.run import RECORDING_IMPORTS
+        with helper_process.helper_ahead(RECORDING_IMPORTS) as child:  # before numpy is imported, as in heli run
             out["forked"] = child is not None
             from heli_cli.sinks.rerun_sink import write_recording
             from test_rerun_sink import LIMITS, synthetic_trajectory
@@ -58,17 +60,18 @@ def test_the_child_encodes_what_this_process_would_and_the_parent_never_imports_
 
 def test_an_error_in_the_child_is_raised_in_the_parent_as_it_would_be_here(tmp_path):
     out = in_fresh_python(tmp_path, """
-        from heli_cli.sinks import rerun_process
-        with rerun_process.recorder_ahead() as child:
+        from heli_cli.sinks import helper_process
+        from heli_cli.launch.run import RECORDING_IMPORTS
+        with helper_process.helper_ahead(RECORDING_IMPORTS) as child:
             out["forked"] = child is not None
             from heli_cli.sinks.rerun_sink import encode_recording
             from test_rerun_sink import synthetic_trajectory
             broken = synthetic_trajectory(n=11)
             del broken.signals["u"]
             recording = dict(traj=broken, overrides=[], config_yaml="", metrics={}, limits=None, bands=None)
-            for where, encode in (("child", rerun_process.encode_ahead), ("here", lambda r: encode_recording(**r))):
+            for where, call in (("child", helper_process.call_ahead), ("here", lambda f, kw: f(**kw))):
                 try:
-                    encode(recording)
+                    call(encode_recording, recording)
                 except Exception as exc:
                     out[where] = f"{type(exc).__name__}: {exc}"
     """)
@@ -78,8 +81,8 @@ def test_an_error_in_the_child_is_raised_in_the_parent_as_it_would_be_here(tmp_p
 def test_a_dead_child_leaves_the_encoding_to_this_process(tmp_path):
     out = in_fresh_python(tmp_path, """
         import signal
-        from heli_cli.sinks import rerun_process
-        with rerun_process.recorder_ahead() as child:
+        from heli_cli.sinks import helper_process
+        with helper_process.helper_ahead(("rerun",)) as child:
             os.kill(child.pid, signal.SIGKILL)
             from heli_cli.sinks.rerun_sink import write_recording
             from test_rerun_sink import synthetic_trajectory
@@ -92,17 +95,14 @@ def test_a_dead_child_leaves_the_encoding_to_this_process(tmp_path):
 def test_a_stuck_child_is_given_up_within_its_bound_and_reaped(tmp_path):
     out = in_fresh_python(tmp_path, """
         import signal, time
-        from heli_cli.sinks import rerun_process
-        with rerun_process.recorder_ahead() as child:
+        from heli_cli.sinks import helper_process
+        with helper_process.helper_ahead(("json",)) as child:
             pid = child.pid
             os.kill(pid, signal.SIGSTOP)  # alive, never answers
-            from test_rerun_sink import synthetic_trajectory
-            recording = dict(traj=synthetic_trajectory(n=11), overrides=[], config_yaml="", metrics={}, limits=None,
-                             bands=None)
             started = time.monotonic()
             try:
-                child.encode(recording, timeout_s=0.5)
-            except rerun_process.ChildGone as exc:
+                child.call(dict, {"a": 1}, timeout_s=0.5)
+            except helper_process.NoHelper as exc:
                 out["stuck"] = str(exc)
             out["waited_s"] = time.monotonic() - started
             try:
