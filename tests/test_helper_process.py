@@ -24,8 +24,11 @@ TESTS = Path(__file__).parent
 
 
 def in_fresh_python(tmp_path: Path, body: str) -> dict:
-    """Run ``body`` (which sets ``out``, a dict) in a new interpreter in ``tmp_path``; return ``out``."""
+    """Run ``body`` (which sets ``out``, a dict) in a new interpreter in ``tmp_path``, a helper forked even without
+    a spare core; return ``out``."""
     script = (f"import json, os, sys\nsys.path.insert(0, {str(TESTS)!r})\nout = {{}}\n"
+              "from heli_cli.sinks import helper_process\n"
+              "helper_process.spare_core = lambda: True  # a loaded test machine has none: fork all the same\n"
               f"{textwrap.dedent(body)}\nprint(json.dumps(out))\n")
     done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=240)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -148,3 +151,15 @@ def test_heli_run_records_through_the_child_and_leaves_no_process(tmp_path):
 ])
 def test_a_child_is_forked_unless_the_command_line_switches_the_recording_off(args, records):
     assert may_record(args) is records
+
+
+def test_no_helper_is_forked_on_a_busy_machine(tmp_path):
+    out = in_fresh_python(tmp_path, """
+        os.getloadavg = lambda: (float(len(os.sched_getaffinity(0))), 0.0, 0.0)  # every core busy
+        import importlib
+        importlib.reload(helper_process)  # its own spare_core, not the one set above
+        with helper_process.helper_ahead(("json",)) as child:
+            out["forked"] = child is not None
+    """)
+    assert out == {"forked": False}
+

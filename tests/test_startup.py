@@ -20,13 +20,15 @@ PROBE = """
 import atexit, sys
 atexit.register(lambda: print("LOADED", *sorted(m for m in {watched!r} if m in sys.modules)))
 sys.argv = ["heli", *{args}]
+from heli_cli.sinks import helper_process
+helper_process.spare_core = lambda: {spare}  # whether a core is idle for the recording's helper process
 from heli_cli.cli.app import main
 main()
 """
 
 
-def loaded(tmp_path, *args: str) -> set[str]:
-    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]))
+def loaded(tmp_path, *args: str, spare_core: bool = True) -> set[str]:
+    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]), spare=spare_core)
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     line = next((line for line in out.stdout.splitlines() if line.startswith("LOADED")), None)
     assert line is not None, out.stderr
@@ -46,9 +48,12 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_no_rerun_pandas_solver_or_plotting_into_the_run_process(tmp_path, warm_kernel):
-    # rerun: the child forked at the start imports it and encodes the recording (sinks/helper_process.py)
-    assert loaded(tmp_path, "case=1", "sim.T=0.1") == set()
+@pytest.mark.parametrize("spare_core, brought", [(True, set()), (False, {"rerun"})])
+def test_a_recording_brings_rerun_only_where_no_helper_imports_it_and_never_pandas_solver_or_plotting(
+        tmp_path, warm_kernel, spare_core, brought):
+    # a spare core: the helper process forked at the start imports rerun and encodes (sinks/helper_process.py);
+    # none: this process does, still without pandas (rerun_sink.without_pandas)
+    assert loaded(tmp_path, "case=1", "sim.T=0.1", spare_core=spare_core) == brought
 
 
 WITHOUT_PANDAS = """

@@ -2,8 +2,8 @@
 
 ``import rerun`` takes ~0.4 s, a third of a one-run process, and only the
 recording needs it (issue 15, item 5). ``heli run`` (one run, recording not
-switched off on the command line) forks a child before it imports Hydra or
-numba (``helper_ahead``): the child imports rerun and ``sinks.rerun_sink`` on
+switched off on the command line, a core spare) forks a child before it imports
+Hydra or numba (``helper_ahead``): the child imports rerun and ``sinks.rerun_sink`` on
 the other core while the parent composes and simulates, then waits.
 ``rerun_sink.write_recording`` hands it the run's (decimated) trajectory
 (``call_ahead(encode_recording, ...)``) and gets back the encoded bytes, which
@@ -104,14 +104,27 @@ class HelperProcess:
             self.pid = 0
 
 
+def spare_core() -> bool:
+    """Whether a core is idle for a helper: the 1-minute load average below this process's usable cores minus 0.5.
+
+    A helper costs CPU (its imports, ~0.5 s for rerun, partly the parent's own
+    again) to save wall time, which it does only on a core nothing else wants:
+    on a busy machine the parent imports and calls in-process, as without one.
+    """
+    try:
+        return os.getloadavg()[0] < len(os.sched_getaffinity(0)) - 0.5
+    except (OSError, AttributeError):
+        return False
+
+
 @contextmanager
 def helper_ahead(imports: tuple[str, ...]):
     """Inside, ``call_ahead`` calls in a child forked on entry that imports ``imports`` meanwhile (none forked when
-    ``imports`` is empty or forking is not safe).
+    ``imports`` is empty, no core is spare or forking is not safe).
 
     The child is killed on exit if it is still there (no call was made, or the run was interrupted).
     """
-    process = HelperProcess.fork(imports) if imports else None
+    process = HelperProcess.fork(imports) if imports and spare_core() else None
     token = _ACTIVE.set(process)
     try:
         yield process
