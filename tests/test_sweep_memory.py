@@ -24,19 +24,21 @@ def threads() -> int:
 
 
 def live_mb() -> float:
-    """Resident set size [MB] after glibc's malloc returns its free pages to the system.
-
-    Without the trim the figure includes what the allocator keeps of freed
-    memory: its arenas (one per thread that allocated, up to 8 per core) each
-    hold a high-water mark that depends on how threads were scheduled, so a
-    loaded machine read up to 23 MB for 15 recordings that leaked nothing.
-    """
+    """Resident set size [MB] after glibc's malloc returns its free pages to the system (``malloc_trim``)."""
     ctypes.CDLL("libc.so.6").malloc_trim(0)
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
 def test_recordings_release_their_rerun_streams(tmp_path):
+    """A leak grows the process in every batch of recordings; the allocator's slack does not.
+
+    Even trimmed, the RSS holds what the allocator cannot give back: its arenas
+    (one per thread that allocated, up to 8 per core) keep a high-water mark that
+    depends on how threads were scheduled, which on a loaded machine read 15-23 MB
+    for 15 recordings that leaked nothing. That is a one-off: so the check is the
+    smallest growth of three batches, which a leak (~45 MB a batch) keeps large.
+    """
     sys.path.insert(0, str(Path(__file__).parent))
     from test_rerun_sink import LIMITS, synthetic_trajectory
 
@@ -49,11 +51,13 @@ def test_recordings_release_their_rerun_streams(tmp_path):
             write_recording(tmp_path / f"{name}{k}.rrd", traj, overrides=[f"k={k}"], limits=LIMITS, bands=None)
 
     record(10, "warm")  # rerun's own threads and caches, and the allocator's arenas at their working size
-    before_threads, before = threads(), live_mb()
-    record(30, "")
+    before_threads, sizes = threads(), [live_mb()]
+    for batch in range(3):
+        record(15, f"b{batch}_")
+        sizes.append(live_mb())
     assert threads() <= before_threads + 1, "RecordingStreams left running (two threads each before the fix)"
-    grown = live_mb() - before
-    assert grown < 15, f"{grown:.0f} MB kept by 30 recordings (~90 MB before the fix)"
+    grown = min(b - a for a, b in zip(sizes, sizes[1:]))
+    assert grown < 10, f"every batch of 15 recordings kept {grown:.0f} MB or more (~45 MB before the fix): {sizes}"
 
 
 def test_comparison_recordings_release_their_streams(tmp_path):
