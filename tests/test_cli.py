@@ -44,8 +44,15 @@ def test_heli_run_writes_the_run_folder(tmp_path):
     (["sensors=encoder"], "sensors: needs a digital controller"),
 ])
 def test_bad_input_exit_code_two_one_line_no_folder(tmp_path, args, needle):
-    proc = subprocess.run([sys.executable, "-m", "heli_cli", "run", *args], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120)
+    """The first as the shell runs it; the others through the same ``main`` in this process (tests/in_process.py:
+    an exception there fails the test as a traceback would)."""
+    if args == ["case=7"]:
+        proc = subprocess.run([sys.executable, "-m", "heli_cli", "run", *args], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=120)
+    else:
+        from in_process import heli_main
+
+        proc = heli_main("run", *args, cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in proc.stderr

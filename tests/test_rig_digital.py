@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -117,8 +115,9 @@ def test_bad_digital_settings_name_their_key(experiment_for, overrides, key):
 
 
 def test_bad_sample_time_on_the_command_line_is_one_line_exit_two(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "heli_cli", "run", "controller.sample_time=0.0015"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=120)
+    from in_process import heli_main  # heli's main in this process (a subprocess's exit 2: tests/test_cli.py)
+
+    proc = heli_main("run", "controller.sample_time=0.0015", cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "controller.sample_time: must be a whole multiple of sim.dt" in lines[0]

@@ -3,8 +3,6 @@ and the printed-vs-tuned frontier."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 
 import pandas as pd
 import pytest
@@ -65,9 +63,10 @@ def test_gain_study_files_load_and_their_sweeps_pass_validation(name, keys):
 
 
 def test_a_tiny_gain_sweep_writes_the_row_with_the_largest_margin(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "heli_cli", "experiment", "rig_gains_pd", "sim.T=0.2",
-                           "controller.sample_time=0.01", "controller.kp=[5.0,5.0],[50.0,50.0]", "controller.kd=[10.0,10.0]"],
-                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    from in_process import heli_main  # heli's main in this process: the study, not the process, is the point
+
+    proc = heli_main("experiment", "rig_gains_pd", "sim.T=0.2", "controller.sample_time=0.01",
+                     "controller.kp=[5.0,5.0],[50.0,50.0]", "controller.kd=[10.0,10.0]", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     (tables,) = list(tmp_path.glob("outputs/experiments/rig_gains_pd/*/*/tables"))
     runs = pd.read_csv(tables / "rig_gains.csv")
