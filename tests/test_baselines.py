@@ -7,23 +7,24 @@ from heli_cli.control.baselines import linearise
 from heli_cli.model.plant import PlantParams, input_matrix
 from heli_cli.sim.simulate import simulate
 
-NOMINAL = ["disturbance=none", "reference=constant", "reference.value=[0.3,0.5]", "sim.T=6"]
+NOMINAL = ["disturbance=none", "reference=constant", "reference.value=[0.3,0.5]"]
 
 
-@pytest.mark.parametrize("controller", ["pd", "lqr"])
-def test_tracks_a_constant_reference_on_the_nominal_plant(experiment_for, controller):
-    exp = experiment_for(f"controller={controller}", *NOMINAL)
+#: the last second of a horizon long enough to settle below 1e-6 (PD ~1e-8 after 4 s, LQR ~1e-7 after 5 s)
+@pytest.mark.parametrize("controller,horizon", [("pd", 5.0), ("lqr", 6.0)])
+def test_tracks_a_constant_reference_on_the_nominal_plant(experiment_for, controller, horizon):
+    exp = experiment_for(f"controller={controller}", *NOMINAL, f"sim.T={horizon}")
     traj = simulate(exp.loop, exp.initial_state, exp.solver)
-    late = traj.t >= 5.0
+    late = traj.t >= horizon - 1.0
     assert traj.status == "ok"
     assert np.max(np.abs(traj["z1"][late])) < 1e-6
     assert np.all(np.abs(traj["u"]) <= 24.0)
 
 
 def test_pd_steady_error_under_a_constant_disturbance_is_d_over_kp(experiment_for):
-    # z1'' + kd z1' + kp z1 = d on the nominal plant: z1 -> d / kp
+    # z1'' + kd z1' + kp z1 = d on the nominal plant: z1 -> d / kp (within ~1e-9 at 4.5 s, the e^(-5 t) of kd = 10, kp = 25)
     exp = experiment_for("controller=pd", "disturbance=pulse", "disturbance.amplitude=[1.0,0.5]", "disturbance.t_on=0",
-                         "disturbance.t_off=inf", "reference=constant", "reference.value=[0.3,0.5]", "sim.T=8")
+                         "disturbance.t_off=inf", "reference=constant", "reference.value=[0.3,0.5]", "sim.T=4.5")
     traj = simulate(exp.loop, exp.initial_state, exp.solver)
     np.testing.assert_allclose(traj["z1"][-1], [1.0 / 25, 0.5 / 25], atol=1e-6)
 
