@@ -63,7 +63,19 @@ def test_snapshot_covers_every_option():
     assert options <= set(SNAPSHOT)
 
 
-def test_every_option_composes_as_before(composer):
+#: the snapshot's option sets in four interleaved shares, one test each, so that xdist spreads the ~120 compositions
+SHARES = 4
+#: libyaml's loader where PyYAML has it (the safe loader's resolution, ~10x faster on the snapshot's texts)
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def test_the_shares_hold_every_option_set_once():
+    shares = [list(SNAPSHOT)[k::SHARES] for k in range(SHARES)]
+    assert sorted(key for share in shares for key in share) == sorted(SNAPSHOT)
+
+
+@pytest.mark.parametrize("share", range(SHARES))
+def test_every_option_composes_as_before(composer, share):
     """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first.
 
     The run labels (``name``, ``tags``, ``notes``, issue 16) came later: every option leaves them at their defaults.
@@ -71,11 +83,11 @@ def test_every_option_composes_as_before(composer):
     from heli_cli.config.identity import KEYS
 
     changed, labelled = [], []
-    for key, before in SNAPSHOT.items():
+    for key in list(SNAPSHOT)[share::SHARES]:
         now = composer(key.split(" "))
         if {k: now.pop(k) for k in KEYS} != {"name": None, "tags": [], "notes": ""}:
             labelled.append(key)
-        if now != yaml.safe_load(before):
+        if now != yaml.load(SNAPSHOT[key], Loader=SAFE_LOADER):
             changed.append(key)
     assert changed == [] and labelled == []
 
