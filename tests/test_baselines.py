@@ -7,15 +7,17 @@ from heli_cli.control.baselines import linearise
 from heli_cli.model.plant import PlantParams, input_matrix
 from heli_cli.sim.simulate import simulate
 
-NOMINAL = ["disturbance=none", "reference=constant", "reference.value=[0.3,0.5]"]
+#: solve_ivp (RK45, rtol 1e-6, atol 1e-8): the closed loop is smooth here, so a few hundred adaptive steps give what
+#: the numpy RK4's 6000 fixed ones give (~0.3 s instead of ~6 s per controller); the d/kp test below keeps PD on RK4
+NOMINAL = ["disturbance=none", "reference=constant", "reference.value=[0.3,0.5]", "sim.T=6", "sim=ivp"]
 
 
-#: the last second of a horizon long enough to settle below 1e-6 (PD ~1e-8 after 4 s, LQR ~1e-7 after 5 s)
-@pytest.mark.parametrize("controller,horizon", [("pd", 5.0), ("lqr", 6.0)])
-def test_tracks_a_constant_reference_on_the_nominal_plant(experiment_for, controller, horizon):
-    exp = experiment_for(f"controller={controller}", *NOMINAL, f"sim.T={horizon}")
+@pytest.mark.parametrize("controller", ["pd", "lqr"])
+def test_tracks_a_constant_reference_on_the_nominal_plant(experiment_for, controller):
+    exp = experiment_for(f"controller={controller}", *NOMINAL)
+    assert exp.solver.method == "solve_ivp"
     traj = simulate(exp.loop, exp.initial_state, exp.solver)
-    late = traj.t >= horizon - 1.0
+    late = traj.t >= 5.0
     assert traj.status == "ok"
     assert np.max(np.abs(traj["z1"][late])) < 1e-6
     assert np.all(np.abs(traj["u"]) <= 24.0)
