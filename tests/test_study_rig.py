@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import pandas as pd
 
@@ -47,9 +45,10 @@ def test_frontier_and_claims_from_a_known_table():
 
 
 def test_heli_experiment_rig_writes_its_figures_and_claims(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "heli_cli", "experiment", "rig", "sim.T=0.1", "controller=full",
-                           "controller.sample_time=0.001,0.01", "sensors=encoder"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=300)
+    from in_process import heli_main  # heli's main in this process: the study, not the process, is the point
+
+    proc = heli_main("experiment", "rig", "sim.T=0.1", "controller=full", "controller.sample_time=0.001,0.01",
+                     "sensors=encoder", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     (tables,) = list(tmp_path.glob("outputs/experiments/rig/*/*/tables"))
     for name in ("margin_vs_sample_time.png", "figure2_1khz.png"):
