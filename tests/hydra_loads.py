@@ -10,7 +10,8 @@ Hydra sets them) and changes only where a first load comes from: a pickled copy 
 of the same path from the same sources. Every composition still runs Hydra's defaults list,
 merge, struct mode and overrides on objects no other composition has seen. Only what cannot change
 during a test session is shared: configs of the installed package (``pkg://``) and ConfigStore
-entries (keyed by the entry object, so a re-stored or removed entry is loaded afresh). Files in a
+entries (keyed by the entry object, or for heli's ``SchemaEntry`` by its dataclass and header, so a
+re-stored other entry or a removed one is loaded afresh). Files in a
 ``file://`` source (a test's ``--config-dir``) are read as Hydra reads them, every time.
 ``tests/test_config_defaults.py::test_loads_once_composes_what_hydra_composes`` checks it against
 Hydra key for key, ``hydra`` node included. ``tests/conftest.py`` turns it on for the whole session
@@ -48,12 +49,24 @@ def hydras_own():
 
 
 def _store_entry(config_path: str):
+    """What a load of ``config_path`` from the ConfigStore depends on: for heli's ``SchemaEntry`` its dataclass and
+    header (``register()`` stores new entries of the same classes at every composition), else the entry object."""
     from hydra.core.config_store import ConfigStore
 
     try:
-        return ConfigStore.instance()._load(config_path if config_path.endswith(".yaml") else f"{config_path}.yaml")
+        entry = ConfigStore.instance()._load(config_path if config_path.endswith(".yaml") else f"{config_path}.yaml")
     except Exception:
         return None
+    if type(entry).__name__ == "SchemaEntry":
+        return (entry.schema, entry.name, entry.group, entry.package, entry.provider)
+    return (entry,)
+
+
+def _same(a, b) -> bool:
+    """The same entry (``is``), or a ``SchemaEntry`` of the same dataclass (``is``) with an equal header."""
+    if a is None or b is None or len(a) != len(b):
+        return a is b
+    return a[0] is b[0] and a[1:] == b[1:]
 
 
 @contextlib.contextmanager
@@ -75,7 +88,7 @@ def loads_once():
         def _first_load(self, config_path: str):
             shared = (tuple((s.provider, s.path) for s in self.delegate.get_sources()), config_path)
             entry = _store_entry(config_path)
-            if shared in pickled and pickled[shared][0] is entry:
+            if shared in pickled and _same(pickled[shared][0], entry):
                 return pickle.loads(pickled[shared][1])
             ret = self.delegate.load_config(config_path=config_path)
             if ret is not None and str(ret.path).startswith(_SHARED):
