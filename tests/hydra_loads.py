@@ -4,10 +4,10 @@
 which reads every YAML file of the defaults list again and loads every structured config again
 (``ConfigStore.load``: heli's ``SchemaEntry`` converts its dataclass each time, as the repository
 deep-copies the store it caches into). That is ~40 % of a composition (~0.2 s) and compositions
-were half of the test suite's CPU time. ``loads_once()`` keeps Hydra's repository per composition
-(made by Hydra's own ``_parse_overrides_and_create_caching_repo``, sources and search path as
-Hydra sets them) and changes only where a first load comes from: a pickled copy of the first load
-of the same path from the same sources. Every composition still runs Hydra's defaults list,
+were half of the test suite's CPU time. ``loads_once()`` gives each composition a repository of its own over
+the loader's (search path as Hydra sets it, ``hydra.searchpath`` applied to a copy as Hydra does) and
+changes only where a first load comes from: a pickled copy of the first load of the same path from
+the same sources. Every composition still runs Hydra's defaults list,
 merge, struct mode and overrides on objects no other composition has seen. Only what cannot change
 during a test session is shared: configs of the installed package (``pkg://``) and ConfigStore
 entries (keyed by the entry object, or for heli's ``SchemaEntry`` by its dataclass and header, so a
@@ -21,6 +21,7 @@ Hydra key for key, ``hydra`` node included. ``tests/conftest.py`` turns it on fo
 from __future__ import annotations
 
 import contextlib
+import copy
 import pickle
 
 _SHARED = ("pkg://", "structured://")
@@ -98,9 +99,21 @@ def loads_once():
                     pickled.pop(shared, None)
             return ret
 
+        def initialize_sources(self, config_search_path) -> None:  # a hydra.searchpath: on a copy, as Hydra's
+            self.delegate = copy.deepcopy(self.delegate)
+            self.delegate.initialize_sources(config_search_path)
+
     def create(self, config_name, overrides):
-        parsed, repo = real(self, config_name, overrides)
-        repo.__class__ = OnceRepo
+        """Hydra's ``_parse_overrides_and_create_caching_repo`` with a ``OnceRepo`` over the loader's repository
+        itself: Hydra deep-copies it (and the whole ConfigStore it holds) only to keep ``initialize_sources`` off
+        it, which ``OnceRepo`` does on a copy when it is called; its loads read the live store, which Hydra's
+        copy snapshots at that moment."""
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        parsed = OverridesParser.create().parse_overrides(overrides=overrides)
+        repo = OnceRepo.__new__(OnceRepo)
+        repo.delegate, repo.cache = self.repository, {}
+        self._process_config_searchpath(config_name, parsed, repo)
         return parsed, repo
 
     ConfigLoaderImpl._parse_overrides_and_create_caching_repo = create
