@@ -36,10 +36,15 @@ def loaded(tmp_path, *args: str) -> set[str]:
 
 @pytest.fixture(scope="module")
 def warm_kernel(tmp_path_factory) -> None:
-    """One short run, so that the kernel is in numba's disk cache (a cold cache compiles: that needs the registries)."""
-    subprocess.run([sys.executable, "-m", "heli_cli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false",
-                    "output.summary=false"], cwd=tmp_path_factory.mktemp("warm"), capture_output=True, timeout=300,
-                   check=True)
+    """One short run, so that the kernel is in numba's disk cache (a cold cache compiles: that needs the registries).
+
+    In this process (tests/in_process.py): it writes the same cache files as a subprocess would, and costs nothing
+    where this worker already ran the kernel."""
+    from in_process import heli_main
+
+    done = heli_main("run", "case=1", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+                     cwd=tmp_path_factory.mktemp("warm"))
+    assert done.returncode == 0, done.stderr
 
 
 def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_compiler(tmp_path, warm_kernel):
