@@ -30,6 +30,32 @@ def composer():
     GlobalHydra.instance().clear()
 
 
+def test_loads_once_composes_what_hydra_composes():
+    """``hydra_loads.loads_once`` (on for the whole test session, tests/conftest.py) gives Hydra's own
+    composition key for key, ``hydra`` node included, a second time as the first, and leaves no state behind."""
+    from hydra_loads import hydras_own, loads_once
+
+    lists = [['case="3"', "controller/nominal=paper"], ["envelope=tube", "sim.T=${sim.dt}", "+controller.nominal.M_o=1.1"],
+             ["disturbance=paper_gusts", "hydra/launcher=basic"]]
+
+    def composed(overrides):
+        cfg = OmegaConf.to_container(compose(config_name="config", overrides=overrides, return_hydra_config=True))
+        cfg["hydra"]["runtime"].pop("output_dir", None)
+        return cfg
+
+    register()
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"), hydras_own():
+            hydras = [composed(o) for o in lists]
+            with loads_once():
+                onces = [composed(o) for o in lists + lists]
+            assert composed(lists[0]) == hydras[0]
+    finally:
+        GlobalHydra.instance().clear()
+    assert onces == hydras + hydras
+
+
 def test_snapshot_covers_every_option():
     conf = Path(__file__).resolve().parents[1] / "conf"
     options = {f'{"/".join(p.relative_to(conf).parts[:-1])}="{p.stem}"' for p in conf.rglob("*.yaml")
@@ -37,7 +63,19 @@ def test_snapshot_covers_every_option():
     assert options <= set(SNAPSHOT)
 
 
-def test_every_option_composes_as_before(composer):
+#: the snapshot's option sets in four interleaved shares, one test each, so that xdist spreads the ~120 compositions
+SHARES = 4
+#: libyaml's loader where PyYAML has it (the safe loader's resolution, ~10x faster on the snapshot's texts)
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def test_the_shares_hold_every_option_set_once():
+    shares = [list(SNAPSHOT)[k::SHARES] for k in range(SHARES)]
+    assert sorted(key for share in shares for key in share) == sorted(SNAPSHOT)
+
+
+@pytest.mark.parametrize("share", range(SHARES))
+def test_every_option_composes_as_before(composer, share):
     """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first.
 
     The run labels (``name``, ``tags``, ``notes``, issue 16) came later: every option leaves them at their defaults.
@@ -45,11 +83,11 @@ def test_every_option_composes_as_before(composer):
     from heli_cli.config.identity import KEYS
 
     changed, labelled = [], []
-    for key, before in SNAPSHOT.items():
+    for key in list(SNAPSHOT)[share::SHARES]:
         now = composer(key.split(" "))
         if {k: now.pop(k) for k in KEYS} != {"name": None, "tags": [], "notes": ""}:
             labelled.append(key)
-        if now != yaml.safe_load(before):
+        if now != yaml.load(SNAPSHOT[key], Loader=SAFE_LOADER):
             changed.append(key)
     assert changed == [] and labelled == []
 
