@@ -219,7 +219,7 @@ def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
     from hydra.core.config_store import ConfigStore
     from omegaconf import OmegaConf, ValidationError
 
-    from heli_cli.config.schema import SchemaEntry, store_schema
+    from heli_cli.config.schema import _BUILT, SchemaEntry, store_schema
 
     @dataclass
     class Probe:
@@ -229,7 +229,7 @@ def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
     store_schema("probe", Probe, group="startup_test/sub")
     cs = ConfigStore.instance()
     entry = cs.repo["startup_test"]["sub"]["probe.yaml"]
-    assert isinstance(entry, SchemaEntry) and entry._cell[0] is None  # nothing built before a load
+    assert isinstance(entry, SchemaEntry) and Probe not in _BUILT  # nothing built before a load
     first = cs.load("startup_test/sub/probe.yaml")
     assert first.name == "probe.yaml" and first.group == "startup_test/sub"
     assert OmegaConf.to_yaml(first.node) == OmegaConf.to_yaml(OmegaConf.structured(Probe))
@@ -239,4 +239,27 @@ def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
     second = cs.load("startup_test/sub/probe.yaml")
     assert second.node.gain == 1.5 and second.node is not first.node  # loads are independent copies
     assert cs.list("startup_test/sub") == ["probe.yaml"]
+    store_schema("probe", Probe, group="startup_test/sub")  # stored again (register does it at every check)
+    built = _BUILT[Probe]
+    assert cs.load("startup_test/sub/probe.yaml").node.gain == 1.5 and _BUILT[Probe] is built  # built once a process
     del cs.repo["startup_test"]
+
+
+def test_a_composition_builds_no_schema_a_previous_one_built():
+    """Hydra deep-copies the whole ConfigStore for every composition and ``register`` stores fresh entries: a
+    config kept in the entry was built again each time (~13 % of a composition)."""
+    from hydra_loads import hydras_own
+    from omegaconf import OmegaConf
+
+    from heli_cli.config.compose import compose_config
+
+    built = []
+    original = OmegaConf.structured
+    with hydras_own():  # Hydra's loading as a user's process has it, not the test session's shared loads
+        compose_config('case="2"')
+        try:
+            OmegaConf.structured = lambda *a, **k: built.append(a) or original(*a, **k)
+            cfg = compose_config('case="2"', "sim.T=5")
+        finally:
+            OmegaConf.structured = original
+    assert built == [] and cfg.sim.T == 5

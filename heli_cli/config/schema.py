@@ -169,12 +169,13 @@ class SchemaEntry(ConfigNode):
     """A ConfigStore entry whose config is made from its dataclass when Hydra first loads it.
 
     ``ConfigStore.store`` converts a schema at once (``OmegaConf.structured``:
-    ~40 ms for heli's 22 at every start-up, and Hydra's config repository then
-    deep-copies the whole store); one composition loads fewer than half of them.
-    Hydra reads an entry only through ``ConfigStore.load``, which takes ``node``
-    and deep-copies it, so the composed config is the same. The built config is
-    kept for later loads (``_cell`` is shared by the shallow copy ``load`` makes;
-    assigning ``node`` gives that copy a cell of its own).
+    ~40 ms for heli's 22 at every start-up); one composition loads fewer than half
+    of them. Hydra reads an entry only through ``ConfigStore.load``, which takes
+    ``node`` and deep-copies it, so the composed config is the same. The built
+    config is kept in ``_BUILT``, by dataclass, not in the entry: every composition
+    deep-copies the whole store (its repository's copy of the sources), and
+    ``register`` stores fresh entries, so a config kept in the entry was built
+    again by every composition (and deep-copied with the store).
     """
 
     def __init__(self, name: str, group: str | None, schema: type):
@@ -183,13 +184,20 @@ class SchemaEntry(ConfigNode):
 
     @property
     def node(self):
-        if self._cell[0] is None:
-            self._cell[0] = OmegaConf.structured(self.schema)
-        return self._cell[0]
+        if self._assigned is not None:  # the deep copy ConfigStore.load hands Hydra
+            return self._assigned
+        built = _BUILT.get(self.schema)
+        if built is None:
+            built = _BUILT[self.schema] = OmegaConf.structured(self.schema)
+        return built
 
     @node.setter
     def node(self, value) -> None:
-        self._cell = [value]
+        self._assigned = value
+
+
+#: Each schema's config, built once a process (``SchemaEntry``): read only through the deep copies Hydra makes.
+_BUILT: dict[type, object] = {}
 
 
 def store_schema(name: str, schema: type, group: str | None = None) -> None:
