@@ -3,7 +3,6 @@ and the printed-vs-tuned frontier."""
 
 from __future__ import annotations
 
-
 import pandas as pd
 import pytest
 

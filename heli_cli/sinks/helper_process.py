@@ -164,7 +164,7 @@ def _serve(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
     gc.disable()  # one short task: its garbage goes with the process
     for name in imports:  # the point of this process: imported while the parent works
         importlib.import_module(name)
-    request = _read_all(request_fd)
+    request = _read_request(request_fd)
     if not request:  # the parent closed the pipe without a request: nothing wanted
         return
     try:
@@ -197,16 +197,18 @@ def _send(fd: int, data: bytes, deadline: float) -> None:
             continue
 
 
-def _receive(fd: int, deadline: float) -> bytes:
-    """One message written by ``_send``, read within ``deadline`` or NoHelper (also on EOF before its end)."""
+def _receive(fd: int, deadline: float | None) -> bytes:
+    """One message written by ``_send``, read within ``deadline`` (monotonic; None: no bound) or NoHelper (also on
+    EOF before its end)."""
     header = _read_exactly(fd, _HEADER.size, deadline)
     return _read_exactly(fd, _HEADER.unpack(header)[0], deadline)
 
 
-def _read_exactly(fd: int, n: int, deadline: float) -> bytes:
+def _read_exactly(fd: int, n: int, deadline: float | None) -> bytes:
     chunks, left = [], n
     while left:
-        _wait(fd, deadline, write=False)
+        if deadline is not None:
+            _wait(fd, deadline, write=False)
         chunk = os.read(fd, min(left, 1 << 20))
         if not chunk:
             raise NoHelper("the pipe closed before the message ended")
@@ -215,26 +217,16 @@ def _read_exactly(fd: int, n: int, deadline: float) -> bytes:
     return b"".join(chunks)
 
 
-def _read_all(fd: int) -> bytes:
+def _read_request(fd: int) -> bytes:
     """The child's read of its request: one message, or b"" when the parent closed the pipe without one.
 
     Blocking without a bound is right here: the parent's exit, however it
     happens, closes the pipe and so ends the wait.
     """
-    header = b""
-    while len(header) < _HEADER.size:
-        chunk = os.read(fd, _HEADER.size - len(header))
-        if not chunk:
-            return b""
-        header += chunk
-    left, chunks = _HEADER.unpack(header)[0], []
-    while left:
-        chunk = os.read(fd, min(left, 1 << 20))
-        if not chunk:
-            return b""
-        chunks.append(chunk)
-        left -= len(chunk)
-    return b"".join(chunks)
+    try:
+        return _receive(fd, deadline=None)
+    except NoHelper:
+        return b""
 
 
 def _wait(fd: int, deadline: float, write: bool) -> None:
