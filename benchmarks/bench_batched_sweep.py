@@ -1,6 +1,6 @@
 """A 256-job local sweep on the batched launcher against the batch path on the same scenarios (issue 15).
 
-    python benchmarks/bench_batched_sweep.py [--gains 4] [--seeds 64] [--T 40] [--basic-jobs 32]
+    python benchmarks/bench_batched_sweep.py [--gains 4] [--seeds 64] [--T 40] [--rounds 3] [--basic-jobs 32]
     python benchmarks/bench_batched_sweep.py --baseline /path/to/older/heli   # the same sweeps, in turn
 
 The sweep is ``controller.c1`` (``--gains`` values) x ``controller.rbf.seed``
@@ -9,8 +9,10 @@ run, each a wall time:
 
 - ``batch``: the batch path in this (warm) process: every scenario's closed loop
   simulated by ``sim.batch.iter_batch`` on every core with its metrics computed
-  (the configs and plans are built before the clock starts), run before and after
-  the sweeps (its spread shows the machine's drift);
+  (the configs and plans are built before the clock starts), run before the first
+  sweep and after each one: a sweep's ratio is taken against the mean of the batch
+  runs just before and after it (the machine drifts), and the median of
+  ``--rounds`` such ratios is printed;
 - ``fixed``: ``heli run -m`` of one 0.01 s job (process start, imports, the check,
   the table): what every sweep pays once;
 - ``batched, recordings off`` / ``on``: ``heli run -m`` over all jobs, a subprocess
@@ -93,6 +95,7 @@ def main() -> None:
     parser.add_argument("--gains", type=int, default=4, help=f"controller.c1 values (at most {len(GAINS)})")
     parser.add_argument("--seeds", type=int, default=64, help="controller.rbf.seed values")
     parser.add_argument("--T", type=float, default=40.0, help="simulated horizon [s]")
+    parser.add_argument("--rounds", type=int, default=3, help="sweeps of each kind, each between two batch-path runs")
     parser.add_argument("--basic-jobs", type=int, default=32, help="jobs of the basic-launcher comparison (seeds of the first gain)")
     parser.add_argument("--baseline", metavar="SRC", help="also run every sweep with this heli source tree (e.g. a "
                         "git worktree of an older commit, put first on PYTHONPATH), each right after this tree's")
@@ -100,27 +103,28 @@ def main() -> None:
     gains = list(GAINS[: a.gains])
     if a.baseline:
         return compare(a, gains)
-    rows = []
-
-    cpus = {}
 
     def row(name, wall, jobs, ref=None):
-        rows.append((name, wall, jobs, ref, load()))
-        cpus[name] = CPU[0]
         ratio = f"{wall / ref:6.2f}x" if ref else "      "
         print(f"{name:<44} {wall:8.2f} s {jobs:5d} jobs  {ratio}  cpu {CPU[0]:8.2f} s  load {load()}", flush=True)
 
     print(f"machine: {os.cpu_count()} cores, load {load()} (1/5/15 min)", flush=True)
-    b0, n = batch_wall(gains, a.seeds, a.T)
-    row("batch path (iter_batch, every core)", b0, n)
     fixed, _ = heli_wall(["-m", "controller.rbf.seed=0", "sim.T=0.01", "output.summary=false", "rerun.enabled=false"])
     row("fixed: heli run -m, one 0.01 s job", fixed, 1)
-    off, jobs = heli_wall([*sweep_args(gains, a.seeds, a.T), "rerun.enabled=false"])
-    row("heli run -m, batched, recordings off", off, jobs, b0)
-    on, jobs = heli_wall(sweep_args(gains, a.seeds, a.T))
-    row("heli run -m, batched, recordings on", on, jobs, b0)
-    b1, n = batch_wall(gains, a.seeds, a.T)
-    row("batch path again", b1, n)
+    # B, off, B, on, B, off, ...: each sweep against the mean of the batch-path runs just before and after it, so
+    # the machine's drift (+-10 % over minutes on this VM) cuts into both sides of a ratio alike
+    batches, sweeps = [], []  # (wall, cpu); (kind, wall, cpu, index of the batch run before it)
+    b, n = batch_wall(gains, a.seeds, a.T)
+    batches.append((b, CPU[0]))
+    row("batch path (iter_batch, every core)", b, n)
+    for r in range(a.rounds):
+        for kind, extra in (("off", ["rerun.enabled=false"]), ("on", [])):
+            wall, jobs = heli_wall([*sweep_args(gains, a.seeds, a.T), *extra])
+            sweeps.append((kind, wall, CPU[0], len(batches) - 1))
+            row(f"heli run -m, batched, recordings {kind}", wall, jobs, b)
+            b, n = batch_wall(gains, a.seeds, a.T)
+            batches.append((b, CPU[0]))
+            row("batch path", b, n)
     small = sweep_args(gains[:1], a.basic_jobs, a.T) + ["rerun.enabled=false"]
     bs, nb = batch_wall(gains[:1], a.basic_jobs, a.T)
     row(f"batch path, first {a.basic_jobs} jobs", bs, nb)
@@ -128,17 +132,28 @@ def main() -> None:
     row(f"heli run -m, batched, {a.basic_jobs} jobs, recordings off", sb, jb, bs)
     basic, jb = heli_wall([*small, "hydra/launcher=basic"])
     row(f"heli run -m, basic, {a.basic_jobs} jobs, recordings off", basic, jb, bs)
-    ref = (b0 + b1) / 2
+
+    def ratios(kind: str, which: int) -> list[float]:
+        return [sweep[which] / ((batches[i][which - 1] + batches[i + 1][which - 1]) / 2)
+                for sweep in sweeps if sweep[0] == kind for i in [sweep[3]]]
+
+    def median(values: list[float]) -> float:
+        values = sorted(values)
+        mid = len(values) // 2
+        return values[mid] if len(values) % 2 else (values[mid - 1] + values[mid]) / 2
+
     print()
-    print(f"batched sweep / batch path (mean of the two batch runs, {ref:.2f} s): recordings off {off / ref:.2f}x "
-          f"(target <= 1.25x), on {on / ref:.2f}x; recordings on / off {on / off:.2f}x (target <= 1.5x)")
-    print(f"without the fixed cost ({fixed:.2f} s): off {(off - fixed) / ref:.2f}x, on {(on - fixed) / ref:.2f}x")
+    for kind, target in (("off", "target <= 1.25x"), ("on", "target <= 1.5x the sweep without")):
+        walls, cpus = ratios(kind, 1), ratios(kind, 2)
+        print(f"recordings {kind}: wall / batch path {median(walls):.2f}x (each: {', '.join(f'{x:.2f}' for x in walls)}; "
+              f"{target}); cpu / batch path {median(cpus):.2f}x")
+    offs = [s[1] for s in sweeps if s[0] == "off"]
+    ons = [s[1] for s in sweeps if s[0] == "on"]
+    print(f"recordings on / off: {median(ons) / median(offs):.2f}x (medians {median(ons):.2f} s / {median(offs):.2f} s)")
+    ref = median([w for w, _ in batches])
+    print(f"fixed cost {fixed:.2f} s; without it: off {(median(offs) - fixed) / ref:.2f}x, on {(median(ons) - fixed) / ref:.2f}x "
+          f"(batch path median {ref:.2f} s)")
     print(f"basic / batched on {a.basic_jobs} jobs: {basic / sb:.2f}x ({basic / jb:.2f} s vs {sb / jb:.2f} s a job)")
-    cpu_ref = (cpus["batch path (iter_batch, every core)"] + cpus["batch path again"]) / 2
-    cpu_off, cpu_on = cpus["heli run -m, batched, recordings off"], cpus["heli run -m, batched, recordings on"]
-    print(f"CPU seconds (less sensitive to other load): batch path {cpu_ref:.2f} s; sweep off {cpu_off:.2f} s "
-          f"({cpu_off / cpu_ref:.2f}x), on {cpu_on:.2f} s ({cpu_on / cpu_ref:.2f}x); "
-          f"per job besides the batch: off {(cpu_off - cpu_ref) / n * 1e3:.1f} ms, on {(cpu_on - cpu_ref) / n * 1e3:.1f} ms")
 
 
 def compare(a, gains: list[str]) -> None:

@@ -43,14 +43,14 @@ def fail_variant(monkeypatch):
     """``fail_variant("no_blf")``: every job whose controller is that variant raises in its simulation (a test hook)."""
     import heli_cli.launch.job as job
 
-    real = job.simulate_plan
+    real = job.simulate_experiment
 
     def install(variant: str) -> None:
-        def flaky(plan, progress=None):
-            if plan.experiment.loop.controller.variant == variant:
+        def flaky(experiment, progress=None):
+            if experiment.loop.controller.variant == variant:
                 raise RuntimeError("planned failure (test hook)")
-            return real(plan, progress)
+            return real(experiment, progress)
 
-        monkeypatch.setattr(job, "simulate_plan", flaky)
+        monkeypatch.setattr(job, "simulate_experiment", flaky)
 
     return install

@@ -160,7 +160,7 @@ def test_a_single_run_pauses_the_collector_and_a_sweep_keeps_it(monkeypatch):
         seen["single"] = gc.isenabled()
         return RunOutcome(None, {"status": "ok", "error": None, "run_dir": "x"})
 
-    def many(args):
+    def many(args, ahead=None):
         seen["sweep"] = gc.isenabled()
         return None
 

@@ -85,28 +85,29 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None) -> None:
     from heli_cli.sinks.helper_process import helper_ahead
 
     single = resume is None and not sweep.is_multirun(arguments)
-    with helper_ahead(launch_run.ahead_imports(arguments) if single else ()), launch_run.collector_paused(single):
+    with helper_ahead(launch_run.ahead_imports(arguments) if single else ()), launch_run.collector_paused(single), \
+            launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
-            args = launch_run.prepare(arguments, resume)
+            args = launch_run.prepare(arguments, resume, ahead=None if single else ahead)
             if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
                 launch_run.print_only(args)
                 return
         except (KeyedError, ResumeError) as exc:
             fail(str(exc).removeprefix("override: "))
         if sweep.is_multirun(args):
-            _run_sweep(args)
+            _run_sweep(args, ahead)
         else:
             _run_single(args)
 
 
-def _run_sweep(args: list[str]) -> None:
+def _run_sweep(args: list[str], ahead=None) -> None:
     from heli_cli.errors import KeyedError
     from heli_cli.launch import sweep
 
     args, sweep_dir = sweep.with_sweep_dir(args)
     try:
         with signals_interrupt():
-            outcome = sweep.run_sweep(args)
+            outcome = sweep.run_sweep(args, ahead=ahead)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
     except KeyboardInterrupt:

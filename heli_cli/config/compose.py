@@ -8,6 +8,7 @@ naming the key, before any run folder is created or any job starts.
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.config.plain import PlainJobs, PlainNode
@@ -39,6 +40,7 @@ class _Composer:
         self.parsed: dict[str, object] = {}
         self.bases: dict[tuple[str, ...], bytes] = {}
         self.keys_checked: set[tuple[str, ...]] = set()
+        self.launchers: dict[tuple[str, ...], str] = {}  #: per set of choices: its Hydra launcher's ``_target_``
         self.plain = PlainJobs(self._base)
 
     def _base(self, choices: tuple):
@@ -76,6 +78,7 @@ class _Composer:
         if choices not in self.bases:
             base = compose(config_name=self.config_name, overrides=[*choices, *self.search_path], return_hydra_config=True)
             check_hydra_node(base.hydra)  # a group option from a user's --config-dir may set hydra.* too
+            self.launchers[choices] = str(base.hydra.launcher.get("_target_", ""))
             with open_dict(base):
                 del base["hydra"]
             self.bases[choices] = pickle.dumps(base)  # a pickled copy loads 4x faster than a deepcopy
@@ -87,7 +90,7 @@ class _Composer:
         """The job config of ``overrides``, as ``hydra.compose`` gives it (without the ``hydra`` node)."""
         return self._compose(overrides)[0]
 
-    def check(self, overrides: list[str]) -> None:
+    def check(self, overrides: list[str]) -> CheckedJob:
         """Build the run plan of one job; raise ConfigError naming the key.
 
         Unknown keys can come only from the group options (checked once per set of
@@ -101,11 +104,24 @@ class _Composer:
         if choices in self.keys_checked:  # no key to walk: the plain containers suffice
             plain = self.plain.job(choices, values)
             if plain is not None:
-                return check_plan(PlainNode(plain), check_keys=False)
+                return CheckedJob(overrides, plain, *check_plan(PlainNode(plain), check_keys=False),
+                                  self.launchers.get(choices, ""))
         cfg, choices, values = self._compose(overrides)
         appends = any(o.is_add() or o.is_force_add() for o in values)
-        check_plan(cfg, check_keys=appends or choices not in self.keys_checked)
+        experiment, study = check_plan(cfg, check_keys=appends or choices not in self.keys_checked)
         self.keys_checked.add(choices)
+        return CheckedJob(overrides, self.plain.job(choices, values), experiment, study, self.launchers.get(choices, ""))
+
+
+@dataclass(frozen=True)
+class CheckedJob:
+    """One job of a sweep that passed the check (``check_overrides(on_job=...)``)."""
+
+    overrides: list[str]
+    plain: dict | None  #: the job config as plain containers (``PlainJobs``), or None where only composing gives it
+    experiment: object  #: its ``config.experiment.Experiment``
+    study: object  #: its Monte Carlo ``StudySettings``, or None
+    launcher: str  #: the ``_target_`` of the sweep's Hydra launcher
 
 
 def one_line(exc: BaseException) -> str:
@@ -151,13 +167,14 @@ def check_allowed(args: list[str], study: bool = False) -> None:
         raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
 
 
-def check_overrides(args: list[str], study: bool = False) -> None:
+def check_overrides(args: list[str], study: bool = False, on_job=None) -> None:
     """Check every job the arguments describe before anything runs; raise ConfigError on the first bad one.
 
     First the guard (``heli_cli.config.guard``: no ``_target_``, no deletions, only
     the Hydra settings heli allows); then every combination of the sweep is composed
     (see ``_Composer``: a few milliseconds each) with the Hydra settings (their
     ``hydra`` node checked by ``guard.check_hydra_node``) and built into an experiment.
+    ``on_job``: called with each job's ``CheckedJob`` as it passes (``launch.ahead.Ahead.checked``).
     """
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
@@ -187,13 +204,15 @@ def check_overrides(args: list[str], study: bool = False) -> None:
             composer = _Composer(config_name, search_path)
             for combo in split_jobs(own):
                 try:
-                    composer.check(combo)
+                    checked = composer.check(combo)
                 except ConfigError:
                     raise
                 except GuardError as exc:
                     raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
                 except Exception as exc:
                     raise ConfigError("override", one_line(exc)) from exc
+                if on_job is not None:
+                    on_job(checked)
     except ConfigError:
         raise
     except Exception as exc:

@@ -115,11 +115,14 @@ def build_plan(cfg, check_keys: bool = True, text: ConfigText | None = None) -> 
     return RunPlan(experiment, study, build_output(node, text), identity)
 
 
-def check_plan(cfg, check_keys: bool = True) -> None:
+def check_plan(cfg, check_keys: bool = True) -> tuple[Experiment, StudySettings | None]:
     """``build_plan`` without what only a running job needs (the hash, the config text): the sweep check.
 
-    ``cfg`` may be a ``PlainNode`` (a job read from plain containers, ``config.plain.PlainJobs``)."""
+    ``cfg`` may be a ``PlainNode`` (a job read from plain containers, ``config.plain.PlainJobs``).
+    Returns the plan's experiment and study (a sweep may start simulating it: ``launch.ahead``)."""
     text = ConfigText(cfg)
     node = cfg if text.plain is None else PlainNode(text.plain)
-    build_study(node.mc, build_experiment(cfg, check_keys=check_keys, plain=text.plain))
+    experiment = build_experiment(cfg, check_keys=check_keys, plain=text.plain)
+    study = build_study(node.mc, experiment)
     _max_points(node)
+    return experiment, study

@@ -182,6 +182,39 @@ class SweepComposer(_Composer):
             hydra.runtime.output_dir = "???"  # missing until run_job sets it, as in Hydra's sweep config
         return hydra_cfg
 
+    def job_dir(self, overrides: list[str], num: int, subdir: str) -> str | None:
+        """The folder of job ``num`` (``hydra.sweep.dir``/``hydra.sweep.subdir``) without setting up its Hydra
+        config, where ``hydra_config`` gives one whose ``subdir`` is ``subdir`` (heli's own:
+        ``<num>_<slug of override_dirname>``) and whose ``dir`` is a plain path; else None."""
+        import os
+
+        from hydra._internal.config_loader_impl import get_overrides_dirname
+        from omegaconf import OmegaConf
+
+        from heli_cli.overrides import slug
+
+        split = self._split(overrides)
+        if split is None or any("${" in line for line in overrides):
+            return None
+        parsed, choices, _ = split
+        if choices not in self.hydra_nodes:
+            self.hydra_nodes[choices] = self._hydra_node(overrides)
+        if self.hydra_nodes[choices] is None:
+            return None
+        if ("dirs",) + choices not in self.texts:
+            hydra = self.hydra_nodes[choices].hydra
+            sweep = OmegaConf.to_container(hydra.sweep, resolve=False)
+            naming = OmegaConf.to_container(hydra.job.config.override_dirname, resolve=False)
+            plain = sweep.get("subdir") == subdir and "${" not in str(sweep.get("dir"))
+            self.texts[("dirs",) + choices] = (str(sweep["dir"]), naming) if plain else None
+        dirs = self.texts[("dirs",) + choices]
+        if dirs is None:
+            return None
+        root, naming = dirs
+        name = get_overrides_dirname(overrides=parsed, kv_sep=naming["kv_sep"], item_sep=naming["item_sep"],
+                                     exclude_keys=naming["exclude_keys"])
+        return os.path.abspath(os.path.join(root, f"{num}_{slug(name)}"))  # as batched._run_dir makes it
+
     def _hydra_node(self, overrides: list[str]):
         """The Hydra config of these group choices (``{"hydra": node}``, read-only, with the sweep's resolver
         cache), or None if the node refers to a key outside it (only the full config resolves it)."""

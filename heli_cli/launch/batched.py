@@ -65,9 +65,13 @@ JOB_SUBDIR = "${hydra.job.num}_${heli_slug:${hydra.job.override_dirname}}"
 
 def kernel_can_take(plan) -> bool:
     """A single run on the compiled RK4 kernel (what ``sim.simulate.simulate`` would send there)."""
-    if plan is None or plan.study is not None:
+    return plan is not None and kernel_takes(plan.experiment, plan.study)
+
+
+def kernel_takes(experiment, study) -> bool:
+    """``kernel_can_take`` of a plan with this experiment and Monte Carlo study (None: a single run)."""
+    if study is not None:
         return False
-    experiment = plan.experiment
     solver, loop = experiment.solver, experiment.loop
     return (loop.digital is None and solver.method == "rk4" and solver.backend == "numba"
             and bool(loop.controller.compiled))
@@ -97,18 +101,24 @@ class _Batcher:
     the error as any launcher does.
     """
 
-    def __init__(self, threads: int | None):
+    def __init__(self, threads: int | None, workers=None):
         from concurrent.futures import ThreadPoolExecutor
 
         from heli_cli.sim.batch import default_threads
 
-        self.pool = ThreadPoolExecutor(max_workers=default_threads() if threads is None else max(1, int(threads)),
-                                       thread_name_prefix="heli-batched")
+        self.workers = workers  #: ``launch.workers.SimWorkers``: simulate there instead (threads=None only)
+        self.sent: list = []  #: the futures given to the workers, cancelled at ``close`` if not begun
+        self.pool = None if workers is not None else ThreadPoolExecutor(
+            max_workers=default_threads() if threads is None else max(1, int(threads)), thread_name_prefix="heli-batched")
 
     def submit(self, job: _Job) -> None:
         from heli_cli.launch import job as job_module
 
-        job.future = self.pool.submit(job_module.simulate_plan, job.plan)
+        if self.workers is not None:
+            job.future = self.workers.submit(job.plan.experiment)
+            self.sent = [f for f in self.sent if not f.done()] + [job.future]
+        else:
+            job.future = self.pool.submit(job_module.simulate_plan, job.plan)
 
     def result(self, job: _Job):
         """The job's (trajectory, metrics), or None (not batched, raised, or not done within RESULT_TIMEOUT_S)."""
@@ -130,7 +140,10 @@ class _Batcher:
 
     def close(self) -> None:
         """Cancel what has not started; a simulation in progress finishes on its own (one run each)."""
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+        for future in self.sent:
+            future.cancel()
 
 
 class _Writer:
@@ -351,7 +364,8 @@ def _already_done(job_config, run_dir: str) -> bool:
 
 
 def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Sequence[str]], initial_job_idx: int,
-             window: int = 8, threads: int | None = None, composer=None, comparison: Path | None = None) -> list:
+             window: int = 8, threads: int | None = None, composer=None, comparison: Path | None = None,
+             ahead=None) -> list:
     """Run these jobs of the sweep ``config`` in order, simulating kernel jobs in batches; Hydra's JobReturns.
 
     ``window``: jobs prepared and simulated ahead of the one being written (memory
@@ -359,7 +373,9 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     every core this process may use); ``composer``: a ``SweepComposer`` of this
     sweep to reuse (the sweeper's: its configs are composed already);
     ``comparison``: where to write the overlay of these jobs' recordings when all
-    of them ran (``COMPARISON_MAX_RUNS``), or None.
+    of them ran (``COMPARISON_MAX_RUNS``), or None; ``ahead``: the simulations that
+    ``heli run``'s check started (``launch.ahead.Ahead``): a job takes its own when
+    its config is the one the check simulated.
     """
     from hydra.core.utils import configure_log
     from omegaconf import open_dict
@@ -372,7 +388,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
 
     composer = composer if composer is not None else SweepComposer(hydra_context.config_loader, config)
     window = max(1, int(window))
-    batcher, writer = _Batcher(threads), _Writer()
+    workers = ahead.workers if ahead is not None and threads is None else None
+    batcher, writer = _Batcher(threads, workers), _Writer()
     overlay = _Comparison(comparison, len(job_overrides))
     pending: list[_Job] = []  # prepared, not yet written, in job order
     runs: list = []
@@ -381,13 +398,17 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     def prepare(k: int) -> _Job:
         num = initial_job_idx + k
         overrides = list(job_overrides[k])
-        hydra_cfg = composer.hydra_config(overrides, num)
+        run_dir = composer.job_dir(overrides, num, JOB_SUBDIR)  # heli's own folder names: no Hydra config to set up
+        hydra_cfg = None
+        if run_dir is None:
+            hydra_cfg = composer.hydra_config(overrides, num)
+            run_dir = _run_dir(hydra_cfg) if hydra_cfg is not None else None
         check_keys = composer.must_check_keys(overrides)  # the schema-key walk reads the DictConfig
-        plain = composer.plain_job(overrides) if hydra_cfg is not None and not check_keys else None
+        plain = composer.plain_job(overrides) if run_dir is not None and not check_keys else None
         if plain is not None:  # the job config read from plain containers: the task reads nothing else of it
-            job = _Job(num, overrides, None, PlainNode(plain), _run_dir(hydra_cfg))
-        elif hydra_cfg is not None:
-            job = _Job(num, overrides, None, composer.job_config(overrides), _run_dir(hydra_cfg))
+            job = _Job(num, overrides, None, PlainNode(plain), run_dir)
+        elif run_dir is not None:
+            job = _Job(num, overrides, None, composer.job_config(overrides), run_dir)
         else:
             full, job_config = composer.sweep_config(overrides)
             with open_dict(full):
@@ -407,8 +428,16 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         else:
             if check_keys:
                 composer.keys_are_known(overrides)
+        started = None
+        if ahead is not None and ahead.has(overrides):  # the first job of a set of choices is composed, not plain
+            started = ahead.take(overrides, plain if plain is not None else composer.plain_job(overrides))
         if kernel_can_take(job.plan) and not _already_done(job.task_cfg, job.run_dir):
-            batcher.submit(job)
+            if started is not None:
+                job.future = started
+            else:
+                batcher.submit(job)
+        elif started is not None:
+            started.cancel()
         return job
 
     def fill() -> None:

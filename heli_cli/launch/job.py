@@ -85,7 +85,15 @@ def kernel_compiles(plan: RunPlan) -> bool:
 
 def simulate_plan(plan: RunPlan, progress=None):
     """Simulate the plan's experiment; returns (trajectory, metrics)."""
-    return plan.experiment.run(progress)
+    return simulate_experiment(plan.experiment, progress)
+
+
+def simulate_experiment(experiment, progress=None):
+    """Simulate an experiment (``config.experiment.Experiment``); returns (trajectory, metrics).
+
+    Every job's simulation goes through here, in the task, in a batch or ahead of the launch (``launch.ahead``).
+    """
+    return experiment.run(progress)
 
 
 def _record(plan: RunPlan, run_dir: Path, traj, overrides, metrics, payload, bands=None) -> None:

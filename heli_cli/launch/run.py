@@ -59,9 +59,46 @@ def may_record(args: list[str]) -> bool:
                                   for o in overrides)
 
 
-def prepare(args: list[str], resume: Path | None = None) -> list[str]:
+@contextmanager
+def sweep_ahead(args: list[str], resume: Path | None, single: bool):
+    """A sweep's ``launch.ahead.Ahead`` (None for one run), with its worker processes (``launch.workers``) when
+    the batched launcher may simulate its jobs (``may_batch``); the workers are killed on leaving.
+
+    Entered at ``heli run``'s start: the workers are forked while this process has one thread.
+    """
+    if single:
+        yield None
+        return
+    from heli_cli.launch.ahead import Ahead
+    from heli_cli.launch.sweep import expected_jobs
+    from heli_cli.launch.workers import SimWorkers, usable_cores
+
+    jobs = expected_jobs(args) if may_batch(args) else 0
+    workers = SimWorkers.fork(min(usable_cores(), jobs or usable_cores())) if jobs is None or jobs > 1 else None
+    ahead = Ahead(workers, simulate=resume is None)  # a resume skips its finished jobs: none is simulated ahead
+    try:
+        yield ahead
+    finally:
+        ahead.close()
+        if workers is not None:
+            workers.close()
+
+
+def may_batch(args: list[str]) -> bool:
+    """Whether a sweep of ``heli run ARGS`` may run on the batched launcher: not when its command line chooses
+    another launcher (``hydra/launcher=...``) or only prints. Read off the text, before anything is composed;
+    the composed config decides (workers forked for a sweep that does not use them are killed at its end)."""
+    from heli_cli.overrides import key_of, split_args, unquote, value_of
+
+    overrides, _, prints = split_args(args)
+    return not prints and all(unquote(value_of(o) or "") == "batched" for o in overrides
+                              if key_of(o).lstrip("+~") == "hydra/launcher")
+
+
+def prepare(args: list[str], resume: Path | None = None, ahead=None) -> list[str]:
     """The Hydra arguments of ``heli run ARGS`` (or of ``--resume SWEEP_DIR``), every job checked.
 
+    ``ahead``: a sweep's ``launch.ahead.Ahead``, given each job as the check passes it.
     Raises KeyedError (bad value, bad Hydra setting) or ResumeError.
     """
     from heli_cli.config.compose import check_allowed, check_overrides
@@ -75,7 +112,8 @@ def prepare(args: list[str], resume: Path | None = None) -> list[str]:
     if split_args(args)[2]:  # --cfg, --help, ...: Hydra prints and runs nothing, so nothing to check
         return args
     if sweep.is_multirun(args):
-        check_overrides(args)  # every combination and the Hydra settings, before any folder is made or any job starts
+        # every combination and the Hydra settings, before any folder is made or any job starts
+        check_overrides(args, on_job=None if ahead is None else ahead.checked)
     else:  # a single run is composed and checked once, by run_single (task.SingleRun), before its folder
         check_allowed(args)
     return args

@@ -113,19 +113,20 @@ class SweepOutcome:
         return len(self.failures) + self.not_run
 
 
-def call_hydra(args: list[str], config_errors: bool = False) -> int:
+def call_hydra(args: list[str], config_errors: bool = False, ahead=None) -> int:
     """Hand ``args`` to Hydra in this process (``task.launch``); 0, or 1 when Hydra itself failed.
 
     ``config_errors``: a composition error comes back as one ConfigError (the
     arguments were checked before, so this is a last line of defence); otherwise
-    it is printed as one line and the exit code is 1.
+    it is printed as one line and the exit code is 1. ``ahead``: what the check of
+    these arguments started (``launch.ahead.Ahead``), handed to the launch.
     """
     from heli_cli.errors import ConfigError
     from heli_cli.config.compose import one_line
     from heli_cli.launch.task import launch
 
     try:
-        launch(args)
+        launch(args, ahead=ahead)
     except ConfigError:
         raise
     except Exception as exc:  # composition (unknown option, key, type) or a launcher that failed
@@ -136,12 +137,13 @@ def call_hydra(args: list[str], config_errors: bool = False) -> int:
     return 0
 
 
-def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
+def run_sweep(args: list[str], root: Path = SWEEP_ROOT, ahead=None) -> SweepOutcome:
     """Claim the sweep folder, launch the multirun, then write ``metrics.parquet``/``metrics.csv`` whatever happened.
 
     The folder must be new or empty, or the sweep being resumed (``heli run --resume``);
     it stays locked while the sweep runs (``heli_cli.sinks.folders``). Raises
-    FolderError before anything runs otherwise.
+    FolderError before anything runs otherwise. ``ahead``: what the check of ``args``
+    started (``launch.ahead.Ahead``), or None.
     """
     from heli_cli.sinks.folders import claim
     from heli_cli.sinks.run_folder import SWEEP_MARKER
@@ -159,7 +161,7 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT) -> SweepOutcome:
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
         try:
             with caller_writes_table():  # below, once
-                outcome.hydra_exit = call_hydra(args)
+                outcome.hydra_exit = call_hydra(args, ahead=ahead)
         finally:
             if any(sweep_dir.iterdir()):
                 outcome.table = write_sweep_table(sweep_dir)

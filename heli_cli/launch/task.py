@@ -105,12 +105,36 @@ def _plan_or_none(cfg):
 hydra_task = hydra.main(version_base="1.3", config_path=CONFIG_PATH, config_name=CONFIG_NAME)(run_job)
 
 
-def launch(args: list[str]):
+class SweepTask:
+    """``run_job``, carrying what the sweep's check started (``launch.ahead.Ahead``) to heli's sweeper and the
+    batched launcher, which find it on the task function Hydra hands them.
+
+    Pickled (a launcher that runs jobs in other processes: joblib, submitit), it is
+    ``run_job`` itself: the ahead work lives in this process only.
+    """
+
+    def __init__(self, ahead):
+        self.ahead = ahead
+
+    def __call__(self, cfg, handed=None) -> dict:
+        return run_job(cfg, handed)
+
+    def __reduce__(self):
+        return _run_job_itself, ()
+
+
+def _run_job_itself():
+    """What a pickled ``SweepTask`` becomes in another process: ``run_job``."""
+    return run_job
+
+
+def launch(args: list[str], ahead=None):
     """Run Hydra on ``args`` (overrides and Hydra's flags) in this process.
 
     Returns the single run's result (``run_job``'s dict), the sweeper's job returns
     for a multirun, or None for the flags that only print (``--cfg``, ``--help``,
     ``--info``, ``-sc``). Composition errors and launcher failures are raised.
+    ``ahead``: what the check of a multirun's jobs started (``launch.ahead.Ahead``).
     """
     from hydra._internal.utils import _run_hydra, get_args_parser
     from hydra.core.global_hydra import GlobalHydra
@@ -133,7 +157,7 @@ def launch(args: list[str]):
     app, config_name = _hydra(parsed)
     try:
         if parsed.multirun:
-            return app.multirun(config_name=config_name, task_function=run_job,
+            return app.multirun(config_name=config_name, task_function=run_job if ahead is None else SweepTask(ahead),
                                 overrides=[*parsed.overrides, "hydra.mode=MULTIRUN"])
         job = app.run(config_name=config_name, task_function=run_job, overrides=[*parsed.overrides, "hydra.mode=RUN"])
         return job.return_value if job.status == JobStatus.COMPLETED else None

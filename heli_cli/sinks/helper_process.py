@@ -1,4 +1,5 @@
-"""A helper process forked at ``heli run``'s start that imports slow modules ahead, then makes one call.
+"""A helper process forked at ``heli run``'s start that imports slow modules ahead, then makes one call
+(``HelperProcess``), or many in turn (``WorkerProcess``: a sweep's simulations, ``launch.workers``).
 
 ``import rerun`` takes ~0.4 s, a third of a one-run process, and only the
 recording needs it (issue 15, item 5). ``heli run`` (one run, recording not
@@ -54,23 +55,8 @@ class HelperProcess:
         Any thread counts, native ones too (numpy's BLAS pool, rerun's, numba's):
         a lock one of them held at the fork would stay locked in the child for good.
         """
-        if not sys.platform.startswith("linux") or _threads() != 1:
-            return None
-        request_r, request_w = os.pipe()
-        reply_r, reply_w = os.pipe()
-        pid = os.fork()
-        if pid == 0:  # the child: never returns into the parent's code
-            code = 1
-            try:
-                os.close(request_w)
-                os.close(reply_r)
-                _serve(imports, request_r, reply_w)
-                code = 0
-            finally:
-                os._exit(code)
-        os.close(request_r)
-        os.close(reply_w)
-        return cls(pid, request_w, reply_r)
+        pipes = _fork(imports, _serve)
+        return None if pipes is None else cls(*pipes)
 
     def call(self, function, kwargs: dict, timeout_s: float = TIMEOUT_S):
         """``function(**kwargs)`` in the child (both pickled: a module-level function goes by its name); what it
@@ -102,6 +88,72 @@ class HelperProcess:
                 pass
             os.waitpid(self.pid, 0)  # at once: SIGKILL cannot be caught or ignored
             self.pid = 0
+
+
+class WorkerProcess(HelperProcess):
+    """A child forked as ``HelperProcess`` is that answers calls one at a time until its pipe from the parent
+    closes (``call`` keeps it; ``close`` kills it). A call the child cannot answer (it died, or gave no answer
+    by the deadline) raises NoHelper, and the child is killed."""
+
+    def __init__(self, pid: int, to_child: int, from_child: int):
+        import threading
+
+        super().__init__(pid, to_child, from_child)
+        self._lock = threading.Lock()  #: ``kill`` may come from another thread than the one in ``call``
+
+    @classmethod
+    def fork(cls, imports: tuple[str, ...]) -> WorkerProcess | None:
+        pipes = _fork(imports, _serve_calls)
+        return None if pipes is None else cls(*pipes)
+
+    def kill(self) -> None:
+        """SIGKILL the child (a ``call`` waiting on it then ends with NoHelper and closes it); safe from any thread."""
+        with self._lock:
+            if self.pid:
+                try:
+                    os.kill(self.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+
+    def close(self) -> None:
+        with self._lock:
+            super().close()
+
+    def call(self, function, kwargs: dict, timeout_s: float = TIMEOUT_S):
+        if self._to_child < 0:
+            raise NoHelper("the worker process is closed")
+        deadline = time.monotonic() + timeout_s
+        try:
+            _send(self._to_child, pickle.dumps((function, kwargs), protocol=pickle.HIGHEST_PROTOCOL), deadline)
+            ok, value = pickle.loads(_receive(self._from_child, deadline))
+        except (OSError, EOFError, pickle.UnpicklingError, NoHelper) as exc:
+            self.close()
+            raise NoHelper(f"the worker process gave no answer: {type(exc).__name__}: {exc}") from exc
+        if not ok:
+            raise value
+        return value
+
+
+def _fork(imports: tuple[str, ...], serve) -> tuple[int, int, int] | None:
+    """Fork a child that runs ``serve(imports, request_fd, reply_fd)`` and exits; ``(pid, to_child, from_child)``,
+    or None where forking is not safe (not Linux, or another thread runs: see ``HelperProcess.fork``)."""
+    if not sys.platform.startswith("linux") or _threads() != 1:
+        return None
+    request_r, request_w = os.pipe()
+    reply_r, reply_w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns into the parent's code
+        code = 1
+        try:
+            os.close(request_w)
+            os.close(reply_r)
+            serve(imports, request_r, reply_w)
+            code = 0
+        finally:
+            os._exit(code)
+    os.close(request_r)
+    os.close(reply_w)
+    return pid, request_w, reply_r
 
 
 def spare_core() -> bool:
@@ -167,13 +219,32 @@ def _serve(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
     request = _read_request(request_fd)
     if not request:  # the parent closed the pipe without a request: nothing wanted
         return
+    _answer(request, reply_fd)
+
+
+def _serve_calls(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
+    """A worker child: import ``imports``, then answer each request in turn until the parent closes the pipe."""
+    import importlib
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in _serve
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    for name in imports:
+        importlib.import_module(name)
+    while True:
+        request = _read_request(request_fd)
+        if not request:
+            return
+        _answer(request, reply_fd)
+
+
+def _answer(request: bytes, reply_fd: int) -> None:
+    """Make the call ``request`` names and send back its value, or its exception."""
     try:
         function, kwargs = pickle.loads(request)
         reply = (True, function(**kwargs))
     except Exception as exc:  # noqa: BLE001  raised again in the parent
         reply = (False, _picklable(exc))
-    data = pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
-    _send(reply_fd, data, time.monotonic() + TIMEOUT_S)
+    _send(reply_fd, pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL), time.monotonic() + TIMEOUT_S)
 
 
 def _picklable(exc: Exception) -> Exception:

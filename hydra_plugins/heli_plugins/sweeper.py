@@ -4,7 +4,8 @@
 Hydra's loader (~0.1 s a job, half of a sweep job's cost besides its simulation)
 before the launcher composes it again. This sweeper checks the same jobs with
 ``heli_cli.config.sweep_compose.SweepComposer`` (Hydra's result, composed once per set
-of group choices); everything else is the basic sweeper's.
+of group choices), and not at all the jobs that ``heli run`` checked already in this
+process (the same arguments, the same composition); everything else is the basic sweeper's.
 """
 
 from typing import Sequence
@@ -16,11 +17,14 @@ import heli_cli.config.plugins  # noqa: F401  (stores hydra/sweeper=heli)
 
 class HeliSweeper(BasicSweeper):
     def validate_batch_is_legal(self, batch: Sequence[Sequence[str]]) -> None:
+        """Compose each job that ``heli run``'s own check (``launch.ahead.Ahead``, on the task) has not passed."""
         from heli_cli.config.sweep_compose import SweepComposer
 
         assert self.config is not None and self.hydra_context is not None
+        ahead = getattr(getattr(self.launcher, "task_function", None), "ahead", None)
         composer = SweepComposer(self.hydra_context.config_loader, self.config)
         for overrides in batch:
-            composer.validate(list(overrides))
+            if ahead is None or not ahead.was_checked(overrides):
+                composer.validate(list(overrides))
         if hasattr(self.launcher, "composer"):  # the batched launcher: its configs composed once, not twice
             self.launcher.composer = composer

@@ -1,0 +1,146 @@
+"""Worker processes that simulate a sweep's jobs, forked at ``heli run -m``'s start.
+
+The batched launcher used to simulate on threads: the compiled kernel releases
+the GIL, but each simulation's Python and numpy steps (the reference and envelope
+tables, the metrics: ~40 % of its CPU) take it in turn with the launcher's own
+thread, which composes and writes every job's folder; the second core also
+waited idle through the sweep's start (imports, the check, Hydra's setup), which
+is Python work on one core. Worker processes have a GIL each:
+
+- ``SimWorkers.fork`` forks one child per usable core at the start of
+  ``heli run -m``, before numpy, Hydra or numba are imported (a fork is safe only
+  while this process has one thread: ``sinks.helper_process``). Each child imports
+  the kernel's modules on the idle core while the parent imports and checks.
+- ``submit(experiment)`` sends the experiment (pickled, ~9 kB) to an idle child
+  and returns a future of ``(trajectory, metrics)``, what ``Experiment.run``
+  returns in-process: the same code on the same inputs, so the same numbers. One
+  thread per child waits on its pipe (without the GIL).
+- The sweep's check starts the first jobs' simulations at once (``launch.ahead``),
+  and the batched launcher sends its jobs here instead of to its threads.
+
+Failure isolation is as with threads: an exception in a child comes back in the
+future (the task simulates the job again and records the error); a child that
+dies or gives no answer within ``REPLY_TIMEOUT_S`` is killed, and that call and
+the ones after it on its thread run in this process. ``close`` kills and reaps
+every child (a simulation in progress is abandoned); a child whose parent is gone
+exits when its pipe closes. The children ignore Ctrl-C: the parent decides.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import queue
+import threading
+
+from heli_cli.sinks.helper_process import NoHelper, WorkerProcess
+
+log = logging.getLogger(__name__)
+
+#: What a child imports while the parent starts: the experiment's classes, the kernel, the metrics.
+WORKER_IMPORTS = ("numpy", "heli_cli.config.experiment", "heli_cli.sim.compiled", "heli_cli.metrics.core")
+#: Longest wait for one simulation's answer [s] (the batched launcher's own bound on a result).
+REPLY_TIMEOUT_S = 3600.0
+
+
+def simulate(experiment):
+    """``(trajectory, metrics)`` of ``experiment.run()``: the call a child makes (by this function's name)."""
+    return experiment.run()
+
+
+def usable_cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class _Closed(Exception):
+    """The workers were closed while a call waited."""
+
+
+#: Put in ``idle`` by ``close``: every thread that takes it puts it back and gives up.
+_CLOSED = object()
+
+
+class SimWorkers:
+    """One child process per core that simulates experiments (see the module docstring)."""
+
+    def __init__(self, processes: list[WorkerProcess]):
+        self.processes = processes
+        self.idle: queue.SimpleQueue = queue.SimpleQueue()  #: a child free for a call, or None: call in this process
+        for process in processes:
+            self.idle.put(process)
+        self.pool = None  #: one thread per child, made at the first submit (after every fork)
+        self.closed = threading.Event()
+        self._lock = threading.Lock()  #: a child goes back to ``idle`` or is closed, never both
+
+    @classmethod
+    def fork(cls, count: int | None = None) -> SimWorkers | None:
+        """``count`` children (default: the usable cores), or None where none can be forked: not Linux, or
+        another thread runs already (then the launcher's threads simulate, as without workers).
+
+        Unlike the one-run helper (``helper_process.spare_core``), no load rule: a
+        sweep keeps every core busy either way, and its children import the kernel
+        in place of this process, which then never does.
+        """
+        processes = []
+        for _ in range(usable_cores() if count is None else max(1, int(count))):
+            process = WorkerProcess.fork(WORKER_IMPORTS)
+            if process is None:
+                break
+            processes.append(process)
+        return cls(processes) if processes else None
+
+    def submit(self, experiment):
+        """A future of ``(trajectory, metrics)`` of ``experiment.run()``, simulated in a child."""
+        if self.pool is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self.pool = ThreadPoolExecutor(max_workers=len(self.processes), thread_name_prefix="heli-worker")
+        return self.pool.submit(self._call, experiment)
+
+    def _call(self, experiment):
+        process = self.idle.get()  # as many threads as children: one is free (or _CLOSED)
+        if process is _CLOSED:
+            self.idle.put(process)
+            raise _Closed
+        try:
+            if process is not None:
+                try:
+                    return process.call(simulate, {"experiment": experiment}, timeout_s=REPLY_TIMEOUT_S)
+                except NoHelper:
+                    if self.closed.is_set():
+                        raise _Closed from None
+                    log.warning("a simulation worker process ended; its jobs run in this process", exc_info=True)
+                    process = None
+            return simulate(experiment)
+        finally:
+            with self._lock:
+                if self.closed.is_set() and process is not None:
+                    process.close()
+                else:
+                    self.idle.put(process)
+
+    def close(self) -> None:
+        """Kill and reap every child (idempotent); a call waiting on one ends at once (its thread reaps it)."""
+        with self._lock:
+            self.closed.set()
+            while True:
+                try:
+                    process = self.idle.get_nowait()
+                except queue.Empty:
+                    break
+                if process is not None and process is not _CLOSED:
+                    process.close()
+            self.idle.put(_CLOSED)  # a thread that comes for a child now gives up
+        for process in self.processes:  # the busy ones: their calls see the pipe close
+            process.kill()
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+
+    def __enter__(self) -> SimWorkers:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,290 @@
+"""A sweep's simulations in worker processes forked at ``heli run -m``'s start (``launch/workers.py``), and what
+its check hands the launch (``launch/ahead.py``): issue 15, item 1.
+
+The children are forked only where no other thread runs, which a test process that
+imported numpy never is: each worker check runs in a fresh Python process that
+forks before it imports numpy (``in_fresh_python``).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from concurrent.futures import Future
+from pathlib import Path
+
+import pytest
+
+from heli_cli.launch.ahead import Ahead
+from heli_cli.launch.run import may_batch
+
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux only")
+
+TESTS = Path(__file__).parent
+
+#: Three jobs of a small sweep, as override lists (the fresh interpreters build their plans).
+JOBS = [["controller.c1=[10,15]", "controller.rbf.seed=0", "sim.T=2"],
+        ["controller.c1=[8,12]", "controller.rbf.seed=1", "sim.T=2"],
+        ["controller=no_blf", "controller.rbf.seed=2", "sim.T=2"]]
+
+
+def in_fresh_python(tmp_path: Path, body: str, timeout: float = 240) -> dict:
+    """Run ``body`` (which sets ``out``, a dict) in a new interpreter in ``tmp_path``; return ``out``."""
+    script = (f"import json, os, sys\nsys.path.insert(0, {str(TESTS)!r})\nout = {{}}\nJOBS = {JOBS!r}\n"
+              f"{textwrap.dedent(body)}\nprint(json.dumps(out))\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+#: The fresh interpreter's check that a worker's result is this process's, bit for bit.
+SAME_RESULT = """
+def same(a, b):
+    import numpy as np
+    (ta, ma), (tb, mb) = a, b
+    return (ta.status == tb.status and list(ta.signals) == list(tb.signals) and np.array_equal(ta.t, tb.t)
+            and all(np.array_equal(ta[k], tb[k], equal_nan=True) for k in ta.signals) and json.dumps(ma) == json.dumps(mb))
+
+def plans():
+    from heli_cli.config.compose import compose_config
+    from heli_cli.config.plan import build_plan
+    return [build_plan(compose_config(*job)) for job in JOBS]
+"""
+
+
+@linux_only
+def test_workers_simulate_what_this_process_would_bit_for_bit(tmp_path):
+    out = in_fresh_python(tmp_path, """
+        from heli_cli.launch.workers import SimWorkers
+        with SimWorkers.fork(2) as workers:  # before numpy is imported, as in heli run -m
+            out["forked"] = workers is not None and len(workers.processes)
+            """ + textwrap.indent(SAME_RESULT, " " * 12) + """
+            experiments = [p.experiment for p in plans()]
+            futures = [workers.submit(e) for e in experiments]
+            there = [f.result(timeout=120) for f in futures]
+            out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules
+            out["same"] = [same(r, e.run()) for r, e in zip(there, experiments)]
+        try:
+            os.waitpid(-1, os.WNOHANG)
+            out["children_left"] = True
+        except ChildProcessError:
+            out["children_left"] = False
+    """)
+    assert out == {"forked": 2, "kernel_imported_here": False, "same": [True, True, True], "children_left": False}
+
+
+@linux_only
+def test_an_error_in_a_worker_is_raised_here_as_it_would_be_in_this_process(tmp_path):
+    out = in_fresh_python(tmp_path, """
+        class Broken:  # defined before the fork: the child unpickles it by name
+            def run(self):
+                raise ValueError("planned failure (test)")
+
+        from heli_cli.launch.workers import SimWorkers
+        with SimWorkers.fork(1) as workers:
+            for where, call in (("child", lambda: workers.submit(Broken()).result(timeout=60)), ("here", Broken().run)):
+                try:
+                    call()
+                except Exception as exc:
+                    out[where] = f"{type(exc).__name__}: {exc}"
+            out["still_serving"] = workers.submit(Broken.__new__(Broken)).exception(timeout=60) is not None
+            out["children"] = len(workers.processes)
+    """)
+    assert out == {"child": "ValueError: planned failure (test)", "here": "ValueError: planned failure (test)",
+                   "still_serving": True, "children": 1}
+
+
+@linux_only
+def test_a_killed_worker_leaves_its_simulations_to_this_process(tmp_path):
+    out = in_fresh_python(tmp_path, """
+        import signal
+        from heli_cli.launch.workers import SimWorkers
+        with SimWorkers.fork(1) as workers:
+            """ + textwrap.indent(SAME_RESULT, " " * 12) + """
+            experiments = [p.experiment for p in plans()]
+            workers.submit(experiments[0]).result(timeout=120)  # the child is up and has loaded the kernel
+            os.kill(workers.processes[0].pid, signal.SIGKILL)
+            results = [workers.submit(e).result(timeout=120) for e in experiments]
+            out["same"] = [same(r, e.run()) for r, e in zip(results, experiments)]
+            out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules
+        try:
+            os.waitpid(-1, os.WNOHANG)
+            out["children_left"] = True
+        except ChildProcessError:
+            out["children_left"] = False
+    """)
+    assert out == {"same": [True, True, True], "kernel_imported_here": True, "children_left": False}
+
+
+@linux_only
+def test_closing_the_workers_ends_a_simulation_in_progress_at_once_and_reaps_them(tmp_path):
+    out = in_fresh_python(tmp_path, """
+        import time
+        from heli_cli.launch.workers import SimWorkers
+        workers = SimWorkers.fork(1)  # before numpy is imported (compose_config imports it)
+        from heli_cli.config.compose import compose_config
+        from heli_cli.config.plan import build_plan
+        warm = build_plan(compose_config("sim.T=0.1")).experiment
+        workers.submit(warm).result(timeout=120)
+        long = build_plan(compose_config("sim.T=2000")).experiment  # ~5 s of simulation
+        def cpu_ticks(pid):
+            return sum(int(x) for x in open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[11:13])
+
+        pid = workers.processes[0].pid
+        ticks = cpu_ticks(pid)
+        future = workers.submit(long)
+        deadline = time.monotonic() + 60
+        while cpu_ticks(pid) < ticks + 10 and time.monotonic() < deadline:  # the child is simulating (0.1 CPU-s)
+            time.sleep(0.01)
+        out["simulating"] = cpu_ticks(pid) >= ticks + 10
+        started = time.monotonic()
+        workers.close()
+        out["error"] = type(future.exception(timeout=30)).__name__
+        out["waited_s"] = time.monotonic() - started
+        try:
+            workers.submit(warm)
+            out["later"] = "accepted"
+        except RuntimeError:  # the pool is shut down: no call is made after close
+            out["later"] = "refused"
+        try:
+            os.waitpid(-1, os.WNOHANG)
+            out["children_left"] = True
+        except ChildProcessError:
+            out["children_left"] = False
+    """)
+    assert out["simulating"] and out["error"] == "_Closed" and out["waited_s"] < 2.0 and not out["children_left"]
+    assert out["later"] == "refused"
+
+
+@linux_only
+def test_heli_run_m_simulates_in_its_workers_the_same_numbers_and_leaves_no_process(tmp_path, in_tmp):
+    from in_process import heli_main
+
+    sweep = ["-m", "controller.c1=[10,15],[8,12]", "controller.rbf.seed=0,1", "sim.T=2", "output.summary=false",
+             "rerun.enabled=false"]
+    out = in_fresh_python(tmp_path, f"""
+        from heli_cli.cli.app import main
+        sys.argv = ["heli", "run", *{sweep!r}, "hydra.sweep.dir=sweep"]
+        try:
+            main()
+        except SystemExit as exc:
+            out["code"] = exc.code
+        out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules  # the children simulated every job
+        try:
+            os.waitpid(-1, os.WNOHANG)
+            out["children_left"] = True
+        except ChildProcessError:
+            out["children_left"] = False
+    """)
+    assert out == {"code": 0, "kernel_imported_here": False, "children_left": False}
+    here = heli_main("run", *sweep, "hydra.sweep.dir=threads", cwd=in_tmp)  # this process has threads: no workers
+    assert here.returncode == 0, here.stderr
+    folders = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
+    assert len(folders) == 4 and folders == sorted(p.name for p in (in_tmp / "threads").iterdir() if p.is_dir())
+    for name in folders:
+        a = json.loads((tmp_path / "sweep" / name / "metrics.json").read_text())
+        b = json.loads((in_tmp / "threads" / name / "metrics.json").read_text())
+        assert a["status"] == "ok" and a["metrics"] == b["metrics"] and a["provenance"] == b["provenance"]
+
+
+@pytest.mark.parametrize("args, batched", [
+    (["-m", "a=1,2"], True),
+    (["-m", "hydra/launcher=batched", "a=1,2"], True),
+    (["-m", "hydra/launcher=basic", "a=1,2"], False),
+    (["-m", "hydra/launcher=local_parallel"], False),
+    (["-m", "--cfg", "job"], False),
+])
+def test_workers_are_forked_unless_the_command_line_chooses_another_launcher(args, batched):
+    assert may_batch(args) is batched
+
+
+class _Job:
+    def __init__(self, overrides, plain, launcher="hydra_plugins.heli_plugins.batched_launcher.BatchedLauncher"):
+        self.overrides, self.plain, self.launcher = overrides, plain, launcher
+        self.experiment, self.study = _KernelExperiment(), None
+
+
+class _KernelExperiment:
+    """What ``kernel_takes`` reads of an experiment: a compiled controller on the numba RK4, no digital loop."""
+
+    class loop:  # noqa: N801
+        digital = None
+
+        class controller:  # noqa: N801
+            compiled = True
+
+    class solver:  # noqa: N801
+        method, backend = "rk4", "numba"
+
+
+class _Workers:
+    def __init__(self):
+        self.sent = []
+
+    def submit(self, experiment):
+        future = Future()
+        self.sent.append(future)
+        return future
+
+
+def test_a_job_gets_the_simulation_started_for_its_own_config_only():
+    workers = _Workers()
+    ahead = Ahead(workers, jobs=2)
+    ahead.checked(_Job(["a=1"], {"a": 1}))
+    ahead.checked(_Job(["a=2"], {"a": 2}))
+    ahead.checked(_Job(["a=3"], {"a": 3}))  # beyond the first two: checked, not simulated
+    assert len(workers.sent) == 2 and all(ahead.was_checked([f"a={k}"]) for k in (1, 2, 3))
+    assert not ahead.was_checked(["a=4"])
+    assert ahead.take(["a=1"], {"a": 1}) is workers.sent[0]
+    assert ahead.take(["a=1"], {"a": 1}) is None  # taken once
+    assert ahead.take(["a=2"], {"a": 2.5}) is None and workers.sent[1].cancelled()  # another config: not its result
+    assert ahead.take(["a=3"], {"a": 3}) is None
+
+
+def test_nothing_is_simulated_ahead_without_workers_on_another_launcher_or_on_a_resume():
+    workers = _Workers()
+    Ahead(None).checked(_Job(["a=1"], {"a": 1}))
+    Ahead(workers, simulate=False).checked(_Job(["a=1"], {"a": 1}))
+    Ahead(workers).checked(_Job(["a=1"], {"a": 1}, launcher="hydra._internal.core_plugins.basic_launcher.BasicLauncher"))
+    Ahead(workers).checked(_Job(["a=1"], None))  # only composing gives its config: nothing to compare a result with
+    assert workers.sent == []
+
+
+def test_what_no_job_takes_is_cancelled_at_close():
+    workers = _Workers()
+    ahead = Ahead(workers)
+    ahead.checked(_Job(["a=1"], {"a": 1}))
+    ahead.close()
+    assert workers.sent[0].cancelled() and not ahead.has(["a=1"])
+
+
+def test_the_sweeper_composes_no_job_that_heli_run_checked(in_tmp, monkeypatch):
+    from heli_cli.config.sweep_compose import SweepComposer
+    from in_process import heli_main
+
+    validated = []
+    real = SweepComposer.validate
+    monkeypatch.setattr(SweepComposer, "validate", lambda self, overrides: (validated.append(overrides),
+                                                                            real(self, overrides))[1])
+    done = heli_main("run", "-m", "controller.rbf.seed=0,1,2", "sim.T=0.05", "output.summary=false",
+                     "rerun.enabled=false", "hydra.sweep.dir=sw", cwd=in_tmp)
+    assert done.returncode == 0, done.stderr
+    assert validated == [] and len([p for p in (in_tmp / "sw").iterdir() if (p / "metrics.json").is_file()]) == 3
+
+    from heli_cli.launch.task import launch  # Hydra launched without heli run's check: the sweeper checks every job
+    launch(["-m", "controller.rbf.seed=3,4", "sim.T=0.05", "output.summary=false", "rerun.enabled=false",
+            "hydra.sweep.dir=sw2"])
+    assert sorted(o[0] for o in validated) == ["controller.rbf.seed=3", "controller.rbf.seed=4"]
+
+
+def test_the_task_reaches_another_process_as_run_job_without_what_the_check_started():
+    import pickle
+
+    import cloudpickle
+
+    from heli_cli.launch.task import SweepTask, run_job
+
+    task = SweepTask(Ahead(_Workers()))
+    assert pickle.loads(pickle.dumps(task)) is run_job and cloudpickle.loads(cloudpickle.dumps(task)) is run_job
