@@ -288,3 +288,20 @@ def test_the_task_reaches_another_process_as_run_job_without_what_the_check_star
 
     task = SweepTask(Ahead(_Workers()))
     assert pickle.loads(pickle.dumps(task)) is run_job and cloudpickle.loads(cloudpickle.dumps(task)) is run_job
+
+
+def test_a_packed_trajectory_comes_back_with_the_same_signals_bit_for_bit():
+    import numpy as np
+
+    from heli_cli.launch.workers import pack, unpack
+    from heli_cli.sim.trajectory import Trajectory
+
+    rng = np.random.default_rng(7)
+    rows = rng.normal(size=(9, 7))
+    traj = Trajectory(np.arange(9) * 0.1, {"x1": rows[:, 0:2], "V2": rows[:, 2], "x1_meas": rows[:, 3:5],
+                                           "W_norm": rows[:, 6]}, "diverged", 0.75, "state not finite",
+                      {"step_metrics": None})
+    back = unpack(pack(traj))
+    assert list(back.signals) == list(traj.signals) and np.array_equal(back.t, traj.t)
+    assert all(np.array_equal(back[k], traj[k]) and back[k].shape == traj[k].shape for k in traj.signals)
+    assert (back.status, back.t_end, back.message, back.info) == (traj.status, traj.t_end, traj.message, traj.info)

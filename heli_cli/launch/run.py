@@ -73,8 +73,12 @@ def sweep_ahead(args: list[str], resume: Path | None, single: bool):
     from heli_cli.launch.sweep import expected_jobs
     from heli_cli.launch.workers import SimWorkers, usable_cores
 
-    jobs = expected_jobs(args) if may_batch(args) else 0
-    workers = SimWorkers.fork(min(usable_cores(), jobs or usable_cores())) if jobs is None or jobs > 1 else None
+    # forked first, before counting the jobs imports Hydra: the children import the kernel meanwhile
+    workers = SimWorkers.fork(usable_cores()) if may_batch(args) else None
+    jobs = None if resume is not None else expected_jobs(args)  # a resume's jobs are read later, from its folder
+    if workers is not None and jobs is not None and jobs < 2:  # one simulation: no core to share
+        workers.close()
+        workers = None
     ahead = Ahead(workers, simulate=resume is None)  # a resume skips its finished jobs: none is simulated ahead
     try:
         yield ahead

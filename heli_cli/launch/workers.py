@@ -44,8 +44,45 @@ REPLY_TIMEOUT_S = 3600.0
 
 
 def simulate(experiment):
-    """``(trajectory, metrics)`` of ``experiment.run()``: the call a child makes (by this function's name)."""
+    """``(trajectory, metrics)`` of ``experiment.run()``: what a call in a child returns, made in this process."""
     return experiment.run()
+
+
+def simulate_packed(experiment):
+    """``simulate`` as a child makes it: the trajectory's signals packed in one array (``pack``)."""
+    traj, metrics = experiment.run()
+    return pack(traj), metrics
+
+
+def pack(traj) -> tuple:
+    """A Trajectory as plain data with its signals side by side in one C-ordered array.
+
+    The kernel's signals are strided views into its row buffer, and pickle copies
+    each such view element by element (~1.4 ms for a 40 s run's 18 signals); one
+    contiguous block is one copy. ``unpack`` rebuilds the same values, bit for bit.
+    """
+    import numpy as np
+
+    names = list(traj.signals)
+    widths = [1 if traj.signals[n].ndim == 1 else traj.signals[n].shape[1] for n in names]
+    block = np.empty((traj.t.size, sum(widths)))
+    column = 0
+    for name, width in zip(names, widths):
+        block[:, column:column + width] = traj.signals[name].reshape(traj.t.size, width)
+        column += width
+    return traj.t, block, names, widths, traj.status, traj.t_end, traj.message, traj.info
+
+
+def unpack(packed: tuple):
+    """The Trajectory of ``pack``: its signals are views into the block, as the kernel's are into its rows."""
+    from heli_cli.sim.trajectory import Trajectory
+
+    t, block, names, widths, status, t_end, message, info = packed
+    signals, column = {}, 0
+    for name, width in zip(names, widths):
+        signals[name] = block[:, column] if width == 1 else block[:, column:column + width]
+        column += width
+    return Trajectory(t, signals, status, t_end, message, info)
 
 
 def usable_cores() -> int:
@@ -108,7 +145,8 @@ class SimWorkers:
         try:
             if process is not None:
                 try:
-                    return process.call(simulate, {"experiment": experiment}, timeout_s=REPLY_TIMEOUT_S)
+                    packed, metrics = process.call(simulate_packed, {"experiment": experiment}, timeout_s=REPLY_TIMEOUT_S)
+                    return unpack(packed), metrics
                 except NoHelper:
                     if self.closed.is_set():
                         raise _Closed from None
