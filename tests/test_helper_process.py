@@ -23,14 +23,25 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="th
 TESTS = Path(__file__).parent
 
 
-def in_fresh_python(tmp_path: Path, body: str) -> dict:
+#: Defined in every fresh interpreter: whether a child of it is still there (not reaped).
+CHILDREN_LEFT = """
+def children_left():
+    try:
+        os.waitpid(-1, os.WNOHANG)
+        return True
+    except ChildProcessError:
+        return False
+"""
+
+
+def in_fresh_python(tmp_path: Path, body: str, timeout: float = 240) -> dict:
     """Run ``body`` (which sets ``out``, a dict) in a new interpreter in ``tmp_path``, a helper forked even without
-    a spare core; return ``out``."""
-    script = (f"import json, os, sys\nsys.path.insert(0, {str(TESTS)!r})\nout = {{}}\n"
+    a spare core; return ``out``. ``children_left()`` tells whether a child of it was left unreaped."""
+    script = (f"import json, os, sys\nsys.path.insert(0, {str(TESTS)!r})\nout = {{}}\n{CHILDREN_LEFT}"
               "from heli_cli.sinks import helper_process\n"
               "helper_process.spare_core = lambda: True  # a loaded test machine has none: fork all the same\n"
               f"{textwrap.dedent(body)}\nprint(json.dumps(out))\n")
-    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=240)
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
     assert done.returncode == 0, done.stderr[-3000:]
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -51,11 +62,7 @@ def test_the_child_encodes_what_this_process_would_and_the_parent_never_imports_
             write_recording("here.rrd", synthetic_trajectory(n=301), overrides=["k=1"], config_yaml="a: 1\\n",
                             metrics={"status": "ok", "rmse": 0.5}, limits=LIMITS)  # the child is used up: in-process
             out["rerun_imported_after"] = "rerun" in sys.modules
-        try:
-            os.waitpid(-1, os.WNOHANG)
-            out["children_left"] = True
-        except ChildProcessError:
-            out["children_left"] = False
+        out["children_left"] = children_left()
     """)
     assert out == {"forked": True, "rerun_imported": False, "rerun_imported_after": True, "children_left": False}
     assert_same_recording(tmp_path / "child.rrd", tmp_path / "here.rrd")
@@ -128,11 +135,7 @@ def test_heli_run_records_through_the_child_and_leaves_no_process(tmp_path):
         out["rerun_imported"] = "rerun" in sys.modules
         out["status"] = json.load(open("run/metrics.json"))["status"]
         out["warnings"] = json.load(open("run/metrics.json")).get("warnings")
-        try:
-            os.waitpid(-1, os.WNOHANG)
-            out["children_left"] = True
-        except ChildProcessError:
-            out["children_left"] = False
+        out["children_left"] = children_left()
     """)
     assert out == {"code": 0, "rerun_imported": False, "status": "ok", "warnings": None, "children_left": False}
     assert (tmp_path / "run" / "recording.rrd").stat().st_size > 10_000

@@ -9,7 +9,6 @@ forks before it imports numpy (``in_fresh_python``).
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import textwrap
 from concurrent.futures import Future
@@ -22,21 +21,17 @@ from heli_cli.launch.run import may_batch
 
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux only")
 
-TESTS = Path(__file__).parent
-
 #: Three jobs of a small sweep, as override lists (the fresh interpreters build their plans).
 JOBS = [["controller.c1=[10,15]", "controller.rbf.seed=0", "sim.T=2"],
         ["controller.c1=[8,12]", "controller.rbf.seed=1", "sim.T=2"],
         ["controller=no_blf", "controller.rbf.seed=2", "sim.T=2"]]
 
 
-def in_fresh_python(tmp_path: Path, body: str, timeout: float = 240) -> dict:
-    """Run ``body`` (which sets ``out``, a dict) in a new interpreter in ``tmp_path``; return ``out``."""
-    script = (f"import json, os, sys\nsys.path.insert(0, {str(TESTS)!r})\nout = {{}}\nJOBS = {JOBS!r}\n"
-              f"{textwrap.dedent(body)}\nprint(json.dumps(out))\n")
-    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
-    assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.strip().splitlines()[-1])
+def in_fresh_python(tmp_path: Path, body: str) -> dict:
+    """``test_helper_process.in_fresh_python`` with ``JOBS`` defined."""
+    from test_helper_process import in_fresh_python as fresh
+
+    return fresh(tmp_path, f"JOBS = {JOBS!r}\n{textwrap.dedent(body)}")
 
 
 #: The fresh interpreter's check that a worker's result is this process's, bit for bit.
@@ -66,11 +61,7 @@ def test_workers_simulate_what_this_process_would_bit_for_bit(tmp_path):
             there = [f.result(timeout=120) for f in futures]
             out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules
             out["same"] = [same(r, e.run()) for r, e in zip(there, experiments)]
-        try:
-            os.waitpid(-1, os.WNOHANG)
-            out["children_left"] = True
-        except ChildProcessError:
-            out["children_left"] = False
+        out["children_left"] = children_left()
     """)
     assert out == {"forked": 2, "kernel_imported_here": False, "same": [True, True, True], "children_left": False}
 
@@ -109,11 +100,7 @@ def test_a_killed_worker_leaves_its_simulations_to_this_process(tmp_path):
             results = [workers.submit(e).result(timeout=120) for e in experiments]
             out["same"] = [same(r, e.run()) for r, e in zip(results, experiments)]
             out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules
-        try:
-            os.waitpid(-1, os.WNOHANG)
-            out["children_left"] = True
-        except ChildProcessError:
-            out["children_left"] = False
+        out["children_left"] = children_left()
     """)
     assert out == {"same": [True, True, True], "kernel_imported_here": True, "children_left": False}
 
@@ -148,11 +135,7 @@ def test_closing_the_workers_ends_a_simulation_in_progress_at_once_and_reaps_the
             out["later"] = "accepted"
         except RuntimeError:  # the pool is shut down: no call is made after close
             out["later"] = "refused"
-        try:
-            os.waitpid(-1, os.WNOHANG)
-            out["children_left"] = True
-        except ChildProcessError:
-            out["children_left"] = False
+        out["children_left"] = children_left()
     """)
     assert out["simulating"] and out["error"] == "_Closed" and out["waited_s"] < 2.0 and not out["children_left"]
     assert out["later"] == "refused"
@@ -172,11 +155,7 @@ def test_heli_run_m_simulates_in_its_workers_the_same_numbers_and_leaves_no_proc
         except SystemExit as exc:
             out["code"] = exc.code
         out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules  # the children simulated every job
-        try:
-            os.waitpid(-1, os.WNOHANG)
-            out["children_left"] = True
-        except ChildProcessError:
-            out["children_left"] = False
+        out["children_left"] = children_left()
     """)
     assert out == {"code": 0, "kernel_imported_here": False, "children_left": False}
     here = heli_main("run", *sweep, "hydra.sweep.dir=threads", cwd=in_tmp)  # this process has threads: no workers
