@@ -10,8 +10,10 @@ Slurm task that runs several jobs can both call it. For each job, in order:
    ``config.plain.PlainJobs``, where that is exact; else composed) and its run
    plan (``build_plan``);
 2. if the compiled kernel can take the plan (``kernel_can_take``), its
-   simulation and metrics on a pool of worker threads, one per core, up to
-   ``2 * window`` jobs ahead (the kernel releases the GIL);
+   simulation and metrics up to ``2 * window`` jobs ahead: in the sweep's worker
+   processes (``launch.workers``, forked by ``heli run -m``; the first jobs'
+   simulations started by its check, ``launch.ahead``), else on a pool of
+   threads, one per core (the kernel releases the GIL);
 3. Hydra's ``run_job`` sequence (``_run_job``) with heli's task, which finds the
    plan and the result (``launch.handoff.Handed``, bound to the task) and writes the folder as for any
    launcher: the ``.hydra/`` snapshot here, then recording, time series and
@@ -92,11 +94,12 @@ class _Job:
 
 
 class _Batcher:
-    """Simulates jobs on ``threads`` worker threads, the next ``window`` ahead of the one being written.
+    """Simulates jobs in the sweep's worker processes (``launch.workers``) or on ``threads`` threads, the next
+    ``window`` ahead of the one being written.
 
-    Each job runs ``launch.job.simulate_plan`` (the task's own simulation, so the
+    On threads each job runs ``launch.job.simulate_plan`` (the task's own simulation, so the
     same result and the same test hooks); the compiled kernel releases the GIL, so
-    the workers use every core while this thread writes folders. A simulation that
+    the threads use every core while this thread writes folders. A simulation that
     raised leaves its job without a result: the task simulates it again and records
     the error as any launcher does.
     """
