@@ -37,6 +37,7 @@ import queue
 import sys
 import threading
 from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -193,6 +194,37 @@ class _Writer:
         self.thread.join(timeout)
 
 
+@contextmanager
+def signals_deferred():
+    """Ctrl-C and SIGTERM wait until the block ends (main thread only; elsewhere the block runs as it is).
+
+    For writes into the sweep's shared Hydra config: a KeyboardInterrupt raised
+    inside OmegaConf's assignment leaves a node half made, and the ``read_write``
+    block's exit then fails on it with an AttributeError that replaces the
+    interrupt (the sweep ended ``error``, exit 1, instead of ``interrupted``, 130).
+    A signal that came meanwhile is handled by its own handler as the block ends.
+    """
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: came.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for signum in came[:1]:
+            handler = previous[signum]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
+
+
 def _save_config(cfg, filename: str, output_dir: Path) -> None:
     """``hydra.core.utils._save_config`` with the faster emitter (the same text)."""
     from heli_cli.config.yaml_text import to_yaml
@@ -262,7 +294,7 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
     orig_hydra_cfg = HydraConfig.instance().cfg
     if output_dir is None:  # Hydra sets the Hydra config first, needed only by a ${hydra:...} in the folder
         output_dir = _run_dir(config)
-    with read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
+    with signals_deferred(), read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
         config.hydra.runtime.output_dir = output_dir
     _set_hydra_config(config)
     text = ConfigText(task_cfg) if text is None else text
@@ -404,7 +436,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         run_dir = composer.job_dir(overrides, num, JOB_SUBDIR)  # heli's own folder names: no Hydra config to set up
         hydra_cfg = None
         if run_dir is None:
-            hydra_cfg = composer.hydra_config(overrides, num)
+            with signals_deferred():  # hydra_config writes into the Hydra node shared by the jobs of its choices
+                hydra_cfg = composer.hydra_config(overrides, num)
             run_dir = _run_dir(hydra_cfg) if hydra_cfg is not None else None
         check_keys = composer.must_check_keys(overrides)  # the schema-key walk reads the DictConfig
         plain = composer.plain_job(overrides) if run_dir is not None and not check_keys else None
@@ -461,7 +494,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 task = task_function if job.plan is None else functools.partial(
                     task_function, handed=Handed(job.plan, result, writer.defer))
                 log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
-                job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num)
+                with signals_deferred():  # hydra_config writes into the Hydra node shared by the jobs of its choices
+                    job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num)
                 hydra_yaml = composer.hydra_yaml(job.overrides) if job.config is None else None
                 ret = _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir, hydra_yaml)
                 job.config = job.task_cfg = job.text = job_hydra = None
