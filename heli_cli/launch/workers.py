@@ -147,10 +147,10 @@ class SimWorkers:
                 try:
                     packed, metrics = process.call(simulate_packed, {"experiment": experiment}, timeout_s=REPLY_TIMEOUT_S)
                     return unpack(packed), metrics
-                except NoHelper:
+                except NoHelper as exc:
                     if self.closed.is_set():
                         raise _Closed from None
-                    log.warning("a simulation worker process ended; its jobs run in this process", exc_info=True)
+                    log.warning("a simulation worker process ended (%s); its jobs run in this process", exc)
                     process = None
             return simulate(experiment)
         finally:
