@@ -162,13 +162,7 @@ class SweepComposer(_Composer):
         from hydra._internal.config_loader_impl import get_overrides_dirname
         from omegaconf import read_write
 
-        split = self._split(overrides)
-        if split is None or any("${" in line for line in overrides):  # in the node, it would resolve there alone
-            return None
-        parsed, choices, _ = split
-        if choices not in self.hydra_nodes:
-            self.hydra_nodes[choices] = self._hydra_node(overrides)
-        hydra_cfg = self.hydra_nodes[choices]
+        parsed, choices, hydra_cfg = self._shared_node(overrides)
         if hydra_cfg is None:
             return None
         hydra = hydra_cfg.hydra
@@ -193,16 +187,11 @@ class SweepComposer(_Composer):
 
         from heli_cli.overrides import slug
 
-        split = self._split(overrides)
-        if split is None or any("${" in line for line in overrides):
-            return None
-        parsed, choices, _ = split
-        if choices not in self.hydra_nodes:
-            self.hydra_nodes[choices] = self._hydra_node(overrides)
-        if self.hydra_nodes[choices] is None:
+        parsed, choices, hydra_cfg = self._shared_node(overrides)
+        if hydra_cfg is None:
             return None
         if ("dirs",) + choices not in self.texts:
-            hydra = self.hydra_nodes[choices].hydra
+            hydra = hydra_cfg.hydra
             sweep = OmegaConf.to_container(hydra.sweep, resolve=False)
             naming = OmegaConf.to_container(hydra.job.config.override_dirname, resolve=False)
             plain = sweep.get("subdir") == subdir and "${" not in str(sweep.get("dir"))
@@ -214,6 +203,17 @@ class SweepComposer(_Composer):
         name = get_overrides_dirname(overrides=parsed, kv_sep=naming["kv_sep"], item_sep=naming["item_sep"],
                                      exclude_keys=naming["exclude_keys"])
         return os.path.abspath(os.path.join(root, f"{num}_{slug(name)}"))  # as batched._run_dir makes it
+
+    def _shared_node(self, overrides: list[str]):
+        """(parsed overrides, group choices, the Hydra config its jobs share) for ``hydra_config`` and ``job_dir``;
+        the config is None where only ``sweep_config`` gives it (see ``hydra_config``)."""
+        split = self._split(overrides)
+        if split is None or any("${" in line for line in overrides):  # in the node, it would resolve there alone
+            return None, None, None
+        parsed, choices, _ = split
+        if choices not in self.hydra_nodes:
+            self.hydra_nodes[choices] = self._hydra_node(overrides)
+        return parsed, choices, self.hydra_nodes[choices]
 
     def _hydra_node(self, overrides: list[str]):
         """The Hydra config of these group choices (``{"hydra": node}``, read-only, with the sweep's resolver

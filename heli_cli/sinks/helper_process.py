@@ -44,6 +44,8 @@ class NoHelper(Exception):
 class HelperProcess:
     """The parent's handle on the child: ``call`` once, then ``close``."""
 
+    KIND = "helper process"  #: what an error message calls the child
+
     def __init__(self, pid: int, to_child: int, from_child: int):
         self.pid, self._to_child, self._from_child = pid, to_child, from_child
 
@@ -61,16 +63,24 @@ class HelperProcess:
     def call(self, function, kwargs: dict, timeout_s: float = TIMEOUT_S):
         """``function(**kwargs)`` in the child (both pickled: a module-level function goes by its name); what it
         returned, or its exception raised here. Raises NoHelper when the child cannot answer (it is killed then)."""
+        try:
+            return self._exchange(function, kwargs, timeout_s, last=True)
+        finally:
+            self.close()
+
+    def _exchange(self, function, kwargs: dict, timeout_s: float, last: bool):
+        """Send one request and wait for its answer (``last``: close the request pipe once it is sent, so the child
+        knows no other comes); the child is killed and NoHelper raised when it cannot answer."""
         deadline = time.monotonic() + timeout_s
         try:
             _send(self._to_child, pickle.dumps((function, kwargs), protocol=pickle.HIGHEST_PROTOCOL), deadline)
-            os.close(self._to_child)
-            self._to_child = -1
+            if last:
+                os.close(self._to_child)
+                self._to_child = -1
             ok, value = pickle.loads(_receive(self._from_child, deadline))
         except (OSError, EOFError, pickle.UnpicklingError, NoHelper) as exc:
             self.close()
-            raise NoHelper(f"the helper process gave no answer: {type(exc).__name__}: {exc}") from exc
-        self.close()
+            raise NoHelper(f"the {self.KIND} gave no answer: {type(exc).__name__}: {exc}") from exc
         if not ok:
             raise value
         return value
@@ -94,6 +104,8 @@ class WorkerProcess(HelperProcess):
     """A child forked as ``HelperProcess`` is that answers calls one at a time until its pipe from the parent
     closes (``call`` keeps it; ``close`` kills it). A call the child cannot answer (it died, or gave no answer
     by the deadline) raises NoHelper, and the child is killed."""
+
+    KIND = "worker process"
 
     def __init__(self, pid: int, to_child: int, from_child: int):
         import threading
@@ -122,16 +134,7 @@ class WorkerProcess(HelperProcess):
     def call(self, function, kwargs: dict, timeout_s: float = TIMEOUT_S):
         if self._to_child < 0:
             raise NoHelper("the worker process is closed")
-        deadline = time.monotonic() + timeout_s
-        try:
-            _send(self._to_child, pickle.dumps((function, kwargs), protocol=pickle.HIGHEST_PROTOCOL), deadline)
-            ok, value = pickle.loads(_receive(self._from_child, deadline))
-        except (OSError, EOFError, pickle.UnpicklingError, NoHelper) as exc:
-            self.close()
-            raise NoHelper(f"the worker process gave no answer: {type(exc).__name__}: {exc}") from exc
-        if not ok:
-            raise value
-        return value
+        return self._exchange(function, kwargs, timeout_s, last=False)
 
 
 def _fork(imports: tuple[str, ...], serve) -> tuple[int, int, int] | None:
@@ -209,13 +212,9 @@ def _threads() -> int:
 def _serve(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
     """The child: import ``imports``, read one request until the parent closes the pipe, answer, return."""
     import gc
-    import importlib
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle; it kills this process
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     gc.disable()  # one short task: its garbage goes with the process
-    for name in imports:  # the point of this process: imported while the parent works
-        importlib.import_module(name)
+    _start_child(imports)
     request = _read_request(request_fd)
     if not request:  # the parent closed the pipe without a request: nothing wanted
         return
@@ -224,17 +223,22 @@ def _serve(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
 
 def _serve_calls(imports: tuple[str, ...], request_fd: int, reply_fd: int) -> None:
     """A worker child: import ``imports``, then answer each request in turn until the parent closes the pipe."""
-    import importlib
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # as in _serve
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    for name in imports:
-        importlib.import_module(name)
+    _start_child(imports)
     while True:
         request = _read_request(request_fd)
         if not request:
             return
         _answer(request, reply_fd)
+
+
+def _start_child(imports: tuple[str, ...]) -> None:
+    """A child's first steps: the parent's signals are the parent's; then the imports it was forked for."""
+    import importlib
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle; it kills this process
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    for name in imports:  # the point of this process: imported while the parent works
+        importlib.import_module(name)
 
 
 def _answer(request: bytes, reply_fd: int) -> None:
