@@ -154,3 +154,28 @@ def test_recordings_share_one_blueprint_per_layout(tmp_path, monkeypatch):
         sink.write_recording(tmp_path / f"{k}.rrd", traj, overrides=[f"k={k}"], limits=LIMITS if k % 2 else other)
     assert len(built) == 2 and {a[0] == LIMITS for a in built} == {True, False}
     assert all((tmp_path / f"{k}.rrd").stat().st_size > 0 for k in range(12))
+
+
+POOL_PROBE = """
+import sys
+sys.argv = ["heli", "--help"]
+from heli_cli.cli.app import main
+try:
+    main()
+except SystemExit:
+    pass
+import pyarrow
+print("POOL", pyarrow.default_memory_pool().backend_name)
+"""
+
+
+@pytest.mark.parametrize("given, expected", [(None, "system"), ("jemalloc", "jemalloc")])
+def test_a_heli_process_gives_pyarrow_glibcs_allocator_unless_the_user_chose_one(given, expected):
+    """mimalloc, pyarrow's default, kept memory per text column that grew a 2000-job sweep's peak (issue 15 item 6)."""
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items() if k != "ARROW_DEFAULT_MEMORY_POOL"}
+    if given:
+        env["ARROW_DEFAULT_MEMORY_POOL"] = given
+    out = subprocess.run([sys.executable, "-c", POOL_PROBE], env=env, capture_output=True, text=True, timeout=120)
+    assert f"POOL {expected}" in out.stdout.splitlines(), out.stderr

@@ -161,6 +161,21 @@ def test_parquet_reads_back_equal_and_json_has_nulls(tmp_path, sweep):
     assert records[3]["rmse_z1_1"] is None and records[0]["rmse_z1_1"] == 0.1 and records[0]["case"] == 1
 
 
+def test_a_csv_file_written_in_chunks_has_the_bytes_of_the_whole_text_and_reads_back(tmp_path):
+    rows = 2 * export.CSV_CHUNK_ROWS + 7  # three chunks, the last one short
+    table = pd.DataFrame({
+        "job": pd.Series([i if i % 5 else None for i in range(rows)], dtype="Int64"),
+        "name": [f'run "{i}", a\nb' if i % 3 else None for i in range(rows)],
+        "ok": pd.Series([bool(i % 2) for i in range(rows)], dtype="boolean"),
+        "rmse_z1_1": [math.nan if i % 7 == 0 else 1.0 / (i + 1) for i in range(rows)],
+    })
+    export.write(table, tmp_path / "t.csv", "csv")
+    text = (tmp_path / "t.csv").read_bytes().decode()
+    assert text == export.render(table, "csv") and text.count('"run ""1"", a\nb"') == 1
+    back = pd.read_csv(tmp_path / "t.csv")
+    assert len(back) == rows and back["rmse_z1_1"].tolist()[1] == 0.5 and back["name"].isna().sum() == (rows + 2) // 3
+
+
 def test_cli_table_formats_out_file_and_bad_input(tmp_path, sweep, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = heli("table", "sw", "--where", "case=1", "--columns", "case,rmse_z1_1", "--format", "csv")

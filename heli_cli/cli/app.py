@@ -166,7 +166,15 @@ def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
     return args
 
 
+#: The allocator of pyarrow's default memory pool in a heli process (a user's own setting wins). Its default,
+#: mimalloc, kept ~5 MB at its first use and ~2 MB more per text column of a 2000-job sweep table, memory
+#: that the rest of the process could not reuse: a 2000-job sweep peaked 8-13 % above a 20-job one, glibc's
+#: malloc 2-5 % (issue 15 item 6, benchmarks/RESULTS.md). heli's tables are small; speed is the same.
+ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")
+
+
 def main() -> None:
+    os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
     args = plain_run_arguments(sys.argv[1:], os.environ)
     if args is None:
         app()

@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import os
 import re
+from array import array
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -227,6 +228,37 @@ _ABSENT = object()
 _GROUPS = ("overrides", "metrics", "provenance")
 
 
+class _Column:
+    """The cells of one column as they come: 8 bytes a float (an ``array('d')``, the float objects freed)
+    while every cell so far is a float, a list of objects from the first other cell on.
+
+    A 2000-job sweep has ~90 000 metric cells: as float objects in lists they were ~2 MB of the table's
+    peak (issue 15 item 6). ``values()`` gives the cells back as objects, in order.
+    """
+
+    __slots__ = ("floats", "objects")
+
+    def __init__(self, absent: int = 0):
+        self.floats: array | None = array("d")
+        self.objects: list | None = None
+        for _ in range(absent):
+            self.append(_ABSENT)
+
+    def __len__(self) -> int:
+        return len(self.floats) if self.objects is None else len(self.objects)
+
+    def append(self, value) -> None:
+        if self.objects is None:
+            if type(value) is float:
+                self.floats.append(value)
+                return
+            self.objects, self.floats = list(self.floats), None
+        self.objects.append(value)
+
+    def values(self) -> list:
+        return list(self.floats) if self.objects is None else self.objects
+
+
 def frame(records, fill: bool = True) -> pd.DataFrame:
     """Records of ``read_job`` (any iterable: a generator is read once, one record at a time) -> the tidy table
     (see the module docstring for its columns).
@@ -239,20 +271,22 @@ def frame(records, fill: bool = True) -> pd.DataFrame:
     meta: dict[str, list] = {"sweep": [], "job": [], "path": [], "folder": []}
     labels: dict[str, list] = {key: [] for key in LABEL_KEYS}
     outcome: dict[str, list] = {key: [] for key in OUTCOME}
-    groups: dict[str, dict[str, list]] = {name: {} for name in _GROUPS}
+    groups: dict[str, dict[str, _Column]] = {name: {} for name in _GROUPS}
+    texts: dict[str, str] = {}  # one object per distinct text: versions, statuses, override values repeat
     for r in records:
         for key, column in meta.items():
             column.append(r[key])
         for key, column in labels.items():
             column.append(r.get("labels", {}).get(key))
         for key, column in outcome.items():
-            column.append(r[key])
+            value = r[key]
+            column.append(texts.setdefault(value, value) if isinstance(value, str) else value)
         for name, columns in groups.items():
             for key, value in r[name].items():
                 column = columns.get(key)
                 if column is None:
-                    column = columns[key] = [_ABSENT] * rows
-                column.append(value)
+                    column = columns[key] = _Column(rows)
+                column.append(texts.setdefault(value, value) if isinstance(value, str) else value)
             for column in columns.values():
                 if len(column) == rows:  # a key this record has not
                     column.append(_ABSENT)
@@ -269,13 +303,13 @@ def frame(records, fill: bool = True) -> pd.DataFrame:
             columns[key] = pd.Series(values, name=key)  # text always (a name "2" stays "2"): not _typed
     for key, values in groups["overrides"].items():
         columns[key] = _typed([(effective_value(folder, key, cache) if fill else None) if v is _ABSENT else v
-                               for v, folder in zip(values, meta["folder"])], key)
+                               for v, folder in zip(values.values(), meta["folder"])], key)
     for key, values in outcome.items():
         columns[key] = _typed(values, key)
     for key, values in groups["metrics"].items():
-        columns[key] = _typed([None if v is _ABSENT else v for v in values], key, empty="float64")
+        columns[key] = _typed([None if v is _ABSENT else v for v in values.values()], key, empty="float64")
     for key, values in groups["provenance"].items():
-        columns[key] = _typed([None if v is _ABSENT else v for v in values], key)
+        columns[key] = _typed([None if v is _ABSENT else v for v in values.values()], key)
     columns["path"] = _typed(meta["path"], "path")
     return pd.DataFrame(columns)
 

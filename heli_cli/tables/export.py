@@ -98,6 +98,11 @@ def to_json(table: pd.DataFrame) -> str:
     return table.to_json(orient="records", indent=2, double_precision=15) + "\n"
 
 
+#: Rows pandas formats at a time when a CSV goes to a file: its default (~100 000 cells) held ~11 MB of
+#: cell strings for a 2000-job sweep table at once (issue 15 item 6); 100 rows hold ~1 MB, the same bytes.
+CSV_CHUNK_ROWS = 100
+
+
 def to_csv(table: pd.DataFrame) -> str:
     return table.to_csv(index=False)
 
@@ -131,6 +136,8 @@ def write(table: pd.DataFrame, path: str | Path, fmt: str, precision: int = 4, k
     with atomic_path(path, key) as tmp:
         if fmt == "parquet":
             table.to_parquet(tmp, index=False)
+        elif fmt == "csv":
+            table.to_csv(tmp, index=False, chunksize=CSV_CHUNK_ROWS)
         else:
             tmp.write_text(render(table, fmt, precision, units))
     return path
