@@ -49,3 +49,17 @@ def test_a_corrupted_kernel_cache_is_rebuilt_and_the_run_succeeds(tmp_path):
     assert index_files[0].read_bytes() != b"garbage\n"
     for path, truncated in sizes.items():
         assert path.stat().st_size > truncated, path.name
+
+
+def test_a_half_imported_kernel_module_has_no_cache_notes_for_this_job(monkeypatch):
+    """Another thread may be importing the kernel while a job is written: its notes are then not the job's."""
+    import types
+
+    from heli_cli.launch.job import _cache_warnings
+
+    monkeypatch.setitem(sys.modules, "heli_cli.sim.compiled", types.ModuleType("heli_cli.sim.compiled"))
+    assert _cache_warnings() == []
+    done = types.ModuleType("heli_cli.sim.compiled")
+    done.cache_warnings = lambda: ["kernel cache rebuilt"]
+    monkeypatch.setitem(sys.modules, "heli_cli.sim.compiled", done)
+    assert _cache_warnings() == ["kernel cache rebuilt"]

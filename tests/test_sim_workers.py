@@ -168,6 +168,24 @@ def test_heli_run_m_simulates_in_its_workers_the_same_numbers_and_leaves_no_proc
         assert a["status"] == "ok" and a["metrics"] == b["metrics"] and a["provenance"] == b["provenance"]
 
 
+@linux_only
+def test_ahead_simulations_with_the_launchers_own_threads_leave_every_job_recorded(tmp_path):
+    """``hydra.launcher.threads`` puts the launcher's simulations on threads while the check's first 16 ran in the
+    workers: those jobs were written while the threads still imported the kernel, and reading its cache notes
+    from the half-imported module raised outside the job's ``try`` (jobs 8-15 were left without metrics.json)."""
+    out = in_fresh_python(tmp_path, """
+        from heli_cli.cli.app import main
+        sys.argv = ["heli", "run", "-m", "controller.rbf.seed=range(0,24)", "sim.T=1", "output.summary=false",
+                    "rerun.enabled=false", "hydra.launcher.threads=2", "hydra.sweep.dir=sweep"]
+        try:
+            main()
+        except SystemExit as exc:
+            out["code"] = exc.code
+    """)
+    statuses = [json.loads(p.read_text())["status"] for p in sorted((tmp_path / "sweep").glob("*/metrics.json"))]
+    assert out == {"code": 0} and statuses == ["ok"] * 24
+
+
 @pytest.mark.parametrize("args, batched", [
     (["-m", "a=1,2"], True),
     (["-m", "hydra/launcher=batched", "a=1,2"], True),

@@ -123,9 +123,14 @@ def finished(cfg, run_dir: Path) -> dict | None:
 
 
 def _cache_warnings() -> list[str]:
-    """The compiled kernel's cache notes of this process (none when it was never imported: numpy or solve_ivp runs)."""
-    compiled = sys.modules.get("heli_cli.sim.compiled")
-    return compiled.cache_warnings() if compiled is not None else []
+    """The compiled kernel's cache notes of this process (none when it was never imported: numpy or solve_ivp runs).
+
+    The module may be half imported: the batched launcher's threads import it while this thread writes
+    another job (reading its function then raised AttributeError outside ``execute``'s ``try``, and the
+    job was left without metrics.json). Its notes are then not this job's.
+    """
+    notes = getattr(sys.modules.get("heli_cli.sim.compiled"), "cache_warnings", None)
+    return notes() if notes is not None else []
 
 
 def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPlan | None = None,
