@@ -95,8 +95,8 @@ def test_an_added_key_is_still_refused_by_the_schema_walk():
 
 
 def test_fragments_give_the_text_of_the_whole_mapping():
-    """Mappings sharing values with a base (the same objects) and differing in others, nested under a key
-    or not, sorted or not, without some keys: the text is ``yaml.dump`` of the whole, byte for byte
+    """Mappings sharing values with a base (the same objects, at any depth) and differing in others, nested under
+    a key or not, sorted or not, without some keys: the text is ``yaml.dump`` of the whole, byte for byte
     (strings that need quoting, lines long enough to wrap, unicode, special floats, empty containers)."""
     import hypothesis.strategies as st
     import yaml
@@ -114,13 +114,32 @@ def test_fragments_give_the_text_of_the_whole_mapping():
                                                           st.dictionaries(keys, inner, max_size=3)), max_leaves=8)
     mappings = st.dictionaries(keys, values, max_size=5)
 
-    @settings(max_examples=60, deadline=None)
+    def paths(node, above=()):
+        """Every path to a value inside nested dicts."""
+        for key, value in node.items():
+            yield above + (key,)
+            if isinstance(value, dict):
+                yield from paths(value, above + (key,))
+
+    def replaced(node, path, value):
+        """``node`` with the value at ``path`` replaced: new dicts along the path, every other value shared
+        (as ``config.plain.PlainJobs`` makes a job from its base)."""
+        if len(path) == 1:
+            return {**node, path[0]: value}
+        return {**node, path[0]: replaced(node[path[0]], path[1:], value)}
+
+    @settings(max_examples=120, deadline=None)
     @given(mappings, mappings, st.booleans(), st.sampled_from([None, "hydra"]), st.data())
     def same(base, changed, sort_keys, nest, data):
         job = dict(base)
         for key in changed:  # some of the base's values replaced by others (new objects), some keys added
             if data.draw(st.booleans()):
                 job[key] = changed[key]
+        for path in data.draw(st.lists(st.sampled_from(list(paths(base)) or [("x",)]), max_size=3)):
+            try:  # a value deep inside a shared mapping replaced, its siblings still the base's objects
+                job = replaced(job, path, data.draw(values))
+            except (KeyError, TypeError):  # the path is gone: a value above it was replaced already
+                pass
         without = set(data.draw(st.lists(st.sampled_from(sorted(job) or ["x"]), max_size=2)))
         fragments = Fragments(base, nest=nest)
         for _ in range(2):  # the second time from the kept texts

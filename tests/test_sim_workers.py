@@ -288,6 +288,8 @@ def test_the_task_reaches_another_process_as_run_job_without_what_the_check_star
 
 
 def test_a_packed_trajectory_comes_back_with_the_same_signals_bit_for_bit():
+    import pickle
+
     import numpy as np
 
     from heli_cli.launch.workers import pack, unpack
@@ -298,7 +300,27 @@ def test_a_packed_trajectory_comes_back_with_the_same_signals_bit_for_bit():
     traj = Trajectory(np.arange(9) * 0.1, {"x1": rows[:, 0:2], "V2": rows[:, 2], "x1_meas": rows[:, 3:5],
                                            "W_norm": rows[:, 6]}, "diverged", 0.75, "state not finite",
                       {"step_metrics": None})
-    back = unpack(pack(traj))
+    back = unpack(pickle.loads(pickle.dumps(pack(traj))))  # as it crosses the pipe
     assert list(back.signals) == list(traj.signals) and np.array_equal(back.t, traj.t)
     assert all(np.array_equal(back[k], traj[k]) and back[k].shape == traj[k].shape for k in traj.signals)
     assert (back.status, back.t_end, back.message, back.info) == (traj.status, traj.t_end, traj.message, traj.info)
+
+
+
+def test_every_column_of_a_packed_trajectorys_time_series_is_contiguous_and_equal():
+    """What the job's ``timeseries.parquet`` is made of needs no gathering copy (``Trajectory.to_arrow``)."""
+    import pickle
+
+    import numpy as np
+
+    from heli_cli.launch.workers import pack, unpack
+    from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
+
+    rows = np.random.default_rng(3).normal(size=(11, 2 * len(AXIS_SIGNALS) + len(SCALAR_SIGNALS)))
+    signals = {name: rows[:, 2 * i:2 * i + 2] for i, name in enumerate(AXIS_SIGNALS)}  # strided, as the kernel's
+    signals.update({name: rows[:, 2 * len(AXIS_SIGNALS) + i] for i, name in enumerate(SCALAR_SIGNALS)})
+    traj = Trajectory(np.arange(11) * 0.01, signals, "ok", 0.1)
+    back = unpack(pickle.loads(pickle.dumps(pack(traj))))
+    assert all(column.flags.c_contiguous for column in back.columns().values())
+    assert not all(column.flags.c_contiguous for column in traj.columns().values())
+    assert back.to_arrow().equals(traj.to_arrow())

@@ -44,22 +44,38 @@ def _dump(container, sort_keys: bool) -> str:
     return yaml.dump(container, default_flow_style=False, allow_unicode=True, sort_keys=sort_keys, Dumper=_dumper())
 
 
+#: A key that a mapping of the base does not have.
+_NOTHING = object()
+
+
+def _nested(value) -> bool:
+    """Whether a changed mapping is written as its ``key:`` line and its entries one by one: a non-empty dict
+    whose keys are texts that PyYAML writes on one line as simple keys (printable, at most 100 characters)."""
+    return (type(value) is dict and bool(value)
+            and all(type(k) is str and len(k) <= 100 and k.isprintable() for k in value))
+
+
 class Fragments:
-    """The YAML text of mappings that share most of their top-level values with one ``base`` mapping.
+    """The YAML text of mappings that share most of their values, at any depth, with one ``base`` mapping.
 
     Block YAML of a mapping is its entries' texts one after another (no anchors:
-    plain containers from OmegaConf share no object), so the text of an entry whose
-    value *is* the base's (the same object: ``PlainJobs`` shares what a job does not
-    change) is made once and reused. ``nest``: the mappings are the value of this one
-    top-level key (``hydra``), and their entries are dumped under it (the same
-    indentation, so the same line breaks). The texts equal ``yaml.dump`` of the
-    whole (``tests/test_config_text.py``).
+    plain containers from OmegaConf share no object), and the text of a nested
+    mapping's entry is its ``key:`` line, then its own entries, indented. So the
+    text of an entry whose value *is* the base's (the same object: ``PlainJobs``
+    and the Hydra node's texts share what a job does not change, down to the leaf
+    it changes) is made once and reused, and a changed mapping is written key by
+    key: a sweep job dumps only the few values it changes (its seed, a gain, its
+    job number), each in its place (``yaml.dump`` of the keys above it, whose lines
+    are dropped: the same indentation, so the same line breaks). ``nest``: the
+    mappings are the value of this one top-level key (``hydra``). The texts equal
+    ``yaml.dump`` of the whole (``tests/test_config_text.py``).
     """
 
     def __init__(self, base: dict, nest: str | None = None):
         self.base = base
         self.nest = nest
-        self.texts: dict = {}
+        self.texts: dict = {}  #: (path, sort_keys) -> the text of the entry at path whose value is the base's
+        self.headers: dict = {}  #: path -> the ``key:`` line of a mapping at path
 
     def dump(self, mapping: dict, sort_keys: bool = False, without=frozenset()) -> str:
         keys = [k for k in (sorted(mapping) if sort_keys else mapping) if k not in without]
@@ -67,19 +83,38 @@ class Fragments:
             return _dump({self.nest: {}} if self.nest else {}, sort_keys)
         parts = [f"{self.nest}:\n"] if self.nest else []
         for key in keys:
-            value = mapping[key]
-            if key in self.base and self.base[key] is value:
-                if (key, sort_keys) not in self.texts:
-                    self.texts[key, sort_keys] = self._entry(key, value, sort_keys)
-                parts.append(self.texts[key, sort_keys])
-            else:
-                parts.append(self._entry(key, value, sort_keys))
+            self._entry(parts, (key,), mapping[key], self.base.get(key, _NOTHING), sort_keys)
         return "".join(parts)
 
-    def _entry(self, key, value, sort_keys: bool) -> str:
-        if self.nest is None:
-            return _dump({key: value}, sort_keys)
-        return _dump({self.nest: {key: value}}, sort_keys)[len(self.nest) + 2:]  # without the "nest:\n" line
+    def _entry(self, parts: list, path: tuple, value, base, sort_keys: bool) -> None:
+        if value is base:
+            if (path, sort_keys) not in self.texts:
+                self.texts[path, sort_keys] = self._leaf(path, value, sort_keys)
+            parts.append(self.texts[path, sort_keys])
+        elif _nested(value):
+            parts.append(self._header(path))
+            below = base if type(base) is dict else {}
+            for key in (sorted(value) if sort_keys else value):
+                self._entry(parts, path + (key,), value[key], below.get(key, _NOTHING), sort_keys)
+        else:
+            parts.append(self._leaf(path, value, sort_keys))
+
+    def _chain(self, path: tuple, value) -> dict:
+        """``{nest: {path[0]: {... {path[-1]: value}}}}``"""
+        for key in reversed(((self.nest,) if self.nest else ()) + path):
+            value = {key: value}
+        return value
+
+    def _header(self, path: tuple) -> str:
+        if path not in self.headers:
+            lines = _dump(self._chain(path, {"_": None}), False).split("\n")
+            self.headers[path] = lines[len(path) - (0 if self.nest else 1)] + "\n"
+        return self.headers[path]
+
+    def _leaf(self, path: tuple, value, sort_keys: bool) -> str:
+        """The text of ``path: value`` at its depth: the dump of its chain without the lines of the keys above."""
+        above = len(path) - (0 if self.nest else 1)
+        return _dump(self._chain(path, value), sort_keys).split("\n", above)[above]
 
 
 class ConfigText:

@@ -233,7 +233,7 @@ def _save_config(cfg, filename: str, output_dir: Path) -> None:
 
 
 def _save_text(text: str, filename: str, output_dir: Path) -> None:
-    output_dir.mkdir(parents=True, exist_ok=True)
+    """Hydra's ``_save_config`` writing: into ``output_dir``, which exists (made once a job, not once a file)."""
     with open(output_dir / filename, "w", encoding="utf-8") as file:
         file.write(text)
 
@@ -311,10 +311,11 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
             os.chdir(output_dir)
             ret.working_dir = output_dir
         else:
-            ret.working_dir = os.getcwd()
+            ret.working_dir = old_cwd
         configure_log(config.hydra.job_logging, config.hydra.verbose)
         if config.hydra.output_subdir is not None:
             hydra_output = Path(config.hydra.runtime.output_dir) / Path(config.hydra.output_subdir)
+            hydra_output.mkdir(parents=True, exist_ok=True)
             _save_text(text.as_written(), "config.yaml", hydra_output)
             if hydra_yaml is not None:  # SweepComposer.hydra_yaml: the same text, most of it dumped once
                 _save_text(hydra_yaml(hydra_cfg), "hydra.yaml", hydra_output)

@@ -55,17 +55,20 @@ def simulate_packed(experiment):
 
 
 def pack(traj) -> tuple:
-    """A Trajectory as plain data with its signals side by side in one C-ordered array.
+    """A Trajectory as plain data with its signals side by side in one column-major (Fortran-ordered) array.
 
     The kernel's signals are strided views into its row buffer, and pickle copies
     each such view element by element (~1.4 ms for a 40 s run's 18 signals); one
-    contiguous block is one copy. ``unpack`` rebuilds the same values, bit for bit.
+    contiguous block is one copy. Column-major, so that every column the job's
+    ``timeseries.parquet`` is made of is contiguous in memory: ``Trajectory.to_arrow``
+    then copies none of them (it gathered 34 strided columns of a C-ordered block).
+    ``unpack`` rebuilds the same values, bit for bit.
     """
     import numpy as np
 
     names = list(traj.signals)
     widths = [1 if traj.signals[n].ndim == 1 else traj.signals[n].shape[1] for n in names]
-    block = np.empty((traj.t.size, sum(widths)))
+    block = np.empty((traj.t.size, sum(widths)), order="F")
     column = 0
     for name, width in zip(names, widths):
         block[:, column:column + width] = traj.signals[name].reshape(traj.t.size, width)
