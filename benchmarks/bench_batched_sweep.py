@@ -12,7 +12,12 @@ run, each a wall time:
   (the configs and plans are built before the clock starts), run before the first
   sweep and after each one: a sweep's ratio is taken against the mean of the batch
   runs just before and after it (the machine drifts), and the median of
-  ``--rounds`` such ratios is printed;
+  ``--rounds`` such ratios is printed; each member makes its own reference,
+  envelope and disturbance tables (its own objects, from its own config);
+- ``batch, tables shared``: the same with one set of scenario objects for every
+  member (the sweep's scenarios are equal), so iter_batch tabulates them once, as
+  a sweep's worker process keeps them from job to job (``sim.batch.KeptTables``):
+  the strongest yardstick;
 - ``fixed``: ``heli run -m`` of one 0.01 s job (process start, imports, the check,
   the table): what every sweep pays once;
 - ``batched, recordings off`` / ``on``: ``heli run -m`` over all jobs, a subprocess
@@ -71,8 +76,17 @@ def heli_wall(args: list[str], source: str | None = None) -> float:
     return wall, jobs
 
 
-def batch_wall(gains: list[str], seeds: int, T: float) -> tuple[float, int]:
-    """Wall time of iter_batch (simulation + metrics) over the sweep's scenarios, configs built beforehand."""
+def batch_wall(gains: list[str], seeds: int, T: float, share: bool = False) -> tuple[float, int]:
+    """Wall time of iter_batch (simulation + metrics) over the sweep's scenarios, configs built beforehand.
+
+    ``share``: every member gets the first one's reference, envelope and disturbance objects (the scenarios
+    are equal: only gains and seeds differ; checked), so that iter_batch tabulates them once for all (it
+    shares a table between the same objects), as a sweep's worker process keeps them (``sim.batch.KeptTables``).
+    Without it each member has its own objects and its own tables, as built from its own config.
+    """
+    import pickle
+    from dataclasses import replace
+
     from heli_cli.config.compose import compose_config
     from heli_cli.config.plan import build_plan
     from heli_cli.metrics.core import compute_metrics
@@ -81,6 +95,12 @@ def batch_wall(gains: list[str], seeds: int, T: float) -> tuple[float, int]:
     plans = [build_plan(compose_config(f"controller.c1={g}", f"controller.rbf.seed={s}", f"sim.T={T}"))
              for g in gains for s in range(seeds)]
     members = [(p.experiment.loop, p.experiment.initial_state) for p in plans]
+    if share:
+        first = members[0][0]
+        scenario = pickle.dumps((first.reference, first.envelope, first.disturbance))
+        assert all(pickle.dumps((m.reference, m.envelope, m.disturbance)) == scenario for m, _ in members)
+        members = [(replace(m, reference=first.reference, envelope=first.envelope, disturbance=first.disturbance), s0)
+                   for m, s0 in members]
     e = plans[0].experiment
     list(iter_batch(members[:2], e.solver))  # the kernel loaded
     started, cpu = time.perf_counter(), time.process_time()
@@ -113,18 +133,24 @@ def main() -> None:
     row("fixed: heli run -m, one 0.01 s job", fixed, 1)
     # B, off, B, on, B, off, ...: each sweep against the mean of the batch-path runs just before and after it, so
     # the machine's drift (+-10 % over minutes on this VM) cuts into both sides of a ratio alike
-    batches, sweeps = [], []  # (wall, cpu); (kind, wall, cpu, index of the batch run before it)
-    b, n = batch_wall(gains, a.seeds, a.T)
-    batches.append((b, CPU[0]))
-    row("batch path (iter_batch, every core)", b, n)
+    batches, shared, sweeps = [], [], []  # (wall, cpu) twice; (kind, wall, cpu, index of the batch run before it)
+
+    def batch_runs(first: bool = False) -> float:
+        b, n = batch_wall(gains, a.seeds, a.T)
+        batches.append((b, CPU[0]))
+        row("batch path (iter_batch, every core)" if first else "batch path", b, n)
+        bs, n = batch_wall(gains, a.seeds, a.T, share=True)
+        shared.append((bs, CPU[0]))
+        row("batch path, tables shared" + (" (one scenario)" if first else ""), bs, n)
+        return b
+
+    b = batch_runs(first=True)
     for r in range(a.rounds):
         for kind, extra in (("off", ["rerun.enabled=false"]), ("on", [])):
             wall, jobs = heli_wall([*sweep_args(gains, a.seeds, a.T), *extra])
             sweeps.append((kind, wall, CPU[0], len(batches) - 1))
             row(f"heli run -m, batched, recordings {kind}", wall, jobs, b)
-            b, n = batch_wall(gains, a.seeds, a.T)
-            batches.append((b, CPU[0]))
-            row("batch path", b, n)
+            b = batch_runs()
     small = sweep_args(gains[:1], a.basic_jobs, a.T) + ["rerun.enabled=false"]
     bs, nb = batch_wall(gains[:1], a.basic_jobs, a.T)
     row(f"batch path, first {a.basic_jobs} jobs", bs, nb)
@@ -133,8 +159,9 @@ def main() -> None:
     basic, jb = heli_wall([*small, "hydra/launcher=basic"])
     row(f"heli run -m, basic, {a.basic_jobs} jobs, recordings off", basic, jb, bs)
 
-    def ratios(kind: str, which: int) -> list[float]:
-        return [sweep[which] / ((batches[i][which - 1] + batches[i + 1][which - 1]) / 2)
+    def ratios(kind: str, which: int, against: list | None = None) -> list[float]:
+        runs = batches if against is None else against
+        return [sweep[which] / ((runs[i][which - 1] + runs[i + 1][which - 1]) / 2)
                 for sweep in sweeps if sweep[0] == kind for i in [sweep[3]]]
 
     def median(values: list[float]) -> float:
@@ -147,12 +174,16 @@ def main() -> None:
         walls, cpus = ratios(kind, 1), ratios(kind, 2)
         print(f"recordings {kind}: wall / batch path {median(walls):.2f}x (each: {', '.join(f'{x:.2f}' for x in walls)}; "
               f"{target}); cpu / batch path {median(cpus):.2f}x")
+        walls, cpus = ratios(kind, 1, shared), ratios(kind, 2, shared)
+        print(f"recordings {kind}: wall / batch path with shared tables {median(walls):.2f}x "
+              f"(each: {', '.join(f'{x:.2f}' for x in walls)}); cpu {median(cpus):.2f}x")
     offs = [s[1] for s in sweeps if s[0] == "off"]
     ons = [s[1] for s in sweeps if s[0] == "on"]
     print(f"recordings on / off: {median(ons) / median(offs):.2f}x (medians {median(ons):.2f} s / {median(offs):.2f} s)")
-    ref = median([w for w, _ in batches])
+    ref, ref_shared = median([w for w, _ in batches]), median([w for w, _ in shared])
     print(f"fixed cost {fixed:.2f} s; without it: off {(median(offs) - fixed) / ref:.2f}x, on {(median(ons) - fixed) / ref:.2f}x "
-          f"(batch path median {ref:.2f} s)")
+          f"(batch path median {ref:.2f} s); against shared tables off {(median(offs) - fixed) / ref_shared:.2f}x, "
+          f"on {(median(ons) - fixed) / ref_shared:.2f}x (median {ref_shared:.2f} s)")
     print(f"basic / batched on {a.basic_jobs} jobs: {basic / sb:.2f}x ({basic / jb:.2f} s vs {sb / jb:.2f} s a job)")
 
 

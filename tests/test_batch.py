@@ -61,3 +61,29 @@ def test_tables_are_shared_only_between_members_that_share_the_objects(experimen
     np.testing.assert_array_equal(path, path_table(ms[4][0], times))
     np.testing.assert_array_equal(dist, disturbance_table(ms[1][0], times))
     assert not np.array_equal(dist, disturbance_table(ms[3][0], times))
+
+
+def test_kept_tables_serve_an_equal_scenario_and_give_the_numbers_of_a_run_that_makes_its_own(experiment_for):
+    """A worker's next job has new objects for the same reference, envelope and disturbance: their tables are
+    reused (a sweep over gains and seeds), a changed disturbance or grid gets new ones, and every run's numbers
+    are those of a run that tabulates for itself, chunk by chunk, bit for bit."""
+    from heli_cli.sim.batch import KeptTables
+
+    kept = KeptTables()
+    first = experiment_for('case="1"', "sim.T=0.5", "controller.rbf.seed=1")
+    second = experiment_for('case="1"', "sim.T=0.5", "controller.rbf.seed=2", "controller.c1=[12,16]")
+    assert first.loop.reference is not second.loop.reference
+    a = kept.tables(first.loop, first.solver)
+    b = kept.tables(second.loop, second.solver)
+    assert b[2] is a[2] and b[3] is a[3]  # the same scenario: the same tables, not made again
+    noisy = replace(second.loop, disturbance=band_limited_noise(np.array([0.5, 0.5]), 5.0, 16, seed=3))
+    c = kept.tables(noisy, second.solver)
+    assert c[2] is a[2] and not np.array_equal(c[3], a[3])  # only the disturbance's table is new
+    longer = experiment_for('case="1"', "sim.T=0.6")
+    assert kept.tables(longer.loop, longer.solver)[0].size > a[0].size  # another grid: all new
+    for loop, e, tables in ((first.loop, first, a), (second.loop, second, b), (noisy, second, c)):
+        alone = simulate_compiled(loop, e.initial_state, e.solver)  # its own tables, in chunks of n/8 steps
+        on_kept = simulate_compiled(loop, e.initial_state, e.solver, shared=tables)
+        assert alone.status == on_kept.status == "ok"
+        for name in alone.signals:
+            np.testing.assert_array_equal(alone.signals[name], on_kept.signals[name])

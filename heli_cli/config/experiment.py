@@ -20,10 +20,12 @@ class Experiment:
     settle_window: float  #: [s] the last part of the run the settling metrics look at
     settle_tol: float  #: [rad] the band of the settling time
 
-    def run(self, progress=None):
-        """Simulate with the configured integrator; returns (trajectory, metrics of ``compute_metrics``)."""
+    def run(self, progress=None, shared=None):
+        """Simulate with the configured integrator; returns (trajectory, metrics of ``compute_metrics``).
+
+        ``shared``: the compiled kernel's tables of this scenario, made already (``sim.simulate.simulate``)."""
         from heli_cli.metrics.core import compute_metrics
         from heli_cli.sim.simulate import simulate
 
-        traj = simulate(self.loop, self.initial_state, self.solver, progress)
+        traj = simulate(self.loop, self.initial_state, self.solver, progress, shared=shared)
         return traj, compute_metrics(traj, self.settle_window, self.settle_tol)

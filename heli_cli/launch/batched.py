@@ -73,11 +73,9 @@ def kernel_can_take(plan) -> bool:
 
 def kernel_takes(experiment, study) -> bool:
     """``kernel_can_take`` of a plan with this experiment and Monte Carlo study (None: a single run)."""
-    if study is not None:
-        return False
-    solver, loop = experiment.solver, experiment.loop
-    return (loop.digital is None and solver.method == "rk4" and solver.backend == "numba"
-            and bool(loop.controller.compiled))
+    from heli_cli.sim.simulate import runs_on_kernel
+
+    return study is None and runs_on_kernel(experiment.loop, experiment.solver)
 
 
 @dataclass

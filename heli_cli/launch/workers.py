@@ -48,9 +48,26 @@ def simulate(experiment):
     return experiment.run()
 
 
+#: A child's tables of the scenario it simulated last (``sim.batch.KeptTables``): made at its first job.
+_KEPT = None
+
+
 def simulate_packed(experiment):
-    """``simulate`` as a child makes it: the trajectory's signals packed in one array (``pack``)."""
-    traj, metrics = experiment.run()
+    """``simulate`` as a child makes it: on the tables of the scenario it simulated last when this job's is the
+    same (``sim.batch.KeptTables``: the same numbers, bit for bit), the trajectory's signals packed in one
+    array (``pack``)."""
+    global _KEPT
+    from heli_cli.sim.batch import KeptTables
+    from heli_cli.sim.simulate import runs_on_kernel
+
+    if _KEPT is None:
+        _KEPT = KeptTables()
+    try:
+        loop, solver = experiment.loop, experiment.solver
+        shared = _KEPT.tables(loop, solver) if runs_on_kernel(loop, solver) else None
+    except Exception:  # noqa: BLE001  the run makes its own tables, and raises what it raises in the parent
+        shared = None
+    traj, metrics = experiment.run() if shared is None else experiment.run(shared=shared)
     return pack(traj), metrics
 
 

@@ -78,6 +78,50 @@ def _shared_tables(members: Sequence[Member], settings: SolverSettings) -> list:
     return out
 
 
+class KeptTables:
+    """The whole-horizon tables of the scenario this process simulated last, for the next run of the same scenario.
+
+    A sweep's jobs differ mostly in gains and seeds, not in their reference,
+    envelope and disturbance, whose tables are ~60 % of a 40 s run's CPU on the
+    compiled kernel (made chunk by chunk for each run otherwise). The batch above
+    shares a table between members with the same objects; a worker process gets
+    each job's objects anew, so here two scenarios are the same when they pickle
+    to the same bytes (the same values; equal values that pickle differently
+    only cost a new table) on the same grid (dt, steps). One path table and one
+    disturbance table are kept: ~13 MB for a 40 s run at dt = 1 ms. The numbers are
+    those of a run that makes its own tables, bit for bit (``tests/test_batch.py``).
+    """
+
+    def __init__(self):
+        self.grid: tuple | None = None  #: (dt, steps, times, index) of the kept tables
+        self.path: tuple = (None, None)  #: (key, table) of the last (reference, envelope)
+        self.dist: tuple = (None, None)  #: (key, table) of the last disturbance
+
+    def tables(self, loop: ClosedLoop, settings: SolverSettings):
+        """``(times, index, path, dist)`` for ``simulate_compiled(shared=...)``, or None for a horizon whose table
+        would exceed ``SHARED_PATH_LIMIT`` (the run then tabulates chunk by chunk)."""
+        import pickle
+
+        from heli_cli.sim.compiled import disturbance_table, path_table, stage_times
+
+        n_steps = (settings.grid().size - 1) * settings.log_every
+        if n_steps * 3 * 16 * 8 > SHARED_PATH_LIMIT:
+            return None
+        if self.grid is None or self.grid[:2] != (settings.dt, n_steps):
+            self.grid = (settings.dt, n_steps, *stage_times(settings.dt, 0, n_steps))
+            self.path = self.dist = (None, None)
+        times, index = self.grid[2:]
+        key = pickle.dumps((loop.reference, loop.envelope), protocol=pickle.HIGHEST_PROTOCOL)
+        if self.path[0] != key:
+            self.path = (None, None)  # the old table goes before the new one is made
+            self.path = (key, path_table(loop, times))
+        key = pickle.dumps(loop.disturbance, protocol=pickle.HIGHEST_PROTOCOL)
+        if self.dist[0] != key:
+            self.dist = (None, None)
+            self.dist = (key, disturbance_table(loop, times))
+        return times, index, self.path[1], self.dist[1]
+
+
 def iter_batch(members: Sequence[Member], settings: SolverSettings, threads: int | None = None,
                reduce: Callable[[int, Trajectory], object] | None = None) -> Iterator[tuple[int, object]]:
     """Simulate every member with the compiled RK4; yield (index, reduce(index, trajectory)) as they finish.
