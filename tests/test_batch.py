@@ -67,7 +67,7 @@ def test_kept_tables_serve_an_equal_scenario_and_give_the_numbers_of_a_run_that_
     """A worker's next job has new objects for the same reference, envelope and disturbance: their tables are
     reused (a sweep over gains and seeds), a changed disturbance or grid gets new ones, and every run's numbers
     are those of a run that tabulates for itself, chunk by chunk, bit for bit."""
-    from heli_cli.sim.batch import KeptTables
+    from heli_cli.sim.batch import KEPT_PATH_LIMIT, KeptTables
 
     kept = KeptTables()
     first = experiment_for('case="1"', "sim.T=0.5", "controller.rbf.seed=1")
@@ -81,6 +81,8 @@ def test_kept_tables_serve_an_equal_scenario_and_give_the_numbers_of_a_run_that_
     assert c[2] is a[2] and not np.array_equal(c[3], a[3])  # only the disturbance's table is new
     longer = experiment_for('case="1"', "sim.T=0.6")
     assert kept.tables(longer.loop, longer.solver)[0].size > a[0].size  # another grid: all new
+    too_long = experiment_for('case="1"', f"sim.T={KEPT_PATH_LIMIT / (3 * 16 * 8) * 1e-3 * 1.01:.3f}")
+    assert kept.tables(too_long.loop, too_long.solver) is None and kept.grid is None  # tabulated in chunks, none kept
     for loop, e, tables in ((first.loop, first, a), (second.loop, second, b), (noisy, second, c)):
         alone = simulate_compiled(loop, e.initial_state, e.solver)  # its own tables, in chunks of n/8 steps
         on_kept = simulate_compiled(loop, e.initial_state, e.solver, shared=tables)

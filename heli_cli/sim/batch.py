@@ -27,6 +27,9 @@ from heli_cli.sim.trajectory import Trajectory
 
 #: Largest shared path table kept for a whole horizon [bytes]; longer horizons tabulate per chunk.
 SHARED_PATH_LIMIT = 256 * 2**20
+#: The same bound for ``KeptTables``, which every worker process of a sweep holds (a 40 s run at dt = 1 ms
+#: needs ~15 MB; up to ~80 s of such steps are kept, longer horizons tabulate per chunk as a single run does).
+KEPT_PATH_LIMIT = 32 * 2**20
 
 Member = tuple[ClosedLoop, np.ndarray]
 
@@ -88,7 +91,8 @@ class KeptTables:
     each job's objects anew, so here two scenarios are the same when they pickle
     to the same bytes (the same values; equal values that pickle differently
     only cost a new table) on the same grid (dt, steps). One path table and one
-    disturbance table are kept: ~13 MB for a 40 s run at dt = 1 ms. The numbers are
+    disturbance table are kept: ~13 MB for a 40 s run at dt = 1 ms, at most
+    ``KEPT_PATH_LIMIT`` for the path table. The numbers are
     those of a run that makes its own tables, bit for bit (``tests/test_batch.py``).
     """
 
@@ -99,13 +103,14 @@ class KeptTables:
 
     def tables(self, loop: ClosedLoop, settings: SolverSettings):
         """``(times, index, path, dist)`` for ``simulate_compiled(shared=...)``, or None for a horizon whose table
-        would exceed ``SHARED_PATH_LIMIT`` (the run then tabulates chunk by chunk)."""
+        would exceed ``KEPT_PATH_LIMIT`` (the run then tabulates chunk by chunk, and nothing is kept)."""
         import pickle
 
         from heli_cli.sim.compiled import disturbance_table, path_table, stage_times
 
         n_steps = (settings.grid().size - 1) * settings.log_every
-        if n_steps * 3 * 16 * 8 > SHARED_PATH_LIMIT:
+        if n_steps * 3 * 16 * 8 > KEPT_PATH_LIMIT:
+            self.grid, self.path, self.dist = None, (None, None), (None, None)
             return None
         if self.grid is None or self.grid[:2] != (settings.dt, n_steps):
             self.grid = (settings.dt, n_steps, *stage_times(settings.dt, 0, n_steps))
