@@ -384,6 +384,34 @@ def test_plain_jobs_decline_what_only_a_composition_gives_and_raise_hydras_error
             composer.plain_job(["sim.T=nope"])
 
 
+def test_plain_jobs_applied_to_one_copy_of_the_base_equal_hydras_composition_job_after_job(sweep_loader):
+    """The overrides that assign share one copy of the base (``PlainJobs._scratch``): a job after others that set
+    the same key, another key or a mapping (merged, on a fresh copy), and after an override Hydra refused, is
+    still Hydra's composition, key for key."""
+    from omegaconf import OmegaConf
+
+    from heli_cli.config.sweep_compose import SweepComposer
+
+    loader, master = sweep_loader
+    composer = SweepComposer(loader, master)
+
+    def hydras(combo):
+        want = OmegaConf.to_container(loader.load_sweep_config(master, combo), resolve=False, enum_to_str=True)
+        want.pop("hydra")
+        return want
+
+    jobs = [["controller.rbf.seed=1", "sim.T=2"], ["controller.rbf.seed=2", "sim.T=3"], ["controller.c1=[3,4]"],
+            ["controller.c1=[5,6]", "controller.rbf.seed=1"], ["controller.rbf.seed=3"], ["controller.rbf={width: 2.0}"],
+            ["controller.rbf={seed: 5}"], ["plant.M_o=1.2"], ["sim.T=nope"], ["sim.T=4"], ["controller.rbf.seed=1", "sim.T=2"]]
+    for combo in jobs:
+        if combo == ["sim.T=nope"]:
+            with pytest.raises(Exception):
+                composer.plain_job(combo)
+            continue
+        plain = composer.plain_job(combo)
+        assert plain is not None and plain == hydras(combo), combo
+
+
 def test_a_signal_inside_the_shared_hydra_config_writes_waits_until_they_end():
     """Ctrl-C or SIGTERM in the middle of an OmegaConf write into the shared Hydra node would leave it half made
     (the interrupt then turned into an AttributeError and the sweep into exit 1): they are handled after it."""

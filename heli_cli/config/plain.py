@@ -95,6 +95,7 @@ class PlainJobs:
         self.load_base = load_base
         self.bases: dict = {}  #: choices -> plain base, or None (it interpolates)
         self.subtrees: dict = {}  #: (choices, override line) -> the subtree at its key, or None (interpolates)
+        self.scratch: dict = {}  #: choices -> a copy of the base that overrides which assign are applied to
 
     def job(self, choices: tuple, values: list) -> dict | None:
         """The job config (plain) of these group choices and parsed value overrides, or None (compose instead)."""
@@ -127,8 +128,12 @@ class PlainJobs:
             from hydra._internal.config_loader_impl import ConfigLoaderImpl
             from omegaconf import OmegaConf
 
-            cfg = self.load_base(choices)
-            ConfigLoaderImpl._apply_overrides_to_config([override], cfg)  # raises Hydra's error for a bad one
+            cfg = self._scratch(choices, override)
+            try:
+                ConfigLoaderImpl._apply_overrides_to_config([override], cfg)  # raises Hydra's error for a bad one
+            except BaseException:
+                self.scratch.pop(choices, None)  # whatever the failed override left there goes with it
+                raise
             parent = OmegaConf.select(cfg, ".".join(path[:-1])) if len(path) > 1 else cfg
             if not OmegaConf.is_dict(parent):
                 self.subtrees[key] = None
@@ -136,6 +141,20 @@ class PlainJobs:
                 value = OmegaConf.to_container(parent, resolve=False, enum_to_str=True)[path[-1]]
                 self.subtrees[key] = None if has_interpolation(value) else (value,)
         return self.subtrees[key]
+
+
+    def _scratch(self, choices: tuple, override):
+        """The config to apply ``override`` to: one copy of the base per set of choices for an override that assigns
+        (a value that is not a mapping: what it leaves at its key does not depend on what was there, so the
+        overrides of other jobs applied before change nothing there); a fresh copy for one that merges a mapping.
+
+        A sweep over seeds has as many distinct overrides as jobs: a fresh copy each (~1 ms to unpickle)
+        was most of what reading its job configs cost."""
+        if isinstance(override.value(), dict):
+            return self.load_base(choices)
+        if choices not in self.scratch:
+            self.scratch[choices] = self.load_base(choices)
+        return self.scratch[choices]
 
 
 def _has_path(node, path: tuple) -> bool:
