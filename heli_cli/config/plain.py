@@ -142,7 +142,6 @@ class PlainJobs:
                 self.subtrees[key] = None if has_interpolation(value) else (value,)
         return self.subtrees[key]
 
-
     def _scratch(self, choices: tuple, override):
         """The config to apply ``override`` to: one copy of the base per set of choices for an override that assigns
         (a value that is not a mapping: what it leaves at its key does not depend on what was there, so the

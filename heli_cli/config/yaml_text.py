@@ -105,15 +105,19 @@ class Fragments:
             value = {key: value}
         return value
 
+    def _above(self, path: tuple) -> int:
+        """How many ``key:`` lines stand above the entry at ``path`` in its chain's dump (``nest`` counts)."""
+        return len(path) - (0 if self.nest else 1)
+
     def _header(self, path: tuple) -> str:
         if path not in self.headers:
             lines = _dump(self._chain(path, {"_": None}), False).split("\n")
-            self.headers[path] = lines[len(path) - (0 if self.nest else 1)] + "\n"
+            self.headers[path] = lines[self._above(path)] + "\n"
         return self.headers[path]
 
     def _leaf(self, path: tuple, value, sort_keys: bool) -> str:
         """The text of ``path: value`` at its depth: the dump of its chain without the lines of the keys above."""
-        above = len(path) - (0 if self.nest else 1)
+        above = self._above(path)
         return _dump(self._chain(path, value), sort_keys).split("\n", above)[above]
 
 

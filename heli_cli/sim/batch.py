@@ -34,6 +34,12 @@ KEPT_PATH_LIMIT = 32 * 2**20
 Member = tuple[ClosedLoop, np.ndarray]
 
 
+def _path_table_bytes(settings: SolverSettings) -> tuple[int, int]:
+    """(steps, bytes) of the whole horizon's path table: ~2.3 rows of 16 floats a step, counted as 3."""
+    n_steps = (settings.grid().size - 1) * settings.log_every
+    return n_steps, n_steps * 3 * 16 * 8
+
+
 def default_threads() -> int:
     """Cores this process may run on."""
     try:
@@ -54,8 +60,8 @@ def _shared_tables(members: Sequence[Member], settings: SolverSettings) -> list:
     """
     from heli_cli.sim.compiled import disturbance_table, path_table, stage_times
 
-    n_steps = (settings.grid().size - 1) * settings.log_every
-    if n_steps * 3 * 16 * 8 > SHARED_PATH_LIMIT:
+    n_steps, size = _path_table_bytes(settings)
+    if size > SHARED_PATH_LIMIT:
         return [None] * len(members)
     paths: dict[tuple[int, int], list[int]] = {}
     dists: dict[int, list[int]] = {}
@@ -108,8 +114,8 @@ class KeptTables:
 
         from heli_cli.sim.compiled import disturbance_table, path_table, stage_times
 
-        n_steps = (settings.grid().size - 1) * settings.log_every
-        if n_steps * 3 * 16 * 8 > KEPT_PATH_LIMIT:
+        n_steps, size = _path_table_bytes(settings)
+        if size > KEPT_PATH_LIMIT:
             self.grid, self.path, self.dist = None, (None, None), (None, None)
             return None
         if self.grid is None or self.grid[:2] != (settings.dt, n_steps):

@@ -273,20 +273,23 @@ def frame(records, fill: bool = True) -> pd.DataFrame:
     outcome: dict[str, list] = {key: [] for key in OUTCOME}
     groups: dict[str, dict[str, _Column]] = {name: {} for name in _GROUPS}
     texts: dict[str, str] = {}  # one object per distinct text: versions, statuses, override values repeat
+
+    def once(value):
+        return texts.setdefault(value, value) if isinstance(value, str) else value
+
     for r in records:
         for key, column in meta.items():
             column.append(r[key])
         for key, column in labels.items():
             column.append(r.get("labels", {}).get(key))
         for key, column in outcome.items():
-            value = r[key]
-            column.append(texts.setdefault(value, value) if isinstance(value, str) else value)
+            column.append(once(r[key]))
         for name, columns in groups.items():
             for key, value in r[name].items():
                 column = columns.get(key)
                 if column is None:
                     column = columns[key] = _Column(rows)
-                column.append(texts.setdefault(value, value) if isinstance(value, str) else value)
+                column.append(once(value))
             for column in columns.values():
                 if len(column) == rows:  # a key this record has not
                     column.append(_ABSENT)
