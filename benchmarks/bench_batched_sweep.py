@@ -19,7 +19,9 @@ run, each a wall time:
   a sweep's worker process keeps them from job to job (``sim.batch.KeptTables``):
   the strongest yardstick;
 - ``fixed``: ``heli run -m`` of one 0.01 s job (process start, imports, the check,
-  the table): what every sweep pays once;
+  the table): what every sweep pays once; ``floor`` = (fixed + batch with shared
+  tables) / batch with shared tables, the ratio of a sweep whose jobs cost nothing
+  but their simulations (the batch path runs in a warm process: no start, no imports);
 - ``batched, recordings off`` / ``on``: ``heli run -m`` over all jobs, a subprocess
   (everything the user waits for, ``fixed`` included);
 - ``basic``: ``hydra/launcher=basic``, recordings off, on the first ``--basic-jobs``
@@ -184,6 +186,10 @@ def main() -> None:
     print(f"fixed cost {fixed:.2f} s; without it: off {(median(offs) - fixed) / ref:.2f}x, on {(median(ons) - fixed) / ref:.2f}x "
           f"(batch path median {ref:.2f} s); against shared tables off {(median(offs) - fixed) / ref_shared:.2f}x, "
           f"on {(median(ons) - fixed) / ref_shared:.2f}x (median {ref_shared:.2f} s)")
+    # a sweep can at best overlap its fixed start with nothing and add nothing per job: this is its lowest ratio
+    print(f"floor (fixed + batch path with shared tables): {(fixed + ref_shared) / ref_shared:.2f}x; the sweep's own "
+          f"cost a job beyond that: {1000 * (median(offs) - fixed - ref_shared) / len(gains) / a.seeds:.1f} ms off, "
+          f"{1000 * (median(ons) - fixed - ref_shared) / len(gains) / a.seeds:.1f} ms on")
     print(f"basic / batched on {a.basic_jobs} jobs: {basic / sb:.2f}x ({basic / jb:.2f} s vs {sb / jb:.2f} s a job)")
 
 
