@@ -21,7 +21,8 @@ run, each a wall time:
 - ``fixed``: ``heli run -m`` of one 0.01 s job (process start, imports, the check,
   the table): what every sweep pays once; ``floor`` = (fixed + batch with shared
   tables) / batch with shared tables, the ratio of a sweep whose jobs cost nothing
-  but their simulations (the batch path runs in a warm process: no start, no imports);
+  but their simulations and whose start overlaps none of them (the batch path runs in
+  a warm process: no start, no imports; a sweep's check starts its first 16 jobs);
 - ``batched, recordings off`` / ``on``: ``heli run -m`` over all jobs, a subprocess
   (everything the user waits for, ``fixed`` included);
 - ``basic``: ``hydra/launcher=basic``, recordings off, on the first ``--basic-jobs``
@@ -186,10 +187,12 @@ def main() -> None:
     print(f"fixed cost {fixed:.2f} s; without it: off {(median(offs) - fixed) / ref:.2f}x, on {(median(ons) - fixed) / ref:.2f}x "
           f"(batch path median {ref:.2f} s); against shared tables off {(median(offs) - fixed) / ref_shared:.2f}x, "
           f"on {(median(ons) - fixed) / ref_shared:.2f}x (median {ref_shared:.2f} s)")
-    # a sweep can at best overlap its fixed start with nothing and add nothing per job: this is its lowest ratio
+    # fixed start and simulations end to end, nothing else per job; a sweep overlaps only the first simulations
+    # (``launch.ahead``) with its start, so it can beat this by at most that much
+    jobs = len(gains) * a.seeds
     print(f"floor (fixed + batch path with shared tables): {(fixed + ref_shared) / ref_shared:.2f}x; the sweep's own "
-          f"cost a job beyond that: {1000 * (median(offs) - fixed - ref_shared) / len(gains) / a.seeds:.1f} ms off, "
-          f"{1000 * (median(ons) - fixed - ref_shared) / len(gains) / a.seeds:.1f} ms on")
+          f"cost a job beyond that: {1000 * (median(offs) - fixed - ref_shared) / jobs:.1f} ms off, "
+          f"{1000 * (median(ons) - fixed - ref_shared) / jobs:.1f} ms on")
     print(f"basic / batched on {a.basic_jobs} jobs: {basic / sb:.2f}x ({basic / jb:.2f} s vs {sb / jb:.2f} s a job)")
 
 
