@@ -38,11 +38,7 @@ class FolderClaim:
                 os.close(self.fd)
                 self.fd = None
         if discard_if_empty:
-            for folder in reversed(self.created):
-                try:
-                    folder.rmdir()  # only ever an empty folder
-                except OSError:
-                    break
+            _discard(self.created)
             self.created = []
 
     def __enter__(self) -> "FolderClaim":
@@ -52,8 +48,21 @@ class FolderClaim:
         self.release(discard_if_empty=True)
 
 
+def _discard(created: list[Path]) -> None:
+    """Remove the folders this process made (innermost first), each only while empty."""
+    for folder in reversed(created):
+        try:
+            folder.rmdir()  # only ever an empty folder
+        except OSError:
+            break
+
+
 def _make(path: Path) -> list[Path]:
-    """Create ``path`` and its missing parents; the ones created, outermost first."""
+    """Create ``path`` and its missing parents; the ones created, outermost first.
+
+    A path through ``..`` (``new/a/../../old``) may create folders that are not
+    its parents; if a later step fails, the ones made so far are removed again.
+    """
     missing = []
     for folder in [path, *path.parents]:
         if os.path.lexists(folder):
@@ -63,8 +72,11 @@ def _make(path: Path) -> list[Path]:
     for folder in reversed(missing):
         try:
             folder.mkdir()
-        except FileExistsError:  # made meanwhile by someone else: not ours
+        except FileExistsError:  # made meanwhile by someone else, or reached again through "..": not ours
             continue
+        except OSError:
+            _discard(created)
+            raise
         created.append(folder)
     return created
 
@@ -99,7 +111,7 @@ def claim(path: str | os.PathLike, key: str, sweep_marker: str | None = None, re
         result.release(discard_if_empty=True)
         raise FolderError(key, f"{path} is not a sweep folder (no {sweep_marker})")
     if entries and not resume:
-        result.release()
+        result.release(discard_if_empty=True)  # the folder is not ours; the ones made on the way to it are
         shown = ", ".join(sorted(entries)[:3]) + (", ..." if len(entries) > 3 else "")
         hint = f"; to finish the sweep there: heli run --resume {path}" if is_sweep else ""
         raise FolderError(key, f"{path} is not empty ({shown}): heli writes only into a new or empty folder{hint}")
