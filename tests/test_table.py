@@ -9,9 +9,11 @@ import statistics
 import pandas as pd
 import pytest
 import yaml
+from omegaconf import OmegaConf
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
+from heli_cli.config.plan import config_hash
 from heli_cli.tables import export
 from heli_cli.tables.collect import collect, metric_columns, override_columns
 from heli_cli.tables.query import QueryError, group, select, shape, where
@@ -26,11 +28,13 @@ def make_job(folder, overrides, metrics, status="ok", error=None, choices=None, 
     (folder / ".hydra").mkdir(parents=True)
     (folder / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
     (folder / ".hydra" / "hydra.yaml").write_text(yaml.safe_dump({"hydra": {"runtime": {"choices": choices or {"case": "1"}}}}))
-    (folder / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config or {"sim": {"T": 40.0}, "initial": {"x1": [0.5, 0.8]}}))
+    config = config or {"sim": {"T": 40.0}, "initial": {"x1": [0.5, 0.8]}}
+    (folder / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))
     if metrics is not None:
         payload = {"status": status, "error": error, "message": "", "overrides": overrides,
                    "metrics": {"status": status, **metrics} if metrics else {},
-                   "provenance": {"config_hash": f"h{seed}", "seeds": {"rbf": seed}, "heli_version": "0.1.0",
+                   "provenance": {"config_hash": config_hash(OmegaConf.create(config)), "seeds": {"rbf": seed},
+                                  "heli_version": "0.1.0",
                                   "git_commit": None, "numpy": "2", "scipy": "1", "hydra": "1.3.8", "python": "3.11"},
                    "wall_time_s": 1.5}
         (folder / "metrics.json").write_text(json.dumps(payload))

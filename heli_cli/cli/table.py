@@ -30,7 +30,7 @@ def table(
     sort: Optional[List[str]] = typer.Option(None, "--sort", "-s", help="Sort rows by these columns, comma-separated (ascending; missing last)."),
     desc: bool = typer.Option(False, "--desc", help="With --sort: descending."),
     precision: int = typer.Option(4, "--precision", help="Decimals in md and latex."),
-    save: bool = typer.Option(False, "--save", help=f"Also rewrite {' and '.join(TABLE_NAMES)} in every sweep folder found."),
+    save: bool = typer.Option(False, "--save", help=f"Also rewrite {' and '.join(TABLE_NAMES)} in every sweep folder found (only sweeps heli made)."),
 ) -> None:
     """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw).
 
@@ -65,9 +65,15 @@ def table(
     if not jobs:
         fail(f"PATH: no runs or sweeps under {', '.join(map(str, roots))}")
     if save:
+        from heli_cli.tables.owned import sweep_problem
         from heli_cli.tables.sweep_table import write_sweep_table
 
-        for sweep_dir in dict.fromkeys(j.sweep for j in jobs if j.sweep is not None):
+        sweeps = list(dict.fromkeys(j.sweep for j in jobs if j.sweep is not None))
+        for sweep_dir in sweeps:  # all checked before any table is written
+            problem = sweep_problem(sweep_dir, jobs)
+            if problem is not None:
+                fail(f"--save: {sweep_dir} is not a sweep heli made ({problem}); no table saved")
+        for sweep_dir in sweeps:
             try:
                 write_sweep_table(sweep_dir)
             except (KeyedError, OSError) as exc:

@@ -72,6 +72,27 @@ def provenance(plan: RunPlan) -> dict:
     }
 
 
+def heli_mark(cfg=None, run_dir: Path | None = None, plan: RunPlan | None = None) -> dict:
+    """The provenance of a job whose full provenance was not made: heli's mark alone (``tables/owned.py``).
+
+    The config hash is the plan's, else that of ``cfg``, else of the snapshot in ``run_dir``; without
+    any (a config that cannot even be hashed) the mark has no hash and the folder is not claimed as heli's.
+    """
+    mark = {"heli_version": heli_cli.__version__}
+    try:
+        if plan is not None:
+            mark["config_hash"] = plan.identity.config_hash
+        elif cfg is not None:
+            mark["config_hash"] = config_hash(cfg)
+        elif run_dir is not None:
+            from heli_cli.tables.owned import snapshot_hash
+
+            mark["config_hash"] = snapshot_hash(run_dir)
+    except Exception:  # noqa: BLE001  a config too broken to hash is recorded as the job's error already
+        pass
+    return mark
+
+
 def kernel_compiles(plan: RunPlan) -> bool:
     """Whether the plan's first simulation compiles the numba kernel (its on-disk cache is cold; 3-9 s, once)."""
     solver = plan.experiment.solver
@@ -173,6 +194,8 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
         payload.update(status="interrupted", error="interrupted by a signal before the run finished")
         raise
     finally:
+        if "provenance" not in payload:  # no plan (or no provenance): the folder still carries heli's mark
+            payload["provenance"] = heli_mark(cfg, plan=plan)
         if _cache_warnings()[notes_before:]:  # the kernel's disk cache was unreadable and rebuilt in this job
             payload.setdefault("warnings", []).extend(_cache_warnings()[notes_before:])
         if not deferred:
@@ -208,7 +231,8 @@ def mark_interrupted(run_dir: Path) -> None:
     run_dir = Path(run_dir)
     if (run_dir / SNAPSHOT).is_dir() and not (run_dir / METRICS).exists():
         write_metrics(run_dir, {"status": "interrupted", "message": "", "overrides": [], "metrics": {},
-                                "error": "interrupted by a signal before the run started"})
+                                "error": "interrupted by a signal before the run started",
+                                "provenance": heli_mark(run_dir=run_dir)})
 
 
 def _run_single(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, progress, result=None) -> None:

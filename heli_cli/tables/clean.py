@@ -11,6 +11,10 @@ removes what it should not:
 - Only finished jobs: a job folder whose ``metrics.json`` is a regular file with
   the shape heli writes (``read_payload``). A job without it is unfinished
   (running, killed) and a damaged one may not be heli's: both are left alone.
+- Only heli's folders: a job folder whose ``metrics.json`` carries heli's mark,
+  the config hash of its own ``.hydra/config.yaml`` (``heli_cli.tables.owned``);
+  a ``metrics.json`` written by hand or by another program is left alone, and so
+  is its folder.
 - Only the files heli writes, by name (``heli_cli.sinks.run_folder``).
   ``failed=True`` prunes a job whose status is ``error`` or ``interrupted``: its
   files, its ``.hydra/`` snapshot and then the empty folders; a job folder that
@@ -22,7 +26,8 @@ removes what it should not:
 
 A sweep whose jobs were pruned gets its table (``metrics.parquet``,
 ``metrics.csv``) rebuilt from its job folders: the pruned jobs become
-``missing`` rows, which ``heli run --resume`` runs again.
+``missing`` rows, which ``heli run --resume`` runs again. Only a sweep heli
+made (``owned.sweep_problem``): another's table is left as it is.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from heli_cli.errors import KeyedError
 from heli_cli.sinks import run_folder
 from heli_cli.sinks.run_folder import CORRUPT, MISSING, read_payload
 from heli_cli.tables.collect import find_jobs
+from heli_cli.tables.owned import job_problem, sweep_problem
 
 #: Statuses of a finished job that ``failed=True`` prunes (diverged, barrier_crossed, solver_failed are results).
 PRUNED = ("error", "interrupted")
@@ -127,6 +133,7 @@ def plan_clean(path, recordings: bool = False, timeseries: bool = False, failed:
     if not jobs:
         raise CleanError("PATH", f"no runs or sweeps under {path}")
     plan = CleanPlan(root)
+    foreign_sweeps: dict = {}  #: sweep folder -> why it is not heli's (None: it is)
     wanted = ((recordings, (run_folder.RECORDING,), "recording"), (timeseries, run_folder.TIMESERIES_FILES, "time series"))
     for job in jobs:
         folder, listed = job.path, len(plan.files)
@@ -142,6 +149,10 @@ def plan_clean(path, recordings: bool = False, timeseries: bool = False, failed:
         if status == CORRUPT:
             plan.kept.append(f"{folder}: {payload['error']}; left alone")
             continue
+        problem = job_problem(folder, payload)
+        if problem is not None:
+            plan.kept.append(f"{folder}: not a run folder heli wrote ({problem}); left alone")
+            continue
         if failed and status in PRUNED:
             files, problem = _prunable(folder)
             if problem is not None:
@@ -151,7 +162,12 @@ def plan_clean(path, recordings: bool = False, timeseries: bool = False, failed:
             snapshot = folder / run_folder.SNAPSHOT
             plan.folders += ([snapshot] if snapshot.is_dir() else []) + [folder]
             if job.sweep is not None and job.sweep not in plan.sweeps:
-                plan.sweeps.append(job.sweep)
+                if job.sweep not in foreign_sweeps:
+                    foreign_sweeps[job.sweep] = sweep_problem(job.sweep, jobs)
+                    if foreign_sweeps[job.sweep] is not None:
+                        plan.kept.append(f"{job.sweep}: its table is not rebuilt: {foreign_sweeps[job.sweep]}")
+                if foreign_sweeps[job.sweep] is None:
+                    plan.sweeps.append(job.sweep)
         else:
             for chosen, names, why in wanted:
                 for name in names if chosen else ():

@@ -1,0 +1,153 @@
+"""Which job and sweep folders heli made: what ``heli clean`` and ``heli table --save`` may change.
+
+heli's mark on a job folder is the ``provenance`` of its ``metrics.json``
+(``launch/job.py``): ``heli_version`` and ``config_hash``, the hash of the job's
+config as ``config.plan.config_hash`` computes it. A job folder is heli's when
+that hash is the hash of its ``.hydra/config.yaml`` read back: a hand-written
+``metrics.json``, or one from another Hydra application, carries no such pair
+(and one copied beside another job's snapshot carries the wrong hash). Every
+folder heli has written carries the mark, those of earlier versions too.
+
+A sweep folder is heli's when at least one of its jobs is and no job with a
+readable ``metrics.json`` is foreign; jobs that are unfinished or damaged
+count neither way.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import stat
+from pathlib import Path
+
+from heli_cli.sinks import run_folder
+from heli_cli.sinks.run_folder import usable
+
+#: The largest ``.hydra/config.yaml`` read back (heli's are a few kB).
+MAX_SNAPSHOT_BYTES = 1 << 20
+_HASH = re.compile(r"^[0-9a-f]{16}$")
+#: An interpolation that calls a resolver (``${oc.env:X}``, ``${now:...}``): never resolved from a folder's file.
+_RESOLVER = re.compile(r"\$\{[^}]*:")
+
+_LOADER = None
+
+
+def _loader():
+    """libyaml's safe loader reading what OmegaConf's dumper writes as OmegaConf reads it: no dates."""
+    global _LOADER
+    if _LOADER is None:
+        import yaml
+
+        base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+        class SnapshotLoader(base):
+            pass
+
+        SnapshotLoader.yaml_implicit_resolvers = {
+            first: [(tag, regexp) for tag, regexp in resolvers if tag != "tag:yaml.org,2002:timestamp"]
+            for first, resolvers in base.yaml_implicit_resolvers.items()}
+        _LOADER = SnapshotLoader
+    return _LOADER
+
+
+def _small_regular_text(path: Path) -> str | None:
+    """The text of ``path`` if it is a regular file (not a symlink, FIFO or device) of at most
+    ``MAX_SNAPSHOT_BYTES``; None otherwise. Never blocks: the file is opened non-blocking."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
+    except OSError:
+        return None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_SNAPSHOT_BYTES:
+            return None
+        data = os.read(fd, MAX_SNAPSHOT_BYTES + 1)
+    except OSError:
+        return None
+    finally:
+        os.close(fd)
+    try:
+        return data.decode()
+    except UnicodeDecodeError:
+        return None
+
+
+def _shares_nodes(value, seen: set) -> bool:
+    """Whether a mapping or list occurs twice (a YAML alias, which heli's dumper never writes)."""
+    if isinstance(value, (dict, list)):
+        if id(value) in seen:
+            return True
+        seen.add(id(value))
+        return any(_shares_nodes(v, seen) for v in (value.values() if isinstance(value, dict) else value))
+    return False
+
+
+def snapshot_hash(folder: Path) -> str | None:
+    """``config_hash`` of the job config in ``folder/.hydra/config.yaml``; None if there is none heli could hash.
+
+    A config whose values interpolate other values is resolved as the run did; one that calls a
+    resolver, uses YAML aliases or is not a mapping is not hashed (heli writes none of them).
+    """
+    import yaml
+
+    from heli_cli.config.plain import has_interpolation, strings
+    from heli_cli.config.plan import config_hash
+    from heli_cli.config.yaml_text import ConfigText
+
+    text = _small_regular_text(Path(folder) / run_folder.CONFIG_SNAPSHOT)
+    if text is None:
+        return None
+    try:
+        plain = yaml.load(text, Loader=_loader())
+    except (yaml.YAMLError, ValueError, RecursionError):
+        return None
+    if not isinstance(plain, dict) or _shares_nodes(plain, set()):
+        return None
+    try:
+        if not has_interpolation(plain):
+            return config_hash(None, ConfigText(None, plain=plain)) if getattr(yaml, "__with_libyaml__", False) \
+                else config_hash(_omegaconf(plain))
+        if any(_RESOLVER.search(s) for s in strings(plain)):
+            return None
+        return config_hash(_omegaconf(plain))
+    except Exception:  # an interpolation to a missing key, a value OmegaConf refuses: not a config heli wrote
+        return None
+
+
+def _omegaconf(plain: dict):
+    from omegaconf import OmegaConf
+
+    return OmegaConf.create(plain)
+
+
+def job_problem(folder: Path, payload: dict) -> str | None:
+    """Why the job folder with this (usable) ``metrics.json`` payload is not one heli wrote, or None if it is."""
+    provenance = payload.get("provenance")
+    mark = provenance if isinstance(provenance, dict) else {}
+    recorded = mark.get("config_hash")
+    if not isinstance(mark.get("heli_version"), str) or not isinstance(recorded, str) or not _HASH.match(recorded):
+        return f"its {run_folder.METRICS} carries no heli mark (provenance.heli_version and config_hash)"
+    found = snapshot_hash(folder)
+    if found is None:
+        return f"it has no {run_folder.CONFIG_SNAPSHOT} that heli wrote"
+    if found != recorded:
+        return f"the config hash in its {run_folder.METRICS} ({recorded}) is not that of its {run_folder.CONFIG_SNAPSHOT} ({found})"
+    return None
+
+
+def sweep_problem(sweep: Path, jobs) -> str | None:
+    """Why ``sweep`` is not a sweep folder heli made, or None; ``jobs``: its JobFolders (``tables.collect.find_jobs``)."""
+    helis = 0
+    for job in jobs:
+        if job.sweep is None or Path(job.sweep).resolve() != Path(sweep).resolve() or not job.path.is_dir():
+            continue
+        payload = run_folder.read_metrics(job.path)
+        if not usable(payload):
+            continue
+        problem = job_problem(job.path, payload)
+        if problem is not None:
+            return f"its job {job.path.name} is not heli's: {problem}"
+        helis += 1
+    if not helis:
+        return "none of its jobs is a finished heli run"
+    return None

@@ -1,0 +1,132 @@
+"""heli changes only what heli made: folders, run folders, figures, tables and stores that are not its own stay as they are.
+
+A folder is heli's by the mark its metrics.json carries (the config hash of its own
+``.hydra/config.yaml``); a foreign one is made here as another program would leave it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from in_process import heli_main
+
+
+def tree(root: Path) -> dict:
+    """Every entry under ``root`` (links not followed): relative path -> (size, mtime_ns, bytes of a small file)."""
+    out = {}
+    for here, dirs, files in os.walk(root):
+        for name in dirs + files:
+            p = Path(here) / name
+            st = os.lstat(p)
+            content = p.read_bytes() if p.is_file() and not p.is_symlink() and st.st_size < 1 << 16 else None
+            out[str(p.relative_to(root))] = (st.st_size, st.st_mtime_ns, content)
+    return out
+
+
+@pytest.fixture(scope="module")
+def made_run(tmp_path_factory):
+    """One heli run (0.05 s, with its recording), made once; tests copy it."""
+    base = tmp_path_factory.mktemp("owned_run")
+    done = heli_main("run", "sim.T=0.05", f"hydra.run.dir={base / 'run'}", cwd=base)
+    assert done.returncode == 0, done.stderr
+    assert (base / "run" / "recording.rrd").is_file() and (base / "run" / "timeseries.parquet").is_file()
+    return base / "run"
+
+
+def foreign_job(folder: Path, status: str) -> Path:
+    """A job folder of another Hydra application: its own snapshot and metrics.json, files named as heli's."""
+    (folder / ".hydra").mkdir(parents=True)
+    (folder / ".hydra" / "config.yaml").write_text("model:\n  lr: 0.001\n  layers: 4\n")
+    (folder / ".hydra" / "hydra.yaml").write_text("hydra:\n  job:\n    name: train\n")
+    (folder / ".hydra" / "overrides.yaml").write_text("- model.lr=0.001\n")
+    (folder / "metrics.json").write_text(json.dumps({"status": status}))
+    (folder / "recording.rrd").write_bytes(b"the user's own recording")
+    (folder / "timeseries.parquet").write_bytes(b"the user's own data")
+    return folder
+
+
+# --- a refused run folder leaves no folder it made ----------------------------------------------------
+
+@pytest.mark.parametrize("key", ["hydra.run.dir", "hydra.sweep.dir"])
+def test_a_refused_run_folder_through_dotdot_leaves_none_of_the_folders_it_made(tmp_path, key):
+    (tmp_path / "pre").mkdir()
+    (tmp_path / "pre" / "mine.txt").write_text("the user's")
+    sweep = ["-m", "case=1,2"] if key == "hydra.sweep.dir" else []
+    done = heli_main("run", *sweep, "sim.T=0.05", f"{key}=newa/newb/../../pre", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "is not empty" in done.stderr and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pre"]
+    assert sorted(p.name for p in (tmp_path / "pre").iterdir()) == ["mine.txt"]
+
+
+def test_a_run_folder_under_a_file_through_dotdot_leaves_none_of_the_folders_it_made(tmp_path):
+    (tmp_path / "afile").write_text("the user's")
+    done = heli_main("run", "sim.T=0.05", "hydra.run.dir=newa/../afile/run", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "hydra.run.dir" in done.stderr and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+# --- heli clean: only heli's run folders --------------------------------------------------------------
+
+def test_clean_leaves_a_hand_written_ok_metrics_json_and_its_files_alone(tmp_path):
+    folder = tmp_path / "mine" / "run"
+    folder.mkdir(parents=True)
+    (folder / "metrics.json").write_text('{"status": "ok"}')
+    (folder / "recording.rrd").write_bytes(b"the user's own recording")
+    (folder / "timeseries.parquet").write_bytes(b"the user's own data")
+    before = tree(tmp_path)
+    done = heli_main("clean", str(tmp_path / "mine"), "--recordings", "--timeseries", "--yes", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "nothing to remove" in done.stdout and "no heli mark" in done.stderr
+    assert tree(tmp_path) == before
+
+
+def test_clean_failed_leaves_a_foreign_hydra_job_folder_whole(tmp_path):
+    foreign_job(tmp_path / "multirun" / "0", "error")
+    before = tree(tmp_path)
+    done = heli_main("clean", str(tmp_path / "multirun"), "--failed", "--recordings", "--yes", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "nothing to remove" in done.stdout and "not a run folder heli wrote" in done.stderr
+    assert tree(tmp_path) == before
+
+
+def test_clean_leaves_a_heli_metrics_json_copied_beside_another_snapshot_alone(made_run, tmp_path):
+    folder = foreign_job(tmp_path / "runs" / "0", "ok")
+    shutil.copy(made_run / "metrics.json", folder / "metrics.json")  # heli's mark, not this snapshot's hash
+    before = tree(tmp_path)
+    done = heli_main("clean", str(tmp_path / "runs"), "--recordings", "--timeseries", "--yes", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "is not that of its .hydra/config.yaml" in done.stderr
+    assert tree(tmp_path) == before
+
+
+def test_clean_still_removes_from_heli_run_folders(made_run, tmp_path):
+    run = tmp_path / "outputs" / "run"
+    shutil.copytree(made_run, run)
+    foreign_job(tmp_path / "outputs" / "theirs", "error")
+    done = heli_main("clean", str(tmp_path / "outputs"), "--recordings", "--failed", "--yes", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert not (run / "recording.rrd").exists() and (run / "metrics.json").is_file()
+    assert (tmp_path / "outputs" / "theirs" / "recording.rrd").is_file()
+
+
+# --- heli table --save: only heli's sweeps ------------------------------------------------------------
+
+def test_table_save_leaves_a_foreign_sweeps_own_table_alone(tmp_path):
+    sweep = tmp_path / "multirun"
+    for num in range(2):
+        foreign_job(sweep / str(num), "ok")
+    (sweep / "multirun.yaml").write_text("hydra:\n  job:\n    name: train\n")
+    (sweep / "metrics.csv").write_text("lr,accuracy\n0.001,0.93\n")
+    before = tree(tmp_path)
+    done = heli_main("table", str(sweep), "--save", "-f", "csv", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("heli: error: --save:") and "not a sweep heli made" in done.stderr
+    assert done.stderr.count("\n") == 1
+    assert tree(tmp_path) == before
