@@ -130,3 +130,34 @@ def test_table_save_leaves_a_foreign_sweeps_own_table_alone(tmp_path):
     assert done.stderr.startswith("heli: error: --save:") and "not a sweep heli made" in done.stderr
     assert done.stderr.count("\n") == 1
     assert tree(tmp_path) == before
+
+
+# --- heli plot: the default figure name replaces only heli's own figure --------------------------------
+
+def test_plot_without_out_does_not_replace_a_users_figure_of_that_name(made_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(made_run, run)
+    first = heli_main("plot", str(run), "--format", "png,pdf,svg", "--dpi", "50", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    again = heli_main("plot", str(run), "--format", "pdf", "--dpi", "50", cwd=tmp_path)  # heli's own: replaced
+    assert again.returncode == 0 and again.stdout == f"{run / 'figure2.pdf'}\n", again.stderr
+    (run / "figure2.pdf").write_bytes(b"%PDF-1.4 the user's own figure 2")
+    before = tree(tmp_path)
+    done = heli_main("plot", str(run), "--format", "png,pdf", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("heli: error: --out:") and "heli did not write it" in done.stderr
+    assert done.stderr.count("\n") == 1
+    assert tree(tmp_path) == before  # nothing written, not even the PNG
+    from heli_cli.sinks.figures import made_by_heli
+
+    assert made_by_heli(run / "figure2.png") and made_by_heli(run / "figure2.svg")
+
+
+def test_plot_without_out_does_not_write_through_a_symlink_at_the_default_name(made_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(made_run, run)
+    (tmp_path / "thesis.png").write_bytes(b"the user's own image")
+    (run / "figure2.png").symlink_to(tmp_path / "thesis.png")
+    done = heli_main("plot", str(run), "--format", "png", cwd=tmp_path)
+    assert done.returncode == 2 and "heli did not write it" in done.stderr
+    assert (tmp_path / "thesis.png").read_bytes() == b"the user's own image"

@@ -58,7 +58,8 @@ def _trajectory(run_dir: Path):
 
 def plot(
     paths: list[Path] = typer.Argument(..., help="Run folders or sweep folders."),
-    out: Path = typer.Option(None, "--out", help="Output path without suffix (default: <folder>/figure2)."),
+    out: Path = typer.Option(None, "--out", help="Output path without suffix (default: <folder>/figure2, "
+                       "which replaces only a figure heli wrote)."),
     formats: str = typer.Option("png,pdf", "--format", help="Comma-separated: png, pdf, svg."),
     width: str = typer.Option("double", "--width",
                               help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
@@ -85,7 +86,10 @@ def plot(
         if not found:
             fail(f"{path}: no run with {TIMESERIES} found")
         runs += found
+    import os
+
     from heli_cli.errors import KeyedError
+    from heli_cli.sinks.figures import made_by_heli
     from heli_cli.sinks.files import output_target
 
     target = out if out is not None else (paths[0] if paths[0].is_dir() else paths[0].parent) / "figure2"
@@ -94,6 +98,11 @@ def plot(
             output_target(Path(target).with_suffix(f".{fmt}"), "--out")
     except KeyedError as exc:
         fail(str(exc))
+    for fmt in chosen if out is None else ():  # the default name in a run folder replaces only heli's own figure
+        default = Path(target).with_suffix(f".{fmt}")
+        if os.path.lexists(default) and not made_by_heli(default):
+            fail(f"--out: {default} exists and heli did not write it; nothing written "
+                 "(give --out PATH to write the figure elsewhere)")
     trajectories, readable, problems = [], [], []
     for run_dir in runs:
         traj, problem = _trajectory(run_dir)

@@ -1,14 +1,30 @@
-"""Write matplotlib figures atomically (PNG and PDF), at the size they were built (print size)."""
+"""Write matplotlib figures atomically (PNG, PDF and SVG), at the size they were built (print size).
+
+Every figure names heli as its maker in its metadata (``MAKER``: PNG ``Software``,
+PDF and SVG ``Creator``), so ``made_by_heli`` can tell a figure heli wrote from a
+file of the same name that someone else put there.
+"""
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
+import heli_cli
 from heli_cli.sinks.files import atomic_path
-
 
 #: Resolution of raster formats (PNG) [dots per inch]; PDF and SVG are vector.
 DPI = 200
+#: The maker a figure heli writes names, followed by heli's version.
+MAKER = "heli_cli"
+#: The metadata key that carries the maker, per format.
+_MAKER_KEY = {"png": "Software", "pdf": "Creator", "svg": "Creator"}
+#: How the maker reads in the file's bytes, per suffix: a PNG text chunk, a PDF info string, SVG's dc:creator.
+_MARKS = {".png": b"tEXtSoftware\x00" + MAKER.encode() + b" ", ".pdf": b"/Creator (" + MAKER.encode() + b" ",
+          ".svg": b"<dc:title>" + MAKER.encode() + b" "}
+#: Bytes read at each end of a file to find the mark (PNG and SVG write it at the start, PDF at the end).
+_MARK_SPAN = 1 << 16
 
 
 def save_figure(fig, target: Path, formats=("png", "pdf"), dpi: int = DPI) -> list[Path]:
@@ -20,7 +36,31 @@ def save_figure(fig, target: Path, formats=("png", "pdf"), dpi: int = DPI) -> li
     for fmt in formats:
         path = Path(target).with_suffix(f".{fmt}")
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format=fmt, dpi=dpi)
+            fig.savefig(tmp, format=fmt, dpi=dpi, metadata={_MAKER_KEY[fmt]: f"{MAKER} {heli_cli.__version__}"})
         written.append(path)
     plt.close(fig)
     return written
+
+
+def made_by_heli(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a regular file (not a symlink) holding a figure heli wrote (its maker mark).
+
+    Only the first and last 64 KiB are read, without blocking (a FIFO is not a figure).
+    """
+    mark = _MARKS.get(Path(path).suffix.lower())
+    if mark is None:
+        return False
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
+    except OSError:
+        return False
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            return False
+        ends = os.pread(fd, _MARK_SPAN, 0) + os.pread(fd, _MARK_SPAN, max(st.st_size - _MARK_SPAN, 0))
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+    return mark in ends
