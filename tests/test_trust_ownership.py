@@ -161,3 +161,81 @@ def test_plot_without_out_does_not_write_through_a_symlink_at_the_default_name(m
     done = heli_main("plot", str(run), "--format", "png", cwd=tmp_path)
     assert done.returncode == 2 and "heli did not write it" in done.stderr
     assert (tmp_path / "thesis.png").read_bytes() == b"the user's own image"
+
+
+# --- heli export mlflow: only an MLflow store, and every run exported whole -------------------------------
+
+def needs_mlflow():
+    pytest.importorskip("mlflow")
+    pytest.importorskip("sqlalchemy")
+    os.environ["MLFLOW_DISABLE_TELEMETRY"] = "true"
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient
+
+
+@pytest.fixture(scope="module")
+def empty_db(tmp_path_factory):
+    """A new MLflow SQLite store, made once (MLflow's schema migrations take seconds); tests copy it."""
+    MlflowClient = needs_mlflow()
+    db = tmp_path_factory.mktemp("owned_db") / "empty.db"
+    MlflowClient(tracking_uri=f"sqlite:///{db}").search_experiments()
+    return db
+
+
+def _users_database(db: Path) -> None:
+    import sqlite3
+
+    con = sqlite3.connect(db)
+    con.execute("CREATE TABLE patients (id INTEGER PRIMARY KEY, name TEXT)")
+    con.execute("INSERT INTO patients (name) VALUES ('A. Smith')")
+    con.commit()
+    con.close()
+
+
+@pytest.mark.parametrize("make, why", [(_users_database, "is a database that is not an MLflow store (tables: patients)"),
+                                       (lambda db: db.write_text("my notes\n" * 200), "cannot be read as a SQLite database")])
+def test_export_refuses_a_sqlite_file_that_is_not_empty_and_not_mlflows(made_run, tmp_path, make, why):
+    needs_mlflow()
+    db = tmp_path / "user.db"
+    make(db)
+    before = tree(tmp_path)
+    done = heli_main("export", "mlflow", str(made_run), "--tracking-uri", f"sqlite:///{db}", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("heli: error: --tracking-uri:") and why in done.stderr, done.stderr
+    assert done.stderr.count("\n") == 1
+    assert tree(tmp_path) == before
+
+
+@pytest.mark.parametrize("stop, code", [(KeyboardInterrupt, 130), (OSError, 1)])
+def test_an_export_stopped_during_the_upload_is_done_again_whole(made_run, tmp_path, monkeypatch, empty_db, stop, code):
+    import hashlib
+
+    MlflowClient = needs_mlflow()
+    run = tmp_path / "run"
+    shutil.copytree(made_run, run)
+    shutil.copy(empty_db, tmp_path / "mlflow.db")
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    real = MlflowClient.log_artifact
+
+    def stopped(self, run_id, local_path, artifact_path=None):
+        if Path(local_path).name == "recording.rrd":  # a kill (or a full disk) midway through the artifacts
+            raise stop("stopped during the upload")
+        return real(self, run_id, local_path, artifact_path)
+
+    monkeypatch.setattr(MlflowClient, "log_artifact", stopped)
+    first = heli_main("export", "mlflow", str(run), "-t", uri, cwd=tmp_path)
+    assert first.returncode == code, first.stderr
+    monkeypatch.setattr(MlflowClient, "log_artifact", real)
+    again = heli_main("export", "mlflow", str(run), "-t", uri, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert "exported 1 MLflow run(s)" in again.stdout and "already there" not in again.stdout
+    client = MlflowClient(tracking_uri=uri)
+    runs = client.search_runs([client.get_experiment_by_name("heli").experiment_id])
+    assert len(runs) == 1  # the stopped export's run is gone
+    (done,) = runs
+    assert done.info.status == "FINISHED"
+    assert done.data.tags["heli.record"] == hashlib.sha256((run / "metrics.json").read_bytes()).hexdigest()[:16]
+    files = {f.path: f.file_size for f in client.list_artifacts(done.info.run_id)}
+    assert files["recording.rrd"] == os.path.getsize(run / "recording.rrd") and "metrics.json" in files
+    assert heli_main("export", "mlflow", str(run), "-t", uri, cwd=tmp_path).stdout.endswith("1 already there\n")

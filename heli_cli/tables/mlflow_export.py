@@ -15,14 +15,20 @@ statuses map to MLflow's: a result (``ok``, ``diverged``, ``barrier_crossed``,
 
 Exporting again adds only what is new: a run already in the experiment with the
 same path and the same ``metrics.json`` (tag ``heli.record``, a hash of the file)
-is skipped; a job resumed since gets a new run.
+is skipped; a job resumed since gets a new run. ``heli.record`` is logged last,
+after every artifact and the run's end status: an export is complete or is done
+again. A run of the path without it, or still ``RUNNING`` (an export killed
+midway), is deleted and made afresh; one whose export raised is deleted at once.
 
 Only local stores: ``sqlite:///PATH.db`` or a folder (``file:PATH`` or a plain
 path; MLflow 3 keeps the folder store in maintenance mode, heli opts in for the
 call). Never a server: any other scheme is refused before mlflow is imported,
 MLflow's telemetry is switched off, and logging is synchronous. Artifacts of a
 new experiment in a SQLite store go to ``mlartifacts/`` beside the database
-(MLflow's own default would be ``./mlruns`` in the working directory).
+(MLflow's own default would be ``./mlruns`` in the working directory). An existing
+SQLite file must be empty or MLflow's own (``check_sqlite``, read with the
+standard library before MLflow opens it): MLflow never adds its tables to another
+program's database.
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ import math
 import os
 import re
 import stat
-from contextlib import contextmanager
+from contextlib import closing, contextmanager
+from typing import NamedTuple
 from dataclasses import dataclass, field
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -53,6 +60,12 @@ _NAME = re.compile(r"[^/\w.\- :]")  # what MLflow allows in param and metric nam
 _MAX_PARAM, _MAX_TAG, _BATCH = 6000, 8000, 100
 #: Sweep-level files a parent run holds, besides its figures and the study folders (run_folder.STUDY_DIRS).
 _SWEEP_FILES = (*TABLE_NAMES, SWEEP_MARKER)
+#: The tag logged last on a run heli exports: its presence (and an end status) means the export is complete.
+RECORD_TAG = "heli.record"
+#: Tables every MLflow SQLite store has, whatever its version.
+MLFLOW_TABLES = frozenset({"alembic_version", "experiments", "runs", "metrics", "params", "tags"})
+#: Seconds ``check_sqlite`` waits for a database another process holds locked.
+SQLITE_TIMEOUT_S = 2.0
 
 
 class MlflowMissing(RuntimeError):
@@ -106,6 +119,37 @@ def parse_store(uri: str) -> Store:
     if folder.exists() and not folder.is_dir():
         raise KeyedError(key, f"{text!r}: {folder} is not a folder")
     return Store(folder.as_uri(), "file", None)
+
+
+def check_sqlite(db: Path) -> None:
+    """Refuse, with KeyedError naming ``--tracking-uri``, a database MLflow would add its tables to.
+
+    Allowed: no file yet, an empty file or database, or an MLflow store (``MLFLOW_TABLES``).
+    Read with the standard library's sqlite3, read-only, waiting at most ``SQLITE_TIMEOUT_S``
+    for a lock; only a regular file is opened (a FIFO would block the open).
+    """
+    import sqlite3
+
+    key = "--tracking-uri"
+    try:
+        st = os.stat(db)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise KeyedError(key, f"{db}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise KeyedError(key, f"{db} is not a regular file; give a new file or an MLflow SQLite store")
+    if st.st_size == 0:
+        return
+    try:
+        with closing(sqlite3.connect(f"{db.as_uri()}?mode=ro", uri=True, timeout=SQLITE_TIMEOUT_S)) as con:
+            tables = {row[0] for row in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+    except sqlite3.Error as exc:
+        raise KeyedError(key, f"{db} cannot be read as a SQLite database ({exc}); nothing written") from None
+    if tables and not MLFLOW_TABLES <= tables:
+        shown = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
+        raise KeyedError(key, f"{db} is a database that is not an MLflow store (tables: {shown}); nothing written; "
+                              "give a new file or an MLflow SQLite store")
 
 
 @contextmanager
@@ -192,18 +236,50 @@ def _folder_files(folder: Path, where: str) -> list[tuple[Path, str]]:
     return [(p, where) for p in sorted(folder.iterdir()) if _regular(p)]
 
 
-def _existing(client, experiment_id: str) -> dict[str, tuple[str, str]]:
-    """heli.path -> (heli.record, run id) of the runs heli exported into the experiment before."""
+class Exported(NamedTuple):
+    """A run heli exported into the experiment before."""
+
+    record: str  #: its ``heli.record`` ("" if the export did not get that far)
+    run_id: str
+    complete: bool  #: ``heli.record`` logged and the run ended: every artifact is there
+
+
+def _existing(client, experiment_id: str) -> dict[str, list[Exported]]:
+    """heli.path -> the runs heli exported into the experiment before for it."""
     found, token = {}, None
     while True:
         page = client.search_runs([experiment_id], max_results=1000, page_token=token)
         for run in page:
             tags = run.data.tags
             if "heli.path" in tags:
-                found[tags["heli.path"]] = (tags.get("heli.record", ""), run.info.run_id)
+                complete = RECORD_TAG in tags and run.info.status in ("FINISHED", "FAILED", "KILLED")
+                found.setdefault(tags["heli.path"], []).append(
+                    Exported(tags.get(RECORD_TAG, ""), run.info.run_id, complete))
         token = page.token
         if not token:
             return found
+
+
+def _redo(client, existing: dict, key: str) -> None:
+    """Delete the incomplete runs of ``key`` (an export killed midway): the one made next replaces them."""
+    for run in existing.get(key, []):
+        if not run.complete:
+            client.delete_run(run.run_id)
+    existing[key] = [run for run in existing.get(key, []) if run.complete]
+
+
+@contextmanager
+def _new_run(client, experiment_id: str, start_time, run_name: str):
+    """A fresh MLflow run; deleted again if its export raises (a kill leaves it incomplete: ``_redo``)."""
+    run = client.create_run(experiment_id, start_time=start_time, run_name=run_name)
+    try:
+        yield run.info.run_id
+    except Exception:
+        try:
+            client.delete_run(run.info.run_id)
+        except Exception:  # noqa: BLE001  the store failed: the next export redoes the run all the same
+            pass
+        raise
 
 
 def _experiment(client, store: Store, name: str) -> str:
@@ -244,7 +320,7 @@ def _job_fields(job, payload: dict, swept: list[str], cache: dict) -> tuple[dict
     if wall is not None:
         metrics["wall_time_s"] = wall
     tags = {"heli.status": record["status"], "heli.path": str(job.path.resolve()),
-            "heli.record": _record_hash(job.path / run_folder.METRICS), "heli.overrides": " ".join(payload.get("overrides") or [])}
+            "heli.overrides": " ".join(payload.get("overrides") or [])}
     for key in ("error", "message"):
         if record.get(key):
             tags[f"heli.{key}"] = record[key]
@@ -291,6 +367,8 @@ def export_runs(paths, tracking_uri: str, experiment: str = "heli", timeseries: 
     store = parse_store(tracking_uri)
     if not experiment or len(experiment) > 500:
         raise KeyedError("--experiment", "needs a name of 1..500 characters")
+    if store.kind == "sqlite":
+        check_sqlite(Path(store.uri[len("sqlite:///"):]))
     all_jobs = find_jobs(paths)  # with the sweeps' never-started jobs: they count in the parent's n_failed
     if not all_jobs:
         raise KeyedError("PATH", f"no runs or sweeps under {', '.join(map(str, paths))}")
@@ -316,20 +394,22 @@ def export_runs(paths, tracking_uri: str, experiment: str = "heli", timeseries: 
                 result.skipped.append(f"{job.path}: {why}; not exported")
                 continue
             key, digest = str(job.path.resolve()), _record_hash(job.path / run_folder.METRICS)
-            if existing.get(key, ("", ""))[0] == digest:
+            if any(run.complete and run.record == digest for run in existing.get(key, [])):
                 result.already += 1
                 continue
+            _redo(client, existing, key)
             params, metrics, tags, name = _job_fields(job, payload, swept.get(job.sweep, []), cache)
             if job.sweep is not None:
                 tags["mlflow.parentRunId"] = _parent(client, result, existing, parents, job.sweep, all_jobs)
             end = _time_ms(job.path / run_folder.METRICS)
             start = end - int(1000 * (metrics.get("wall_time_s") or 0.0))
-            run = client.create_run(result.experiment_id, start_time=start, run_name=name)
-            _log(client, run.info.run_id, params, metrics, tags, end)
-            for local, where in _artifacts(job.path, timeseries, recording):
-                client.log_artifact(run.info.run_id, str(local), where)
-            client.set_terminated(run.info.run_id, RUN_STATUS.get(payload["status"], "FAILED"), end_time=end)
-            result.exported.append(run.info.run_id)
+            with _new_run(client, result.experiment_id, start, name) as run_id:
+                _log(client, run_id, params, metrics, tags, end)
+                for local, where in _artifacts(job.path, timeseries, recording):
+                    client.log_artifact(run_id, str(local), where)
+                client.set_terminated(run_id, RUN_STATUS.get(payload["status"], "FAILED"), end_time=end)
+                client.set_tag(run_id, RECORD_TAG, digest)  # last: the export of this run is complete
+            result.exported.append(run_id)
     return result
 
 
@@ -338,28 +418,30 @@ def _parent(client, result: ExportResult, existing: dict, parents: dict, sweep: 
     key = str(sweep.resolve())
     if key in parents:
         return parents[key]
-    if key in existing:
-        parents[key] = existing[key][1]
+    done = [run for run in existing.get(key, []) if run.complete]
+    if done:
+        parents[key] = done[0].run_id
         return parents[key]
+    _redo(client, existing, key)
     jobs = [j for j in all_jobs if j.sweep == sweep]
     statuses = [read_payload(j.path / run_folder.METRICS)["status"] for j in jobs]
     marker = sweep / SWEEP_MARKER
     when = _time_ms(marker) if _regular(marker) else None
     ends = [_time_ms(j.path / run_folder.METRICS) for j in jobs if _regular(j.path / run_folder.METRICS)]
-    run = client.create_run(result.experiment_id, start_time=when, run_name="/".join(sweep.resolve().parts[-2:]))
-    tags = {"heli.path": key, "heli.kind": "sweep", "heli.record": "sweep"}
-    _log(client, run.info.run_id, {}, {"n_jobs": float(len(statuses)),
-                                       "n_failed": float(sum(s in FAILED for s in statuses))}, tags,
-         when or 0)
     files = [sweep / n for n in _SWEEP_FILES]
     files += [p for p in sorted(sweep.iterdir()) if p.suffix.lower() in run_folder.FIGURE_SUFFIXES]
-    for path in files:
-        if _regular(path):
-            client.log_artifact(run.info.run_id, str(path))
-    for folder in run_folder.STUDY_DIRS:
-        for local, where in _folder_files(sweep / folder, folder):
-            client.log_artifact(run.info.run_id, str(local), where)
-    client.set_terminated(run.info.run_id, "FINISHED", end_time=max(ends) if ends else None)
-    parents[key] = run.info.run_id
-    result.exported.append(run.info.run_id)
-    return run.info.run_id
+    with _new_run(client, result.experiment_id, when, "/".join(sweep.resolve().parts[-2:])) as run_id:
+        tags = {"heli.path": key, "heli.kind": "sweep"}
+        _log(client, run_id, {}, {"n_jobs": float(len(statuses)), "n_failed": float(sum(s in FAILED for s in statuses))},
+             tags, when or 0)
+        for path in files:
+            if _regular(path):
+                client.log_artifact(run_id, str(path))
+        for folder in run_folder.STUDY_DIRS:
+            for local, where in _folder_files(sweep / folder, folder):
+                client.log_artifact(run_id, str(local), where)
+        client.set_terminated(run_id, "FINISHED", end_time=max(ends) if ends else None)
+        client.set_tag(run_id, RECORD_TAG, "sweep")  # last: the parent's export is complete
+    parents[key] = run_id
+    result.exported.append(run_id)
+    return run_id
