@@ -239,3 +239,27 @@ def test_an_export_stopped_during_the_upload_is_done_again_whole(made_run, tmp_p
     files = {f.path: f.file_size for f in client.list_artifacts(done.info.run_id)}
     assert files["recording.rrd"] == os.path.getsize(run / "recording.rrd") and "metrics.json" in files
     assert heli_main("export", "mlflow", str(run), "-t", uri, cwd=tmp_path).stdout.endswith("1 already there\n")
+
+
+# --- every metrics.json heli writes carries its mark ----------------------------------------------------
+
+def test_a_job_that_failed_before_its_plan_or_was_stopped_before_it_began_is_still_heli_s(made_run, tmp_path, compose_cfg):
+    from omegaconf import OmegaConf
+
+    from heli_cli.launch.job import execute, mark_interrupted
+    from heli_cli.sinks.run_folder import read_metrics
+    from heli_cli.tables.owned import job_problem
+
+    stopped = tmp_path / "stopped"
+    shutil.copytree(made_run, stopped)
+    (stopped / "metrics.json").unlink()
+    mark_interrupted(stopped)
+    assert read_metrics(stopped)["status"] == "interrupted" and job_problem(stopped, read_metrics(stopped)) is None
+
+    cfg = compose_cfg("sim.dt=-1")  # composes, but its plan is refused
+    failed = tmp_path / "failed"
+    (failed / ".hydra").mkdir(parents=True)
+    (failed / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(cfg))  # the snapshot, as Hydra writes it
+    payload = execute(cfg, failed, ["sim.dt=-1"])
+    assert payload["status"] == "error" and "sim.dt" in payload["error"]
+    assert job_problem(failed, read_metrics(failed)) is None
