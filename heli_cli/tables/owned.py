@@ -6,7 +6,9 @@ config as ``config.plan.config_hash`` computes it. A job folder is heli's when
 that hash is the hash of its ``.hydra/config.yaml`` read back: a hand-written
 ``metrics.json``, or one from another Hydra application, carries no such pair
 (and one copied beside another job's snapshot carries the wrong hash). Every
-folder heli has written carries the mark, those of earlier versions too.
+job folder heli writes carries the mark, and so do those of earlier versions,
+except a job stopped before it began or whose plan was refused: those had no
+provenance, and are left alone like any other folder.
 
 A sweep folder is heli's when at least one of its jobs is and no job with a
 readable ``metrics.json`` is foreign; jobs that are unfinished or damaged
