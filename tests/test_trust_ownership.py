@@ -174,15 +174,6 @@ def needs_mlflow():
     return MlflowClient
 
 
-@pytest.fixture(scope="module")
-def empty_db(tmp_path_factory):
-    """A new MLflow SQLite store, made once (MLflow's schema migrations take seconds); tests copy it."""
-    MlflowClient = needs_mlflow()
-    db = tmp_path_factory.mktemp("owned_db") / "empty.db"
-    MlflowClient(tracking_uri=f"sqlite:///{db}").search_experiments()
-    return db
-
-
 def _users_database(db: Path) -> None:
     import sqlite3
 
@@ -208,14 +199,13 @@ def test_export_refuses_a_sqlite_file_that_is_not_empty_and_not_mlflows(made_run
 
 
 @pytest.mark.parametrize("stop, code", [(KeyboardInterrupt, 130), (OSError, 1)])
-def test_an_export_stopped_during_the_upload_is_done_again_whole(made_run, tmp_path, monkeypatch, empty_db, stop, code):
+def test_an_export_stopped_during_the_upload_is_done_again_whole(made_run, tmp_path, monkeypatch, stop, code):
     import hashlib
 
     MlflowClient = needs_mlflow()
     run = tmp_path / "run"
     shutil.copytree(made_run, run)
-    shutil.copy(empty_db, tmp_path / "mlflow.db")
-    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    uri = (tmp_path / "mlruns").as_uri()  # a folder store: no schema migrations to wait for
     real = MlflowClient.log_artifact
 
     def stopped(self, run_id, local_path, artifact_path=None):
