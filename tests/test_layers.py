@@ -18,7 +18,7 @@ FLOORS = {
     "sim": 4,
     "control": 3,
     "model": 2, "scenario": 2, "plots": 2,
-    "errors": 1, "overrides": 1, "conf": 1, "__init__": 1,
+    "errors": 1, "overrides": 1, "environment": 1, "conf": 1, "__init__": 1,
 }
 
 

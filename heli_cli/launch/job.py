@@ -17,27 +17,37 @@ from pathlib import Path
 
 import heli_cli
 from heli_cli.config.plan import RunPlan, build_plan, config_hash
+from heli_cli.environment import git_env
 from heli_cli.sinks.run_folder import (METRICS, MC_METRICS, MC_WORST_TIMESERIES, SNAPSHOT, read_metrics, write_metrics,
                                        write_timeseries)
 
 
-def _git_commit() -> str | None:
+#: git as heli calls it: no optional locks (``git status`` does not rewrite the index), no fsmonitor hook.
+GIT = ("git", "--no-optional-locks", "-c", "core.fsmonitor=false")
+
+
+def _git(*args: str) -> str | None:
+    """The output of ``git ARGS`` in heli's source folder, or None (no git, not a repository, a failure, 5 s passed).
+
+    Run with heli's own environment (``environment.git_env``), never a job's ``hydra.job.env_set``.
+    """
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(heli_cli.__file__).parent,
+        out = subprocess.run([*GIT, *args], cwd=Path(heli_cli.__file__).parent, env=git_env(), stdin=subprocess.DEVNULL,
                              capture_output=True, text=True, timeout=5)
-        return out.stdout.strip() or None if out.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         return None
+    return out.stdout if out.returncode == 0 else None
+
+
+def _git_commit() -> str | None:
+    out = _git("rev-parse", "HEAD")
+    return out.strip() or None if out is not None else None
 
 
 def _git_dirty() -> bool | None:
     """True if tracked files differ from the commit (the run is not reproducible from it alone)."""
-    try:
-        out = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=Path(heli_cli.__file__).parent,
-                             capture_output=True, text=True, timeout=5)
-        return bool(out.stdout.strip()) if out.returncode == 0 else None
-    except (OSError, subprocess.SubprocessError):
-        return None
+    out = _git("status", "--porcelain", "--untracked-files=no")
+    return bool(out.strip()) if out is not None else None
 
 
 #: (commit, dirty) while ``git_state_once`` holds: a batched sweep asks git once, not twice a job (~10 ms each).

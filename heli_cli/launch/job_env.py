@@ -1,10 +1,10 @@
 """The environment variables heli sets in every job of a sweep (through ``hydra.job.env_set``).
 
 Set per job, they reach joblib and Slurm workers, and they are neither overrides
-nor part of any job's config hash.
+nor part of any job's config hash. They are defined on the ground floor
+(``heli_cli.environment``), where the guard of ``env_set`` finds them too.
 """
 
-#: "1" when the sweep is being resumed (``heli run --resume``): a finished job is skipped.
-RESUME_ENV = "HELI_RESUME"
-#: The number of jobs of the sweep, for the ``k/N`` of each job's line.
-JOBS_ENV = "HELI_SWEEP_JOBS"
+from heli_cli.environment import JOBS_ENV, RESUME_ENV
+
+__all__ = ["JOBS_ENV", "RESUME_ENV"]
