@@ -1,4 +1,4 @@
-"""What an override may touch, checked before Hydra runs anything.
+"""What an override and the composed ``hydra`` node may touch, checked before Hydra runs anything.
 
 heli refuses, as one line naming the key:
 - any ``_target_`` (as a key, or inside a dict value): heli never instantiates
@@ -10,7 +10,25 @@ heli refuses, as one line naming the key:
   (as plain paths), a per-job ``hydra.sweep.subdir``, ``hydra.job.chdir``,
   ``hydra.job.env_set.NAME`` and ``hydra.verbose`` are open;
 - a ``hydra.sweep.subdir`` that is not unique per job (no ``${hydra.job.num}`` or
-  ``${hydra.job.id}``) or could leave the sweep folder.
+  ``${hydra.job.id}``) or could leave the sweep folder;
+- a variable a job may not set (``hydra.job.env_set``): an allow-list, as a
+  deny-list can always miss one (the loader's ``LD_*``, ``PYTHON*``, ``GIT_*``,
+  ``PATH``, ``HOME``, ``TMPDIR``, a library's cache folder). A job may set heli's
+  own ``HELI_RESUME`` and ``HELI_SWEEP_JOBS`` and the thread counts of the
+  numeric libraries (``OMP_NUM_THREADS``, ``NUMBA_NUM_THREADS``, ...), to digits
+  (``heli_cli.environment.JOB_ENV_RULE``);
+- a launcher field that could put a line into a Slurm script or move its files:
+  a newline or other control character in any field, shell lines (``setup``,
+  ``teardown``, ``srun_args``), an sbatch option in ``additional_parameters``
+  that redirects the job's files, commands or environment (``SBATCH_DENIED``),
+  a ``submitit_folder`` outside the sweep folder.
+
+The composed node (``check_hydra_node``: what a user's ``--config-dir`` or a
+resumed sweep's ``multirun.yaml`` brings) is held to the same rules, and
+besides: only the launchers, sweepers and callbacks heli ships, Hydra's logging
+presets as they are (a handler of one's own could truncate any file), the
+snapshot in heli's own ``.hydra`` sub-folder, and a plain ``hydra.job.name``
+(it names the job's log file and its Slurm job).
 
 The same rules hold for the overrides of a study file, which may not set the
 run or sweep folder at all (``heli experiment`` chooses it).
@@ -18,10 +36,12 @@ run or sweep folder at all (``heli experiment`` chooses it).
 
 from __future__ import annotations
 
+import functools
 import re
 
-from heli_cli.overrides import is_hydra_key, key_of, unquote, value_of
+from heli_cli.environment import JOB_ENV_RULE, is_count, job_may_set
 from heli_cli.errors import KeyedError
+from heli_cli.overrides import is_hydra_key, key_of, unquote, value_of
 
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
 HYDRA_GROUPS = {
@@ -32,12 +52,23 @@ HYDRA_GROUPS = {
 }
 #: Hydra keys an override may set.
 HYDRA_KEYS = ("hydra.run.dir", "hydra.sweep.dir", "hydra.sweep.subdir", "hydra.job.chdir", "hydra.verbose")
-#: Launcher fields that run shell commands (submitit's ``setup`` lines, ``srun_args``).
-LAUNCHER_SHELL_FIELDS = ("setup", "srun_args")
+#: Launcher fields that run shell commands (submitit's ``setup`` and ``teardown`` lines, ``srun_args``).
+LAUNCHER_SHELL_FIELDS = ("setup", "teardown", "srun_args")
+#: sbatch options ``additional_parameters`` may not set, nor any abbreviation or extension of them: they move the
+#: job's files (``output``, ``error``, ``input``, ``chdir``, ``open-mode``), give it commands or an environment
+#: (``wrap``, ``export``, ``get-user-env``, ``container``, ``bb``), change its user, or break the array heli submits
+#: (``array``, ``wait``: sbatch would block until the job ends).
+SBATCH_DENIED = ("output", "error", "input", "chdir", "open-mode", "wrap", "export", "get-user-env", "container", "bb",
+                 "uid", "gid", "array", "wait")
 #: Folder keys a study file may not set.
 STUDY_FOLDER_KEYS = ("hydra.run.dir", "hydra.sweep.dir", "hydra.sweep.subdir")
 
-_ENV_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: A newline, carriage return, tab or any other control character: a line of its own in a script.
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+_SBATCH_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
+#: A submitit folder inside the sweep: ``${hydra.sweep.dir}`` and plain names (``%j``, ``%A`` are Slurm's).
+_SUBMITIT_FOLDER = re.compile(r"\$\{hydra\.sweep\.dir\}(?:/[A-Za-z0-9_.%-]+)+")
+_JOB_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 #: What a sub-folder pattern may hold: safe characters and the job's own interpolations.
 _SUBDIR_PART = re.compile(r"\$\{hydra\.job\.(?:num|id)\}|\$\{heli_slug:\$\{hydra\.job\.override_dirname\}\}|[A-Za-z0-9_.,=+-]+")
 
@@ -54,6 +85,30 @@ def _has_target(value) -> bool:
     return False
 
 
+def _check_text(key: str, value) -> None:
+    """No newline or other control character in ``value`` (a text, or the texts inside a list or mapping)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            if _CONTROL.search(str(k)):
+                raise GuardError(key, f"a name may not hold a newline or another control character, got {k!r}")
+            _check_text(f"{key}.{k}", v)
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            _check_text(f"{key}[{i}]", v)
+    elif isinstance(value, str) and _CONTROL.search(value):
+        raise GuardError(key, f"may not hold a newline or another control character (it reaches a job script or a "
+                         f"command line), got {value!r}")
+
+
+def _check_env(name: str, value) -> None:
+    """A variable a job may set through ``hydra.job.env_set`` (``environment.JOB_ENV_RULE``), to a count."""
+    key = f"hydra.job.env_set.{name}"
+    if not job_may_set(name):
+        raise GuardError(key, f"a job may not set this variable; allowed: {JOB_ENV_RULE}")
+    if not is_count(value):
+        raise GuardError(key, f"must be a count (digits, or digits separated by commas), got {value!r}")
+
+
 def _check_subdir(value: str) -> None:
     text = unquote(value)
     if "${hydra.job.num}" not in text and "${hydra.job.id}" not in text:
@@ -68,6 +123,7 @@ def _check_folder(key: str, value: str) -> None:
     text = unquote(value)
     if not text.strip():
         raise GuardError(key, "needs a folder path")
+    _check_text(key, text)
     if "${" in text:
         raise GuardError(key, f"give a plain path, without interpolations: heli must know the folder before Hydra runs, got {text!r}")
 
@@ -82,10 +138,10 @@ def _check_hydra(override: str, key: str, value: str | None) -> None:
         field = key.removeprefix("hydra.launcher.").split(".", 1)[0]
         if field in LAUNCHER_SHELL_FIELDS:
             raise GuardError(key, "runs shell commands, which heli does not take from an override")
+        _check_text(key, value or "")
         return
     if key.startswith("hydra.job.env_set."):
-        if not _ENV_NAME.match(key.removeprefix("hydra.job.env_set.")):
-            raise GuardError(key, "needs an environment variable name (letters, digits, _)")
+        _check_env(key.removeprefix("hydra.job.env_set."), unquote(value or ""))
         return
     if key not in HYDRA_KEYS:
         raise GuardError(key, "not a Hydra setting heli takes from the command line; allowed: "
@@ -147,30 +203,12 @@ CALLBACKS = {"sweep_table": "heli_cli.launch.callbacks.SweepTable",
              "release_job_configs": "heli_cli.launch.callbacks.ReleaseJobConfigs"}
 
 
-def _logging_code(node, path: str) -> str | None:
-    """The first place in a logging config that names a factory (``()``) or a class outside ``logging``."""
-    if isinstance(node, dict):
-        for k, v in node.items():
-            if k == "()" or (k == "class" and not str(v).startswith("logging.")):
-                return f"{path}.{k}"
-            found = _logging_code(v, f"{path}.{k}")
-            if found:
-                return found
-    return None
-
-
 def check_hydra_node(hydra_cfg) -> None:
-    """The composed ``hydra`` node (after a user's --config-dir too) names only code heli allows."""
+    """The composed ``hydra`` node (after a user's --config-dir, a resumed sweep's settings) keeps heli's rules."""
     from omegaconf import OmegaConf
 
     node = OmegaConf.to_container(hydra_cfg, resolve=False)
-    launcher = (node.get("launcher") or {}).get("_target_")
-    if launcher not in LAUNCHER_TARGETS:
-        raise GuardError("hydra.launcher._target_", f"{launcher!r} is not a launcher heli allows; "
-                         f"choose hydra/launcher={'|'.join(HYDRA_GROUPS['hydra/launcher'])}")
-    for field in LAUNCHER_SHELL_FIELDS:
-        if (node.get("launcher") or {}).get(field):
-            raise GuardError(f"hydra.launcher.{field}", "runs shell commands, which heli does not take from a config")
+    _check_launcher(hydra_cfg, node.get("launcher") or {})
     sweeper = (node.get("sweeper") or {}).get("_target_")
     if sweeper not in SWEEPER_TARGETS:
         raise GuardError("hydra.sweeper._target_", f"{sweeper!r} is not a sweeper heli allows; allowed: hydra/sweeper=heli|basic")
@@ -178,6 +216,100 @@ def check_hydra_node(hydra_cfg) -> None:
         if CALLBACKS.get(name) != (callback or {}).get("_target_"):
             raise GuardError(f"hydra.callbacks.{name}", f"heli runs only its own callbacks ({', '.join(CALLBACKS)})")
     for name in ("job_logging", "hydra_logging"):
-        found = _logging_code(node.get(name) or {}, f"hydra.{name}")
-        if found:
-            raise GuardError(found, "a logging config may use only classes of Python's logging module, no factories")
+        if node.get(name) not in _logging_presets(name):
+            raise GuardError(f"hydra.{name}", f"heli takes only Hydra's presets as shipped (hydra/{name}="
+                             f"{'|'.join(HYDRA_GROUPS['hydra/' + name])}): a logging config of one's own could "
+                             "write any file")
+    _check_job(node.get("job") or {})
+    _check_output_subdir(node.get("output_subdir"))
+
+
+def _check_launcher(hydra_cfg, launcher: dict) -> None:
+    """The launcher is one heli allows, and no field of it can add a line to a script or move its files."""
+    target = launcher.get("_target_")
+    if target not in LAUNCHER_TARGETS:
+        raise GuardError("hydra.launcher._target_", f"{target!r} is not a launcher heli allows; "
+                         f"choose hydra/launcher={'|'.join(HYDRA_GROUPS['hydra/launcher'])}")
+    for field in LAUNCHER_SHELL_FIELDS:
+        if launcher.get(field):
+            raise GuardError(f"hydra.launcher.{field}", "runs shell commands, which heli does not take from a config")
+    folder = launcher.get("submitit_folder")
+    if folder is not None and not _inside_sweep(str(folder)):
+        raise GuardError("hydra.launcher.submitit_folder", "must stay inside the sweep folder: ${hydra.sweep.dir}/NAME"
+                         f"[/NAME...] (letters, digits, _ . % -), got {folder!r}")
+    check_launcher_fields(_resolved(hydra_cfg.launcher, launcher))
+
+
+def _inside_sweep(folder: str) -> bool:
+    return _SUBMITIT_FOLDER.fullmatch(folder) is not None and ".." not in folder.split("/")
+
+
+def _resolved(node, raw: dict) -> dict:
+    """``node`` as plain data with its interpolations resolved, as the launcher gets it; ``raw`` if one cannot be yet."""
+    from omegaconf import OmegaConf
+
+    try:
+        return OmegaConf.to_container(node, resolve=True)
+    except Exception:  # e.g. a ${hydra.job.num}, known only in a job: the texts as written are checked
+        return raw
+
+
+def check_launcher_fields(fields: dict) -> None:
+    """No launcher field holds a control character; ``additional_parameters`` holds plain sbatch options heli allows.
+
+    Also called by heli's Slurm launcher on the parameters it hands submitit.
+    """
+    for name, value in fields.items():
+        key = f"hydra.launcher.{name}"
+        if name == "additional_parameters":
+            _check_sbatch_options(key, value or {})
+        else:
+            _check_text(key, value)
+
+
+def _check_sbatch_options(key: str, options) -> None:
+    if not isinstance(options, dict):
+        raise GuardError(key, f"must be a mapping of sbatch options to values, got {options!r}")
+    for name, value in options.items():
+        flag = str(name).replace("_", "-")
+        if not _SBATCH_NAME.fullmatch(flag):
+            raise GuardError(key, f"an sbatch option name holds letters, digits, - and _ only, got {name!r}")
+        where = f"{key}.{name}"
+        if any(flag.startswith(d) or d.startswith(flag) for d in SBATCH_DENIED):
+            raise GuardError(where, "heli does not pass an sbatch option that moves the job's files, gives it commands "
+                             f"or an environment, or changes its array; refused: {', '.join(SBATCH_DENIED)} "
+                             "(and their abbreviations)")
+        if value is not True and (isinstance(value, bool) or not isinstance(value, (str, int, float))):
+            raise GuardError(where, f"must be a text or a number (or true for a bare flag), got {value!r}")
+        _check_text(where, value)
+
+
+def _check_job(job: dict) -> None:
+    """``hydra.job``: a plain name, and only the variables a job may set."""
+    name = job.get("name")
+    if name is not None and not _JOB_NAME.fullmatch(str(name)):
+        raise GuardError("hydra.job.name", f"must be a plain name (letters, digits, _ . -; it names the job's log file "
+                         f"and its Slurm job), got {name!r}")
+    for variable, value in (job.get("env_set") or {}).items():
+        _check_env(str(variable), value)
+
+
+def _check_output_subdir(subdir) -> None:
+    """The snapshot goes into heli's own ``.hydra`` sub-folder of the run (anything else could land anywhere)."""
+    from heli_cli.sinks.run_folder import SNAPSHOT
+
+    if subdir != SNAPSHOT:
+        raise GuardError("hydra.output_subdir", f"must be heli's own {SNAPSHOT} (the run's snapshot, inside its "
+                         f"folder), got {subdir!r}")
+
+
+@functools.lru_cache(maxsize=None)
+def _logging_presets(group: str) -> tuple:
+    """The logging configs of the presets heli allows in ``group`` (``job_logging``, ``hydra_logging``), as plain data."""
+    from importlib import resources
+
+    from omegaconf import OmegaConf
+
+    folder = resources.files("hydra.conf").joinpath("hydra", group)
+    return tuple(OmegaConf.to_container(OmegaConf.create(folder.joinpath(f"{preset}.yaml").read_text()))
+                 for preset in HYDRA_GROUPS[f"hydra/{group}"])

@@ -52,10 +52,18 @@ class GroupedSlurmLauncher(SlurmLauncher):
         return run_jobs(self.hydra_context, self.task_function, self.config, job_overrides, first_job)
 
     def _executor(self):
-        """submitit's Slurm executor with this launcher's parameters (as Hydra's submitit launcher builds it)."""
+        """submitit's Slurm executor with this launcher's parameters (as Hydra's submitit launcher builds it).
+
+        The parameters, resolved, are checked again as they reach the sbatch script: no control character in any
+        field, no sbatch option that moves the job's files (``config.guard.check_launcher_fields``).
+        """
         import submitit
         from hydra_plugins.hydra_submitit_launcher.config import BaseQueueConf
         from omegaconf import OmegaConf
+
+        from heli_cli.config.guard import check_launcher_fields
+
+        check_launcher_fields(self.params)
 
         init = {"folder": self.params["submitit_folder"]}
         init.update({f"{self._EXECUTOR}_{k}": v for k, v in self.params.items() if k in {"max_num_timeout"}})
