@@ -75,6 +75,8 @@ def experiment(
         args = ["-m", *quote_case(merge_overrides(study.overrides, extra))]
     try:
         check_overrides(args)
+        # the file that runs, said once the check passed (bad input stays one line)
+        typer.echo(f"study {study.name}: {Path(study.path).absolute()}", err=True)
         outcome = sweep.run_sweep(args, root=EXPERIMENT_ROOT / study.name)
     except KeyedError as exc:  # a bad value, or a folder that is not new, empty or this study's sweep
         fail(str(exc).removeprefix("override: "))

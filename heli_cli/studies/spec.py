@@ -17,8 +17,11 @@ tables:                                          # tables written into <sweep>/t
 post: [print_table]                              # steps of heli_cli.studies.steps.STEPS, in order
 ```
 
-Studies are looked up as ``./experiments/NAME.yaml`` first, then among those
-shipped with heli (the package ``heli_cli.experiments``).
+Studies are found by name among those shipped with heli (the package
+``heli_cli.experiments``) and in ``./experiments/NAME.yaml``. A name that both
+define is refused: a cloned folder must not replace one of heli's studies
+unseen, so neither runs until one is renamed. ``heli experiment NAME`` prints
+the file it runs.
 """
 
 from __future__ import annotations
@@ -140,17 +143,32 @@ def parse(data, name: str, path: Path) -> Study:
     return Study(name, path, str(data.get("description") or ""), overrides, specs, post)
 
 
-def available() -> dict[str, Path | resources.abc.Traversable]:
-    """Study name -> file: the shipped ones, then ``./experiments/`` (which wins on a name clash)."""
-    found: dict = {}
+def _files() -> dict[str, list]:
+    """Study name -> its files: heli's own first, then ``./experiments/`` (one file found both ways counts once)."""
+    found: dict[str, list] = {}
     shipped = resources.files("heli_cli.experiments")
     for entry in sorted(shipped.iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".yaml"):
-            found[entry.name[:-5]] = entry
+            found[entry.name[:-5]] = [entry]
     if LOCAL_DIR.is_dir():
         for entry in sorted(LOCAL_DIR.glob("*.yaml")):
-            found[entry.stem] = entry
+            files = found.setdefault(entry.stem, [])
+            if not any(_same_file(entry, f) for f in files):
+                files.append(entry)
     return found
+
+
+def _same_file(local: Path, shipped) -> bool:
+    """Whether ``local`` is the shipped file itself (heli run from its own source folder)."""
+    try:
+        return local.resolve() == Path(str(shipped)).resolve()
+    except OSError:
+        return False
+
+
+def available() -> dict[str, Path | resources.abc.Traversable]:
+    """Study name -> file, heli's own and those in ``./experiments/`` (a name both define: heli's; ``load`` refuses it)."""
+    return {name: files[0] for name, files in _files().items()}
 
 
 def load(name: str) -> Study:
@@ -159,10 +177,14 @@ def load(name: str) -> Study:
 
     if not _NAME.match(name):
         raise StudyError("NAME", f"a study name has letters, digits, _ . - only, got {name!r}")
-    studies = available()
+    studies = _files()
     if name not in studies:
         raise StudyError("NAME", f"unknown study {name!r}; allowed: {', '.join(studies) or '(none)'}")
-    source = studies[name]
+    if len(studies[name]) > 1:
+        shipped, local = studies[name][0], studies[name][1].absolute()
+        raise StudyError("NAME", f"{name!r} is both heli's study ({shipped}) and {local}: rename {local} to run it "
+                         "(heli runs neither rather than guess)")
+    (source,) = studies[name]
     try:
         data = yaml.safe_load(source.read_text())
     except yaml.YAMLError as exc:
