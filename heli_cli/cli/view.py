@@ -24,6 +24,7 @@ from typing import Optional
 
 import typer
 
+from heli_cli.environment import program_env
 from heli_cli.overrides import label
 from heli_cli.sinks.run_folder import COMPARISON, RECORDING, TIMESERIES
 
@@ -95,6 +96,15 @@ def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> li
     return found
 
 
+def refuse_links(jobs: list[Path]) -> None:
+    """Raise ViewError if a job's recording to be made is a symlink: heli writes nothing through one."""
+    for job in jobs:
+        target = job / RECORDING
+        if target.is_symlink():
+            raise ViewError(f"{target} is a symlink (to {os.readlink(target)}) where heli would make the recording; "
+                            "heli does not write through a symlink: remove it, or view another run")
+
+
 def make_recordings(jobs: list[Path]) -> int:
     """Write these jobs' recordings from their folders; returns how many were made.
 
@@ -162,7 +172,8 @@ def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | Non
     if len(readable) < 2:
         return None
     # the sweep folder, unless a comparison is there already (heli replaces no file it did not make in this process)
-    here = len(paths) == 1 and paths[0].is_dir() and os.access(paths[0], os.W_OK) and not (paths[0] / COMPARISON).exists()
+    here = (len(paths) == 1 and paths[0].is_dir() and os.access(paths[0], os.W_OK)
+            and not os.path.lexists(paths[0] / COMPARISON))  # lexists: a symlink counts, dangling or not
     folder = paths[0] if here else Path(tempfile.mkdtemp(prefix="heli-view-"))
     return write_comparison(folder / COMPARISON, readable)
 
@@ -284,8 +295,10 @@ def _die_with_parent():
 
 
 def _quiet() -> dict:
-    # the viewer's own log lines are noise on the terminal; errors still reach stderr
-    return {"env": {**os.environ, "RUST_LOG": os.environ.get("RUST_LOG", "warn")}, "preexec_fn": _die_with_parent()}
+    """The viewer's environment (heli's own at its start) and its death with heli."""
+    env = program_env()
+    env.setdefault("RUST_LOG", "warn")  # the viewer's own log lines are noise on the terminal; errors still reach stderr
+    return {"env": env, "preexec_fn": _die_with_parent()}
 
 
 PORTS = (1, 65535)
@@ -319,6 +332,7 @@ def view(
 
         pending = [job for folder in (paths or [_latest(Path("outputs"))]) if folder.is_dir()
                    for job in missing_recordings(folder)]
+        refuse_links(pending)
         if not pending:
             recordings = collect_recordings(list(paths or []))  # a bad path is named before the display
         if not web and not has_display():
