@@ -5,18 +5,22 @@ An override is ``[+|++|~]KEY[@PACKAGE]=VALUE`` (Hydra's syntax): ``key_of`` and
 (``hydra.*``, ``hydra/*``) from heli's, ``unquote`` / ``quote_value`` take
 quotes off a value and put them on, ``split_override`` gives the (key, value)
 pair a table column gets, ``quote_case`` makes ``case=1`` the group choice it
-means, ``split_args`` tells overrides from Hydra's flags, ``label`` is how a
-person reads an override list, and ``slug`` / ``override_dirname`` name a
+means, ``split_args`` tells overrides from Hydra's flags, ``hydra_order`` and
+``parse_hydra_args`` hand them to Hydra's argument parser in any order, ``label``
+is how a person reads an override list, and ``slug`` / ``override_dirname`` name a
 sweep's job folders as Hydra and ``conf/config.yaml`` do. ``split_jobs`` splits a
-sweep into its jobs with Hydra's own parser.
+sweep into its jobs with Hydra's own parser; ``count_jobs`` counts them without
+making them.
 
-Ground floor: nothing of heli is imported (Hydra's parser only inside
-``split_jobs``), so the commands that list and tabulate runs import it too.
+Ground floor: nothing of heli but its errors is imported (Hydra's parsers only
+inside the functions that use them), so the commands that list and tabulate runs
+import it too.
 """
 
 from __future__ import annotations
 
 import hashlib
+import math
 import re
 
 #: Hydra flags that take a value (the value is not an override).
@@ -24,6 +28,11 @@ VALUE_FLAGS = {"--config-dir", "-cd", "--config-path", "-cp", "--config-name", "
                "--package", "-p", "--experimental-rerun"}
 #: Hydra flags after which nothing is run, so nothing needs checking.
 INFO_FLAGS = {"--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--shell-completion", "-sc", "--version"}
+#: The most jobs a sweep may have unless its command says more (``heli run --max-jobs N``): a sweep that
+#: large is more often a typo in a range than an intention, and its check alone would take minutes.
+MAX_JOBS = 10_000
+#: What Hydra's ``--info`` may take as its (optional) value.
+INFO_TOPICS = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
 
 _CASE = re.compile(r"^(\+{0,2}case)=(\d+(?:,\d+)*)$")
 _PLAIN = re.compile(r"[A-Za-z0-9_./-]+")
@@ -93,7 +102,7 @@ def split_args(args: list[str]) -> tuple[list[str], dict[str, str], bool]:
     i = 0
     while i < len(args):
         arg = args[i]
-        if arg in VALUE_FLAGS and i + 1 < len(args):
+        if _takes_value(args, i):
             flags[arg] = args[i + 1]
             info |= arg in INFO_FLAGS
             i += 2
@@ -107,6 +116,13 @@ def split_args(args: list[str]) -> tuple[list[str], dict[str, str], bool]:
             overrides.append(arg)
         i += 1
     return overrides, flags, info
+
+
+def _takes_value(args: list[str], i: int) -> bool:
+    """Whether ``args[i]`` is a flag followed by its value: one of ``VALUE_FLAGS``, or ``--info`` and a topic."""
+    if i + 1 >= len(args):
+        return False
+    return args[i] in VALUE_FLAGS or (args[i] in ("--info", "-i") and args[i + 1] in INFO_TOPICS)
 
 
 def label(overrides) -> str:
@@ -160,3 +176,88 @@ def split_jobs(overrides: list[str]) -> list[list[str]]:
 
     parsed = OverridesParser.create().parse_overrides(overrides)
     return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
+
+
+def hydra_order(args: list[str]) -> list[str]:
+    """``args`` as Hydra's argument parser reads them: the overrides first, then the flags (with their values).
+
+    Hydra's parser takes the overrides as one positional list, so an override after
+    a flag that follows an override is "unrecognized"; a user writes flags anywhere.
+    The overrides keep their order (a later one wins), and so do the flags.
+    """
+    overrides, flags = [], []
+    i = 0
+    while i < len(args):
+        arg = args[i]
+        if _takes_value(args, i):
+            flags += args[i:i + 2]
+            i += 2
+            continue
+        (flags if arg.startswith("-") else overrides).append(arg)
+        i += 1
+    return [*overrides, *flags]
+
+
+def parse_hydra_args(args: list[str]):
+    """Hydra's parse of a command line (its ``argparse`` namespace), flags and overrides in any order.
+
+    Raises ``KeyedError`` naming the flag for one Hydra does not know or a flag
+    without its value (Hydra's parser would print its usage and exit).
+    """
+    from hydra._internal.utils import get_args_parser
+
+    from heli_cli.errors import KeyedError
+
+    def refuse(message: str):
+        flag = re.match(r"argument (\S+?)(?:/\S+)?: (.*)$", message)
+        if flag:
+            raise KeyedError(flag.group(1), flag.group(2))
+        unknown = message.removeprefix("unrecognized arguments: ").split()
+        raise KeyedError(unknown[0] if unknown else "arguments", "not an option of heli run (see heli run --help)")
+
+    parser = get_args_parser()
+    parser.error = refuse  # argparse's own would print the usage and exit
+    return parser.parse_args(hydra_order(args))
+
+
+def count_jobs(overrides: list[str]) -> int:
+    """How many jobs Hydra's basic sweeper makes of these overrides, without making them (may raise).
+
+    The product of each key's number of values: a list's length, a range's
+    (``range(1,100000000)`` is counted, not expanded); a key given twice counts
+    its last override, as the sweeper keeps it. A ``glob(...)`` needs the config's
+    groups (``config.compose`` turns it into the list of options first): ValueError.
+    """
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    sizes: dict[str, int] = {}
+    for override in OverridesParser.create().parse_overrides(overrides):
+        sizes[override.get_key_element()] = _values(override)
+    return math.prod(sizes.values())
+
+
+def _values(override) -> int:
+    """The number of values one parsed override sweeps over (1 for a plain value); KeyedError for a sweep that
+    has no list of values (an interval, a range with step 0)."""
+    from decimal import Decimal
+
+    from hydra.core.override_parser.types import ChoiceSweep, Glob, RangeSweep
+
+    from heli_cli.errors import KeyedError
+
+    if not override.is_sweep_override():
+        return 1
+    key, value, text = override.key_or_group, override.value(), override.input_line.split("=", 1)[-1]
+    if isinstance(value, ChoiceSweep):
+        return len(value.list)
+    if isinstance(value, RangeSweep):
+        if value.step == 0:
+            raise KeyedError(key, f"{text}: a range's step must not be 0")
+        steps = value.range()
+        if isinstance(steps, range):
+            return len(steps)
+        return max(math.ceil((Decimal(steps.stop) - Decimal(steps.start)) / Decimal(steps.step)), 0)
+    if isinstance(value, Glob):
+        raise ValueError(f"{override.input_line}: a glob is counted once its group's options are known")
+    raise KeyedError(key, f"{text}: a sweep of a list of values is a,b,c or range(start,stop,step); "
+                          "an interval has no such list")
