@@ -223,19 +223,6 @@ def signals_deferred():
                 signal.raise_signal(signum)
 
 
-def _save_config(cfg, filename: str, output_dir: Path) -> None:
-    """``hydra.core.utils._save_config`` with the faster emitter (the same text)."""
-    from heli_cli.config.yaml_text import to_yaml
-
-    _save_text(to_yaml(cfg), filename, output_dir)
-
-
-def _save_text(text: str, filename: str, output_dir: Path) -> None:
-    """Hydra's ``_save_config`` writing: into ``output_dir``, which exists (made once a job, not once a file)."""
-    with open(output_dir / filename, "w", encoding="utf-8") as file:
-        file.write(text)
-
-
 def _run_dir(config) -> str:
     """The job folder Hydra's ``run_job`` will make (``hydra.sweep.dir`` / ``hydra.sweep.subdir``)."""
     from omegaconf import OmegaConf
@@ -285,7 +272,8 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
     from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, configure_log, env_override
     from omegaconf import OmegaConf, open_dict, read_write
 
-    from heli_cli.config.yaml_text import ConfigText
+    from heli_cli.config.yaml_text import ConfigText, to_yaml
+    from heli_cli.sinks.run_folder import write_snapshot
 
     callbacks = hydra_context.callbacks
     old_cwd = os.getcwd()
@@ -312,14 +300,9 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
             ret.working_dir = old_cwd
         configure_log(config.hydra.job_logging, config.hydra.verbose)
         if config.hydra.output_subdir is not None:
-            hydra_output = Path(config.hydra.runtime.output_dir) / Path(config.hydra.output_subdir)
-            hydra_output.mkdir(parents=True, exist_ok=True)
-            _save_text(text.as_written(), "config.yaml", hydra_output)
-            if hydra_yaml is not None:  # SweepComposer.hydra_yaml: the same text, most of it dumped once
-                _save_text(hydra_yaml(hydra_cfg), "hydra.yaml", hydra_output)
-            else:
-                _save_config(hydra_cfg, "hydra.yaml", hydra_output)
-            _save_config(config.hydra.overrides.task, "overrides.yaml", hydra_output)
+            # SweepComposer.hydra_yaml: the text of to_yaml(hydra_cfg), most of it dumped once
+            write_snapshot(output_dir, text.as_written(), hydra_yaml(hydra_cfg) if hydra_yaml is not None else
+                           to_yaml(hydra_cfg), to_yaml(config.hydra.overrides.task))
         with env_override(hydra_cfg.hydra.job.env_set):
             callbacks.on_job_start(config=config, task_function=task_function)
             try:

@@ -141,8 +141,10 @@ def launch(args: list[str], ahead=None):
     from hydra.core.override_parser.overrides_parser import OverridesParser  # noqa: F401  (loads the grammar)
     from hydra.core.utils import JobStatus
 
+    from heli_cli.overrides import parse_hydra_args
+
     parser = get_args_parser()
-    parsed = parser.parse_args(args)
+    parsed = parse_hydra_args(args)
     if parsed.shell_completion:
         _shell_completion(parsed)
         return None
@@ -188,12 +190,12 @@ class SingleRun:
     ``Hydra.run`` composes), checks the Hydra node (``guard.check_hydra_node``) and
     builds the run plan, raising ConfigError before any folder exists. ``run()``
     then does the rest of ``Hydra.run`` on that same config: logging, callbacks,
-    Hydra's ``run_job`` with ``run_job`` as the task. Use it as a context manager
-    (Hydra's global state is cleared on leaving).
+    Hydra's ``run_job`` sequence with ``run_job`` as the task (the batched
+    launcher's ``_run_job``, which writes the ``.hydra/`` snapshot atomically). Use
+    it as a context manager (Hydra's global state is cleared on leaving).
     """
 
     def __init__(self, args: list[str]):
-        from hydra._internal.utils import get_args_parser
         from hydra.core.global_hydra import GlobalHydra
         from hydra.types import RunMode
         from omegaconf import open_dict, read_write
@@ -201,9 +203,11 @@ class SingleRun:
         from heli_cli.config.compose import one_line
         from heli_cli.config.guard import GuardError, check_hydra_node
         from heli_cli.config.plan import build_plan
+        from heli_cli.config.yaml_text import ConfigText
         from heli_cli.errors import ConfigError
+        from heli_cli.overrides import parse_hydra_args
 
-        parsed = get_args_parser().parse_args(args)
+        parsed = parse_hydra_args(args)
         try:
             self.app, self.config_name = _hydra(parsed)
             self.cfg = self.app.compose_config(config_name=self.config_name, overrides=[*parsed.overrides, "hydra.mode=RUN"],
@@ -212,7 +216,8 @@ class SingleRun:
             job_cfg = copy.deepcopy(self.cfg)  # what Hydra's run_job hands the task: the config without hydra
             with read_write(job_cfg), open_dict(job_cfg):
                 del job_cfg["hydra"]
-            self.plan = build_plan(job_cfg)
+            self.job_cfg, self.text = job_cfg, ConfigText(job_cfg)  # the snapshot's config.yaml and the hash: one dump
+            self.plan = build_plan(job_cfg, text=self.text)
         except GuardError as exc:
             GlobalHydra.instance().clear()
             raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
@@ -232,23 +237,49 @@ class SingleRun:
         GlobalHydra.instance().clear()
 
     def run(self) -> dict | None:
-        """The job (``run_job``'s result dict), as ``Hydra.run`` runs it; None if the task raised."""
-        from hydra.core.utils import JobStatus, configure_log, run_job as hydra_run_job
+        """The job (``run_job``'s result dict), as ``Hydra.run`` runs it; None if the task raised.
+
+        A snapshot that cannot be written ends the job before it starts: status
+        ``error`` naming the file and the reason, recorded in ``metrics.json`` when the
+        folder takes it.
+        """
+        from hydra.core.utils import JobStatus, configure_log
         from hydra.types import HydraContext
         from hydra._internal.callbacks import Callbacks
 
+        from heli_cli.launch.batched import _run_job
         from heli_cli.launch.handoff import Handed
 
         cfg = self.cfg
+        run_dir = Path(os.path.abspath(str(cfg.hydra.run.dir)))
         configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
         callbacks = Callbacks(cfg)
         callbacks.on_run_start(config=cfg, config_name=self.config_name)
         task = functools.partial(run_job, handed=Handed(self.plan, None))  # the plan built by the check
-        ret = hydra_run_job(hydra_context=HydraContext(config_loader=self.app.config_loader, callbacks=callbacks),
-                            task_function=task, config=cfg, job_dir_key="hydra.run.dir", job_subdir_key=None,
-                            configure_logging=True)
+        try:
+            ret = _run_job(HydraContext(config_loader=self.app.config_loader, callbacks=callbacks), task, cfg,
+                           self.job_cfg, self.text, str(run_dir))
+        except OSError as exc:  # the .hydra/ snapshot (the task records any later failure itself)
+            return _not_started(run_dir, exc, list(cfg.hydra.overrides.task))
         callbacks.on_run_end(config=cfg, config_name=self.config_name, job_return=ret)
         return ret.return_value if ret.status == JobStatus.COMPLETED else None
+
+
+def _not_started(run_dir: Path, exc: OSError, overrides: list[str]) -> dict:
+    """The result of a job whose folder could not be set up (``exc``), recorded in its ``metrics.json`` if it can be."""
+    from heli_cli.sinks.run_folder import write_metrics
+
+    where = exc.filename if exc.filename is not None else run_dir
+    try:
+        where = Path(where).relative_to(run_dir)
+    except ValueError:
+        pass
+    error = f"{where} not written: {exc.strerror or exc}"
+    try:
+        write_metrics(run_dir, {"status": "error", "error": error, "message": "", "overrides": overrides, "metrics": {}})
+    except OSError:  # a folder that takes no file: the terminal has the only record
+        pass
+    return {"status": "error", "error": error, "run_dir": str(run_dir)}
 
 
 def _shell_completion(parsed) -> None:

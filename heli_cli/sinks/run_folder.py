@@ -26,6 +26,7 @@ The writes go through ``heli_cli.sinks.files`` (temporary file, then rename).
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
@@ -271,3 +272,44 @@ def sweep_task_overrides(sweep_dir: Path) -> list[str]:
     """The overrides the sweep was launched with (``hydra.overrides.task`` of its multirun.yaml); [] if unreadable."""
     task = _mapping(read_sweep_record(sweep_dir).get("overrides")).get("task") or []
     return [str(o) for o in task] if isinstance(task, list) else []
+
+
+# --- writing the snapshot ---------------------------------------------------------------------------
+
+def write_snapshot(run_dir: Path, config: str, hydra: str, overrides: str) -> None:
+    """The job's ``.hydra/`` snapshot: the texts of ``config.yaml``, ``hydra.yaml`` and ``overrides.yaml``
+    (what Hydra's ``run_job`` writes), each whole or not at all (``_write_whole``), in that order.
+
+    Raises OSError with the file or folder it could not write as ``filename``; a
+    file written before it stays whole. A ``.hydra`` that is a symlink (a folder
+    heli did not make) is refused: the snapshot stays inside the run folder.
+    """
+    folder = Path(run_dir) / SNAPSHOT
+    folder.mkdir(exist_ok=True)
+    if folder.is_symlink():
+        raise OSError(errno.ENOTDIR, "a symlink, not a folder heli made", str(folder))
+    for name, text in zip(SNAPSHOT_FILES, (config, hydra, overrides)):
+        target = folder / name
+        try:
+            _write_whole(target, text)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(target)) from exc
+
+
+def _write_whole(target: Path, text: str) -> None:
+    """``text`` (UTF-8) into ``target`` through a new temporary file beside it and a rename.
+
+    Leaner than ``sinks.files.atomic_path`` (a sweep writes three of these a job,
+    into a folder it just made): nothing to resolve, the permissions Hydra's own
+    ``open`` gives (0666 less the umask), and a symlink at ``target`` is replaced,
+    never followed out of the folder.
+    """
+    tmp = target.with_name(f".{target.name}.{os.urandom(4).hex()}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        with open(fd, "w", encoding="utf-8") as file:
+            file.write(text)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
