@@ -110,8 +110,9 @@ def _run_sweep(args: list[str], ahead=None) -> None:
             outcome = sweep.run_sweep(args, ahead=ahead)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
-    except KeyboardInterrupt:
-        fail(f"interrupted; finished jobs are kept in {sweep.shown(sweep_dir)} (table written); "
+    except KeyboardInterrupt as exc:
+        note = sweep.table_note(exc.outcome if isinstance(exc, sweep.SweepInterrupted) else None)
+        fail(f"interrupted; finished jobs are kept in {sweep.shown(sweep_dir)} ({note}); "
              f"finish it with: heli run --resume {sweep.shown(sweep_dir)}", code=130)
     problem = sweep.report(outcome)
     if problem:

@@ -99,6 +99,11 @@ class SweepOutcome:
     hydra_exit: int = 0
     counts: dict = field(default_factory=dict)
     failures: list[tuple[str, str]] = field(default_factory=list)
+    table_error: str | None = None  #: why the table files are not written, or None
+
+    @property
+    def table_written(self) -> bool:
+        return self.table is not None and self.table_error is None
 
     @property
     def jobs(self) -> int:
@@ -111,6 +116,14 @@ class SweepOutcome:
     @property
     def failed(self) -> int:
         return len(self.failures) + self.not_run
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """A signal stopped the sweep after its folder was claimed; ``outcome`` tells whether its table was written."""
+
+    def __init__(self, outcome: SweepOutcome):
+        super().__init__()
+        self.outcome = outcome
 
 
 def call_hydra(args: list[str], config_errors: bool = False, ahead=None) -> int:
@@ -142,8 +155,9 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT, ahead=None) -> SweepOutc
 
     The folder must be new or empty, or the sweep being resumed (``heli run --resume``);
     it stays locked while the sweep runs (``heli_cli.sinks.folders``). Raises
-    FolderError before anything runs otherwise. ``ahead``: what the check of ``args``
-    started (``launch.ahead.Ahead``), or None.
+    FolderError before anything runs otherwise, and ``SweepInterrupted`` for a
+    signal. A table that cannot be written is the outcome's ``table_error``.
+    ``ahead``: what the check of ``args`` started (``launch.ahead.Ahead``), or None.
     """
     from heli_cli.sinks.folders import claim
     from heli_cli.sinks.run_folder import SWEEP_MARKER
@@ -151,7 +165,6 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT, ahead=None) -> SweepOutc
     from heli_cli.launch.job_env import JOBS_ENV
     from heli_cli.launch.resume import RESUME_OVERRIDE
     from heli_cli.launch.callbacks import caller_writes_table
-    from heli_cli.tables.sweep_table import write_sweep_table
 
     args, sweep_dir = with_sweep_dir(args, root)
     outcome = SweepOutcome(sweep_dir=sweep_dir, expected=expected_jobs(args))
@@ -159,18 +172,45 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT, ahead=None) -> SweepOutc
         # the k/N of each job line: Hydra's run_job sets it around the task wherever the job runs, then restores it
         args = [*args, f"++hydra.job.env_set.{JOBS_ENV}={outcome.expected}"]
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
+        interrupted = False
         try:
             with caller_writes_table():  # below, once
                 outcome.hydra_exit = call_hydra(args, ahead=ahead)
+        except KeyboardInterrupt:
+            interrupted = True
         finally:
-            if any(sweep_dir.iterdir()):
-                outcome.table = write_sweep_table(sweep_dir)
+            _write_table(outcome)
+    if interrupted:
+        raise SweepInterrupted(outcome)
     if outcome.table is not None and len(outcome.table):
         table = outcome.table
         outcome.counts = table["status"].value_counts(sort=False).to_dict()
         bad = table[table["status"].isin(FAILED)]
         outcome.failures = [(Path(str(p)).name, str(e)) for p, e in zip(bad["path"], bad["error"])]
     return outcome
+
+
+def _write_table(outcome: SweepOutcome) -> None:
+    """The sweep's table from its job folders, if it has any; a file not written is ``outcome.table_error``."""
+    from heli_cli.errors import KeyedError
+    from heli_cli.tables.sweep_table import TableNotWritten, write_sweep_table
+
+    if not any(outcome.sweep_dir.iterdir()):
+        return
+    try:
+        outcome.table = write_sweep_table(outcome.sweep_dir)
+    except TableNotWritten as exc:
+        outcome.table = exc.table
+        outcome.table_error = f"sweep table: {shown(exc.path)} not written: {exc.strerror}"
+    except KeyedError as exc:  # a table path that is not a regular file
+        outcome.table_error = f"sweep table: {exc}"
+
+
+def table_note(outcome: SweepOutcome | None) -> str:
+    """What the sweep folder's table is, for a line on the terminal: written, or not and why."""
+    if outcome is None or outcome.table is None:
+        return "no table written"
+    return outcome.table_error or "table written"
 
 
 def _recordings_left(outcome: SweepOutcome) -> bool:
@@ -190,7 +230,8 @@ def report(outcome: SweepOutcome) -> str | None:
     from heli_cli.sinks.run_folder import TABLE_NAMES
 
     counts = ", ".join(f"{n} {s}" for s, n in outcome.counts.items()) or "no jobs"
-    where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table is not None else "no table"
+    where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table_written else (
+        "not written" if outcome.table_error else "no table")
     typer.echo(f"sweep {shown(outcome.sweep_dir)}: {outcome.jobs} job(s): {counts}; table: {where}")
     if _recordings_left(outcome):
         typer.echo(f"recordings: made on request (a sweep of more than {recordings.SWEEP_RECORDINGS_MAX} jobs): "
@@ -201,11 +242,12 @@ def report(outcome: SweepOutcome) -> str | None:
         from heli_cli.sinks.terminal import print_next
 
         print_next(outcome.sweep_dir, Console(), folder_line=False)
+    problems = [outcome.table_error] if outcome.table_error else []
     if outcome.failed:
         total = max(outcome.expected or 0, outcome.jobs)
         first = f": {outcome.failures[0][0]}: {outcome.failures[0][1]}" if outcome.failures else ""
         extra = f" ({outcome.not_run} never ran)" if outcome.not_run else ""
-        return f"{outcome.failed} of {total} job(s) failed{extra}{first}"
-    if outcome.hydra_exit:
-        return f"the sweep stopped with exit code {outcome.hydra_exit} (see Hydra's message above)"
-    return None
+        problems.append(f"{outcome.failed} of {total} job(s) failed{extra}{first}")
+    elif outcome.hydra_exit:
+        problems.append(f"the sweep stopped with exit code {outcome.hydra_exit} (see Hydra's message above)")
+    return "; ".join(problems) or None
