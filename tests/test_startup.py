@@ -184,13 +184,14 @@ def test_heli_run_hands_over_what_typer_would(monkeypatch, args):
     from heli_cli.cli import app as cli
 
     seen = []
-    monkeypatch.setattr(cli, "run_arguments", lambda arguments, resume=None: seen.append((arguments, resume)))
+    monkeypatch.setattr(cli, "run_arguments", lambda arguments, resume=None, max_jobs=cli.MAX_JOBS:
+                        seen.append((arguments, resume, max_jobs)))
     assert CliRunner().invoke(cli.app, ["run", *args]).exit_code == 0
-    assert cli.plain_run_arguments(["run", *args], {}) == seen[0][0] == args and seen[0][1] is None
+    assert cli.plain_run_arguments(["run", *args], {}) == seen[0][0] == args and seen[0][1:] == (None, cli.MAX_JOBS)
 
 
 @pytest.mark.parametrize("args", [["-h"], ["case=1", "--help"], ["-mh"], ["--resume", "x"], ["--resume=x", "-m"],
-                                  ["a=1", "--", "b=2"]])
+                                  ["a=1", "--", "b=2"], ["-m", "a=1,2", "--max-jobs", "5"]])
 def test_typer_parses_heli_run_when_its_own_options_are_there(args):
     from heli_cli.cli.app import plain_run_arguments
 

@@ -23,6 +23,7 @@ from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.view import view
+from heli_cli.overrides import MAX_JOBS
 from heli_cli.sinks.run_folder import METRICS
 
 app = typer.Typer(
@@ -71,12 +72,29 @@ def run(ctx: typer.Context,
                                                         help="Hydra overrides and flags (-m, --cfg job, ...)."),
         resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
                                               help="Re-run the sweep in SWEEP_DIR with its recorded overrides, "
-                                                   "skipping jobs that already have a result.")) -> None:
-    run_arguments([*(overrides or []), *ctx.args], resume)
+                                                   "skipping jobs that already have a result."),
+        max_jobs: Optional[str] = typer.Option(None, "--max-jobs", metavar="N",
+                                               help=f"The most jobs a sweep may have (default {MAX_JOBS:,}); "
+                                                    "a larger one is refused before anything runs.")) -> None:
+    run_arguments([*(overrides or []), *ctx.args], resume, _job_limit(max_jobs))
 
 
-def run_arguments(arguments: list[str], resume: Optional[Path] = None) -> None:
-    """``heli run`` once typer has parsed it: the overrides and flags for Hydra, ``--resume``'s folder."""
+def _job_limit(text: Optional[str]) -> int:
+    """``--max-jobs N`` as a number of jobs (a whole number >= 1), the default when not given."""
+    if text is None:
+        return MAX_JOBS
+    try:
+        limit = int(text)
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        fail(f"--max-jobs: give a whole number of jobs, 1 or more (got {text!r})")
+    return limit
+
+
+def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs: int = MAX_JOBS) -> None:
+    """``heli run`` once typer has parsed it: the overrides and flags for Hydra, ``--resume``'s folder, the most
+    jobs a sweep may have."""
     from heli_cli.errors import KeyedError
     from heli_cli.launch import run as launch_run
     from heli_cli.launch import sweep
@@ -88,7 +106,7 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None) -> None:
     with helper_ahead(launch_run.ahead_imports(arguments) if single else ()), launch_run.collector_paused(single), \
             launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
-            args = launch_run.prepare(arguments, resume, ahead=None if single else ahead)
+            args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
             if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
                 launch_run.print_only(args)
                 return
@@ -152,8 +170,8 @@ def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
 
     typer hands every argument of ``heli run`` through as it is (``HYDRA_ARGS``)
     except its own: ``-h``/``--help`` (also within short flags such as ``-mh``),
-    ``--resume``, the first ``--`` and shell completion (an ``..._COMPLETE``
-    variable). Without those, ``main`` calls ``run_arguments`` directly: parsing
+    ``--resume``, ``--max-jobs``, the first ``--`` and shell completion (an
+    ``..._COMPLETE`` variable). Without those, ``main`` calls ``run_arguments`` directly: parsing
     with typer 0.29 builds a pydantic adapter per parameter, and importing
     pydantic for that cost ~0.1 s of a 1.2 s run.
     """
@@ -161,7 +179,7 @@ def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
         return None
     args = argv[1:]
     for arg in args:
-        if arg in ("--", "--help") or arg.startswith("--resume") or (
+        if arg in ("--", "--help") or arg.startswith(("--resume", "--max-jobs")) or (
                 arg.startswith("-") and not arg.startswith("--") and "h" in arg):
             return None
     return args

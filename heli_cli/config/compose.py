@@ -2,7 +2,9 @@
 
 Every combination of a sweep is composed with ``hydra.compose`` and built into
 an experiment, so that a typo or an out-of-range value is reported as one line
-naming the key, before any run folder is created or any job starts.
+naming the key, before any run folder is created or any job starts. A sweep of
+more than ``MAX_JOBS`` jobs (counted, not made) is refused unless the caller
+raises the limit (``heli run --max-jobs N``).
 """
 
 from __future__ import annotations
@@ -12,8 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.config.plain import PlainJobs, PlainNode
-from heli_cli.errors import ConfigError
-from heli_cli.overrides import is_hydra, split_args, split_jobs
+from heli_cli.errors import ConfigError, KeyedError
+from heli_cli.overrides import MAX_JOBS, count_jobs, is_hydra, parse_hydra_args, split_args, split_jobs
+
+#: A sweep of at least this many jobs shows the progress of its check (on a terminal).
+CHECK_PROGRESS_MIN = 200
 
 
 class _Composer:
@@ -85,6 +90,36 @@ class _Composer:
         cfg = pickle.loads(self.bases[choices])
         ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
         return cfg, choices, values
+
+    def expand_globs(self, overrides: list[str]) -> list[str]:
+        """Each ``GROUP=glob(...)`` as the list of options it selects (``case=glob(*)`` -> ``case="1","2","3"``).
+
+        The options are those Hydra's sweeper would select (the group's, filtered by
+        the glob), less heli's schema bases, which are no options. A glob on a key
+        that is no config group, or one that selects nothing, is refused naming the key.
+        """
+        from hydra.core.object_type import ObjectType
+        from hydra.core.override_parser.types import Glob
+
+        from heli_cli.config.options import SCHEMA_PREFIX
+
+        out = []
+        for line in overrides:
+            parsed = self._parse(line) if "glob(" in line else None
+            if parsed is None or not isinstance(parsed.value(), Glob):
+                out.append(line)
+                continue
+            key, text = parsed.key_or_group, line.split("=", 1)
+            if not self.repo.group_exists(key):
+                raise ConfigError(key, f"{text[1]} selects among a config group's options, and {key} is a value; "
+                                       "sweep a value over a list (a,b,c) or a range(start,stop,step)")
+            known = [o for o in self.repo.get_group_options(key, results_filter=ObjectType.CONFIG)
+                     if not o.startswith(SCHEMA_PREFIX)]
+            chosen = parsed.value().filter(known)
+            if not chosen:
+                raise ConfigError(key, f"{text[1]} selects no option; options: {', '.join(known)}")
+            out.append(text[0] + "=" + ",".join(f'"{o}"' for o in chosen))
+        return out
 
     def compose(self, overrides: list[str]):
         """The job config of ``overrides``, as ``hydra.compose`` gives it (without the ``hydra`` node)."""
@@ -159,6 +194,7 @@ def check_allowed(args: list[str], study: bool = False) -> None:
     from heli_cli.config.guard import GuardError, check_overrides_allowed
 
     overrides, _, info = split_args(args)
+    parse_hydra_args(args)  # an unknown flag, or one without its value
     if info:
         return
     try:
@@ -167,14 +203,20 @@ def check_allowed(args: list[str], study: bool = False) -> None:
         raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
 
 
-def check_overrides(args: list[str], study: bool = False, on_job=None) -> None:
-    """Check every job the arguments describe before anything runs; raise ConfigError on the first bad one.
+def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs: int = MAX_JOBS) -> list[str]:
+    """Check every job the arguments describe before anything runs; raise KeyedError on the first bad one.
 
     First the guard (``heli_cli.config.guard``: no ``_target_``, no deletions, only
-    the Hydra settings heli allows); then every combination of the sweep is composed
-    (see ``_Composer``: a few milliseconds each) with the Hydra settings (their
-    ``hydra`` node checked by ``guard.check_hydra_node``) and built into an experiment.
-    ``on_job``: called with each job's ``CheckedJob`` as it passes (``launch.ahead.Ahead.checked``).
+    the Hydra settings heli allows); then the sweep's size, counted from its
+    overrides (more than ``max_jobs`` jobs is refused, naming ``--max-jobs``); then
+    every combination of the sweep is composed (see ``_Composer``: a few milliseconds
+    each) with the Hydra settings (their ``hydra`` node checked by
+    ``guard.check_hydra_node``) and built into an experiment, with a progress bar on
+    a terminal for a long sweep. ``on_job``: called with each job's ``CheckedJob`` as
+    it passes (``launch.ahead.Ahead.checked``).
+
+    Returns ``args`` with every ``glob(...)`` written out as its options (what
+    Hydra's sweeper will make of it), for the launch.
     """
     from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
@@ -184,12 +226,11 @@ def check_overrides(args: list[str], study: bool = False, on_job=None) -> None:
 
     overrides, flags, info = split_args(args)
     if info:
-        return
+        return args
     check_allowed(args, study=study)
     register()
     config_name = flags.get("--config-name") or flags.get("-cn") or "config"
     config_dir = flags.get("--config-dir") or flags.get("-cd")
-    own = [o for o in overrides if not is_hydra(o)]
     search_path = []
     if config_dir:
         if not Path(config_dir).is_dir():
@@ -202,23 +243,45 @@ def check_overrides(args: list[str], study: bool = False, on_job=None) -> None:
     try:
         with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
             composer = _Composer(config_name, search_path)
-            for combo in split_jobs(own):
-                try:
-                    checked = composer.check(combo)
-                except ConfigError:
-                    raise
-                except GuardError as exc:
-                    raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
-                except Exception as exc:
-                    raise ConfigError("override", one_line(exc)) from exc
-                if on_job is not None:
-                    on_job(checked)
-    except ConfigError:
+            expanded = composer.expand_globs(overrides)
+            own = [o for o in expanded if not is_hydra(o)]
+            jobs = count_jobs(own)
+            if jobs > max_jobs:
+                raise KeyedError("--max-jobs", f"the sweep has {jobs:,} jobs, more than the limit of {max_jobs:,}; "
+                                               f"check its values, or pass --max-jobs {jobs} to run them all")
+            with _check_progress(jobs) as advance:
+                for combo in split_jobs(own):
+                    try:
+                        checked = composer.check(combo)
+                    except ConfigError:
+                        raise
+                    except GuardError as exc:
+                        raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
+                    except Exception as exc:
+                        raise ConfigError("override", one_line(exc)) from exc
+                    if on_job is not None:
+                        on_job(checked)
+                    if advance is not None:
+                        advance()
+    except KeyedError:
         raise
     except Exception as exc:
         raise ConfigError("override", one_line(exc)) from exc
     finally:
         GlobalHydra.instance().clear()
+    written_out = {old: new for old, new in zip(overrides, expanded) if old != new}
+    return [written_out.get(arg, arg) for arg in args]
+
+
+def _check_progress(jobs: int):
+    """A progress bar over the sweep's check (``sinks.terminal.count_bar``) when it is long; else a context of None."""
+    from contextlib import nullcontext
+
+    if jobs < CHECK_PROGRESS_MIN:
+        return nullcontext()
+    from heli_cli.sinks.terminal import count_bar
+
+    return count_bar(jobs, "checking the sweep's jobs")
 
 
 def compose_config(*overrides: str, config_name: str = "config"):

@@ -12,6 +12,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from heli_cli.overrides import MAX_JOBS
+
 
 @contextmanager
 def collector_paused(pause: bool = True):
@@ -99,11 +101,13 @@ def may_batch(args: list[str]) -> bool:
                               if key_of(o).lstrip("+~") == "hydra/launcher")
 
 
-def prepare(args: list[str], resume: Path | None = None, ahead=None) -> list[str]:
+def prepare(args: list[str], resume: Path | None = None, ahead=None, max_jobs: int = MAX_JOBS) -> list[str]:
     """The Hydra arguments of ``heli run ARGS`` (or of ``--resume SWEEP_DIR``), every job checked.
 
-    ``ahead``: a sweep's ``launch.ahead.Ahead``, given each job as the check passes it.
-    Raises KeyedError (bad value, bad Hydra setting) or ResumeError.
+    ``ahead``: a sweep's ``launch.ahead.Ahead``, given each job as the check passes it;
+    ``max_jobs``: the most jobs a sweep may have. A sweep's ``glob(...)`` comes back
+    as the options it selects. Raises KeyedError (bad value, bad Hydra setting, a
+    sweep too large) or ResumeError.
     """
     from heli_cli.config.compose import check_allowed, check_overrides
     from heli_cli.overrides import quote_case, split_args
@@ -117,7 +121,7 @@ def prepare(args: list[str], resume: Path | None = None, ahead=None) -> list[str
         return args
     if sweep.is_multirun(args):
         # every combination and the Hydra settings, before any folder is made or any job starts
-        check_overrides(args, on_job=None if ahead is None else ahead.checked)
+        args = check_overrides(args, on_job=None if ahead is None else ahead.checked, max_jobs=max_jobs)
     else:  # a single run is composed and checked once, by run_single (task.SingleRun), before its folder
         check_allowed(args)
     return args

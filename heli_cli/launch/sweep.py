@@ -82,12 +82,13 @@ def shown(path: Path) -> str:
 
 
 def expected_jobs(args: list[str]) -> int | None:
-    """How many jobs the basic sweeper makes of these overrides (None if it cannot tell)."""
-    from heli_cli.overrides import is_hydra, split_args, split_jobs
+    """How many jobs the basic sweeper makes of these overrides, counted without making them (None if it
+    cannot tell: a glob, whose options the check writes out, or an exotic sweeper syntax)."""
+    from heli_cli.overrides import count_jobs, is_hydra, split_args
 
     try:
-        return len(split_jobs([o for o in split_args(args)[0] if not is_hydra(o)]))
-    except Exception:  # an exotic sweeper syntax: the table still counts what ran
+        return count_jobs([o for o in split_args(args)[0] if not is_hydra(o)])
+    except Exception:  # the table still counts what ran
         return None
 
 

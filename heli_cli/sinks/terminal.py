@@ -117,3 +117,17 @@ def progress_bar(total: float, description: str, compiling: bool = False):
                   console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task(COMPILING if compiling else description, total=total)
         yield lambda t: bar.update(task, completed=t, description=description)
+
+
+@contextmanager
+def count_bar(total: int, description: str):
+    """Yield ``advance()`` that moves a bar of ``total`` steps (jobs) one step on; silent off a terminal (yields None)."""
+    if not sys.stderr.isatty():
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
+
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda: bar.advance(task)
