@@ -198,7 +198,7 @@ def test_read_payload_missing_folder_and_fifo_without_blocking(tmp_path):
     assert read_payload(tmp_path / "metrics.json")["status"] == "missing"
     (tmp_path / "d").mkdir()
     (tmp_path / "d" / "metrics.json").mkdir()
-    assert read_payload(tmp_path / "d" / "metrics.json") == {"status": "corrupt", "error": "metrics.json: not a regular file"}
+    assert read_payload(tmp_path / "d" / "metrics.json") == {"status": "corrupt", "error": "metrics.json: not a regular file (a folder)"}
     os.mkfifo(tmp_path / "fifo.json")
     got = {}
     reader = threading.Thread(target=lambda: got.update(read_payload(tmp_path / "fifo.json")), daemon=True)
@@ -302,7 +302,9 @@ def test_an_exotic_sweep_keeps_the_folders_found(tmp_path):
     write_multirun(sweep, ['case="1","2","3"'], subdir="${hydra.job.num}")
     assert sweep_jobs(sweep) is None and len(collect([sweep])) == 1
     (sweep / "multirun.yaml").write_text("[: not yaml")
-    assert sweep_jobs(sweep) is None and len(collect([sweep])) == 1
+    table = collect([sweep])  # the folder found, and a corrupt row for the definition that cannot be read
+    assert sweep_jobs(sweep) is None and table["status"].tolist() == ["corrupt", "ok"]
+    assert table.loc[0, "error"].startswith("multirun.yaml: not valid YAML")
 
 
 def test_a_sweep_with_no_job_folder_at_all_lists_every_job(tmp_path, monkeypatch):

@@ -21,20 +21,24 @@ before any job starts), a job folder per job (``<num>_<slug>``) and the sweep
 table ``metrics.parquet`` / ``metrics.csv`` (``TABLE_NAMES``). A view may add
 ``comparison.rrd`` (``COMPARISON``) beside the runs it overlays.
 
-The writes go through ``heli_cli.sinks.files`` (temporary file, then rename).
+The writes go through ``heli_cli.sinks.files`` (temporary file, then rename), the
+reads through ``heli_cli.sinks.safe_read`` (a regular file only, of bounded size; YAML
+of bounded nodes, aliases expanded): a folder is data anyone may have put there.
 """
 
 from __future__ import annotations
 
 import errno
+import io
 import json
 import math
 import os
 import re
-import stat
 from pathlib import Path
 
 from heli_cli.sinks.files import write_json, write_parquet
+from heli_cli.sinks.safe_read import JSON_BYTES, Unreadable, open_binary, read_bytes, read_yaml_text
+from heli_cli.sinks.safe_read import load_yaml as safe_load_yaml
 
 METRICS = "metrics.json"
 TIMESERIES = "timeseries.parquet"
@@ -146,37 +150,62 @@ def payload_problem(data) -> str | None:
     return None
 
 
-def read_payload(path: str | os.PathLike) -> dict:
+def read_payload(path: str | os.PathLike, nan_nulls: bool = True) -> dict:
     """A job's ``metrics.json`` (the file at ``path``) as a checked payload; never raises on what the file holds.
 
-    Returns the payload (null metrics as NaN) if it has the shape heli writes
-    (``payload_problem``); else ``{"status": "corrupt", "error": "metrics.json: <why>"}``;
-    if there is no such file, ``{"status": "missing", "error": ...}``. Only a regular
-    file is opened (a FIFO named metrics.json would block a reader forever).
+    Returns the payload (null metrics as NaN, unless ``nan_nulls`` is false) if it has
+    the shape heli writes (``payload_problem``) and numbers heli can hold (``_bounds_problem``);
+    else ``{"status": "corrupt", "error": "metrics.json: <why>"}``; if there is no such
+    file, ``{"status": "missing", "error": ...}``. Only a regular file of at most
+    ``safe_read.JSON_BYTES`` is read (``heli_cli.sinks.safe_read``: a FIFO named
+    metrics.json would block a reader forever).
     """
     path = Path(path)
     name = path.name
     try:
-        mode = path.stat().st_mode
+        raw = read_bytes(path, JSON_BYTES)
     except FileNotFoundError:
         return {"status": MISSING, "error": f"no {name}: the job did not finish (or never started)"}
-    except OSError as exc:
-        return {"status": CORRUPT, "error": f"{name}: unreadable: {exc.strerror or exc}"}
-    if not stat.S_ISREG(mode):
-        return {"status": CORRUPT, "error": f"{name}: not a regular file"}
+    except Unreadable as exc:
+        return {"status": CORRUPT, "error": str(exc)}
     try:
-        data = json.loads(path.read_bytes())
-    except OSError as exc:
-        return {"status": CORRUPT, "error": f"{name}: unreadable: {exc.strerror or exc}"}
-    except (ValueError, RecursionError) as exc:  # bad JSON, bad UTF-8, absurd nesting
-        reason = "empty" if not path.stat().st_size else f"not valid JSON ({str(exc).splitlines()[0][:120]})"
+        data = json.loads(raw)
+    except (ValueError, RecursionError) as exc:  # bad JSON, bad UTF-8, absurd nesting, an integer of 4300+ digits
+        reason = "empty" if not raw else f"not valid JSON ({str(exc).splitlines()[0][:120]})"
         return {"status": CORRUPT, "error": f"{name}: {reason}"}
-    problem = payload_problem(data)
+    problem = payload_problem(data) or _bounds_problem(data)
     if problem is not None:
         return {"status": CORRUPT, "error": f"{name}: {problem}"}
-    if isinstance(data.get("metrics"), dict):
+    if nan_nulls and isinstance(data.get("metrics"), dict):
         data["metrics"] = {k: (math.nan if v is None else v) for k, v in data["metrics"].items()}
     return data
+
+
+#: The most metrics a payload may have (heli writes about 45): a table gets a column for each.
+MAX_METRICS = 1000
+_INT64 = (-(1 << 63), (1 << 63) - 1)
+
+
+def _bounds_problem(data: dict) -> str | None:
+    """Why a payload of the right shape still cannot be read into a table, or None.
+
+    Every integer in it must fit in 64 bits (a table's integer column, a float for
+    ``heli diff``: ``10**400`` raised OverflowError there), and the metrics be at most
+    ``MAX_METRICS``.
+    """
+    metrics = data.get("metrics")
+    if isinstance(metrics, dict) and len(metrics) > MAX_METRICS:
+        return f"metrics has {len(metrics)} entries, more than the {MAX_METRICS} heli reads"
+    stack: list[tuple[str, object]] = [(key, value) for key, value in data.items()]
+    while stack:  # not recursive: a deep nesting that json parsed must not overflow the stack here
+        where, value = stack.pop()
+        if isinstance(value, dict):
+            stack.extend((f"{where}.{k}", v) for k, v in value.items())
+        elif isinstance(value, list):
+            stack.extend((f"{where}[{i}]", v) for i, v in enumerate(value))
+        elif isinstance(value, int) and not isinstance(value, bool) and not _INT64[0] <= value <= _INT64[1]:
+            return f"{where} is an integer of {len(str(abs(value)))} digits, outside the 64-bit range heli reads"
+    return None
 
 
 def read_metrics(run_dir: Path) -> dict:
@@ -202,24 +231,29 @@ def has_timeseries(run_dir: Path) -> bool:
 
 
 def read_timeseries(run_dir: Path):
-    """The job's ``timeseries.parquet`` as a DataFrame; raises (pyarrow's own types) on a damaged file."""
+    """The job's ``timeseries.parquet`` as a DataFrame; raises FileNotFoundError, ``safe_read.Unreadable``
+    (not a regular file) or pyarrow's own types (a damaged file)."""
     import pandas as pd
 
-    return pd.read_parquet(Path(run_dir) / TIMESERIES)
+    with open_binary(Path(run_dir) / TIMESERIES) as file:  # a regular file only (a FIFO would block the reader)
+        return pd.read_parquet(file)
 
 
 # --- Hydra's snapshot and the sweep's multirun.yaml ------------------------------------------------
 
 def load_yaml(path: Path):
-    """A YAML file heli or Hydra wrote, as plain data; None if it is absent or cannot be read (damaged by hand)."""
-    import yaml
-
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    """A YAML file heli or Hydra wrote, as plain data; None if it is absent or refused (``read_yaml``)."""
     try:
-        with open(path) as fh:
-            return yaml.load(fh, Loader=loader)
-    except (OSError, ValueError, yaml.YAMLError):
+        return read_yaml(path)
+    except (FileNotFoundError, Unreadable):
         return None
+
+
+def read_yaml(path: Path):
+    """A YAML file of a run or sweep folder as plain data, bounded (``heli_cli.sinks.safe_read.load_yaml``:
+    a regular file, its size and its nodes with aliases expanded); raises FileNotFoundError or
+    ``Unreadable`` with a one-line reason."""
+    return safe_load_yaml(path)
 
 
 def _mapping(value) -> dict:
@@ -236,10 +270,20 @@ def read_overrides(folder: Path, payload: dict | None, expected=None) -> list[st
     return list(expected or [])
 
 
-def snapshot_choices(folder: Path) -> dict:
-    """The job's config-group choices (``.hydra/hydra.yaml`` ``hydra.runtime.choices``); {} if unreadable."""
-    hydra = _mapping(load_yaml(Path(folder) / HYDRA_SNAPSHOT))
+def snapshot_choices(folder: Path, strict: bool = False) -> dict:
+    """The job's config-group choices (``.hydra/hydra.yaml`` ``hydra.runtime.choices``); {} if absent or unreadable
+    (``strict``: ``Unreadable`` for a hydra.yaml that is there but refused)."""
+    path = Path(folder) / HYDRA_SNAPSHOT
+    hydra = _mapping(_strict_yaml(path) if strict else load_yaml(path))
     return _mapping(_mapping(_mapping(hydra.get("hydra")).get("runtime")).get("choices"))
+
+
+def _strict_yaml(path: Path):
+    """``read_yaml(path)``, None if there is no such file."""
+    try:
+        return read_yaml(path)
+    except FileNotFoundError:
+        return None
 
 
 def snapshot_config(folder: Path) -> dict:
@@ -248,10 +292,11 @@ def snapshot_config(folder: Path) -> dict:
 
 
 def load_config_snapshot(folder: Path):
-    """The job's ``.hydra/config.yaml`` as an OmegaConf config; raises as ``OmegaConf.load`` does."""
+    """The job's ``.hydra/config.yaml`` as an OmegaConf config, read as ``read_yaml`` reads a file;
+    raises FileNotFoundError, ``Unreadable``, or as ``OmegaConf.load`` does."""
     from omegaconf import OmegaConf
 
-    return OmegaConf.load(Path(folder) / CONFIG_SNAPSHOT)
+    return OmegaConf.load(io.StringIO(read_yaml_text(Path(folder) / CONFIG_SNAPSHOT)))
 
 
 def saturation_limits(folder: Path):
@@ -263,9 +308,21 @@ def saturation_limits(folder: Path):
         return None
 
 
+def read_sweep_file(sweep_dir: Path) -> dict:
+    """A sweep's whole ``multirun.yaml`` (its ``hydra`` node, then the config) as plain data, read as
+    ``read_yaml`` reads a file; raises FileNotFoundError, or ``Unreadable`` also when it is not a mapping."""
+    data = read_yaml(Path(sweep_dir) / SWEEP_MARKER)
+    if not isinstance(data, dict):
+        raise Unreadable(f"{SWEEP_MARKER}: not a mapping (not the YAML Hydra writes)")
+    return data
+
+
 def read_sweep_record(sweep_dir: Path) -> dict:
     """The ``hydra`` node of a sweep's ``multirun.yaml`` as plain data; {} if absent or unreadable."""
-    return _mapping(_mapping(load_yaml(Path(sweep_dir) / SWEEP_MARKER)).get("hydra"))
+    try:
+        return _mapping(read_sweep_file(sweep_dir).get("hydra"))
+    except (FileNotFoundError, Unreadable):
+        return {}
 
 
 def sweep_task_overrides(sweep_dir: Path) -> list[str]:
