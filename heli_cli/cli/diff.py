@@ -32,8 +32,10 @@ def diff(
         fail(f"--metrics: no metric matches {', '.join(patterns)}")
     blocks = []
     for d in pairs:
-        lines = [f"A: {d.a}  ({d.status[0]})", f"B: {d.b}  ({d.status[1]})", ""]
-        if d.config.empty:
+        lines = [f"A: {d.a}  ({d.status[0]})", f"B: {d.b}  ({d.status[1]})", *(f"  {p}" for p in d.problems), ""]
+        if d.config is None:
+            lines.append("config: not compared (a snapshot cannot be read)")
+        elif d.config.empty:
             lines.append("config: the same")
         else:
             lines += [f"config: {len(d.config)} key(s) differ", "", to_markdown(d.config, precision).rstrip("\n")]

@@ -7,7 +7,10 @@ running) becomes a row with status ``missing``, one whose ``metrics.json`` canno
 read or has not the shape heli writes a row with status ``corrupt``; the reason is
 in ``error`` (``heli_cli.sinks.run_folder.read_payload``). A job of a sweep that has no
 folder at all (deleted, or never started) is a ``missing`` row too, with its job
-number, overrides and the path it would have (``heli_cli.tables.expected``).
+number, overrides and the path it would have (``heli_cli.tables.expected``). A sweep
+whose ``multirun.yaml`` is corrupt (unreadable, or defining more jobs than heli reads)
+has a ``corrupt`` row of its own, without a job number, the reason in ``error`` and
+the file in ``path``, beside the rows of the job folders found.
 
 Columns, in order: ``sweep`` (the sweep folder, empty for a single run), ``job``
 (the sweep's job number), the run's labels ``name``, ``tags`` (comma-joined:
@@ -38,8 +41,8 @@ import pandas as pd
 from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.config.identity import joined
 from heli_cli.overrides import split_override
-from heli_cli.sinks.run_folder import (is_job, is_sweep, job_number, read_metrics, read_overrides, snapshot_choices,
-                                       snapshot_config, usable)
+from heli_cli.sinks.run_folder import (CORRUPT, SWEEP_MARKER, is_job, is_sweep, job_number, read_metrics, read_overrides,
+                                       snapshot_choices, snapshot_config, usable)
 
 #: Statuses that count as a failed job (diverged / barrier_crossed / solver_failed are results).
 FAILED = ("error", "missing", "corrupt", "interrupted")
@@ -59,6 +62,8 @@ class JobFolder:
     sweep: Path | None
     #: The job's overrides from the sweep's multirun.yaml, for a job without a folder of its own.
     expected: tuple[str, ...] | None = None
+    #: Why the sweep's multirun.yaml is corrupt, for the row that stands for it (``path`` is that file).
+    problem: str | None = None
 
 
 def find_jobs(paths, expected: bool = True) -> list[JobFolder]:
@@ -66,7 +71,8 @@ def find_jobs(paths, expected: bool = True) -> list[JobFolder]:
 
     ``expected``: also every job a sweep folder found here was launched with but
     that has no job folder (``heli_cli.tables.expected``), as a ``JobFolder`` whose
-    ``path`` does not exist. Raises FileNotFoundError for a path that does not exist.
+    ``path`` does not exist, and a ``JobFolder`` with a ``problem`` for a sweep whose
+    definition is corrupt. Raises FileNotFoundError for a path that does not exist.
     """
     found: dict[Path, JobFolder] = {}
     sweeps: dict[Path, Path] = {}
@@ -100,23 +106,29 @@ def _add(found: dict, folder: Path) -> None:
 
 
 def _add_expected(found: dict, sweeps: dict[Path, Path]) -> None:
-    """A JobFolder for every job of ``sweeps`` whose number no job folder found has."""
-    from heli_cli.tables.expected import sweep_jobs
+    """A JobFolder for every job of ``sweeps`` whose number no job folder found has (one with the
+    reason for a sweep whose definition is corrupt)."""
+    from heli_cli.tables.expected import read_definition
 
     numbers: dict[Path, set] = {}
     for key, job in found.items():
         if job.sweep is not None:
             numbers.setdefault(key.parent, set()).add(job_number(job.path))
     for key, sweep in sweeps.items():
-        jobs = sweep_jobs(sweep)
-        for job in jobs or []:
+        definition = read_definition(sweep)
+        if definition.problem is not None:
+            marker = sweep / SWEEP_MARKER
+            found.setdefault(marker.resolve(), JobFolder(marker, sweep, (), definition.problem))
+        for job in definition.jobs or []:
             if job.num not in numbers.get(key, ()):
                 folder = sweep / job.name
                 found.setdefault(folder.resolve(), JobFolder(folder, sweep, job.overrides))
 
 
 def _order(job: JobFolder):
-    return (str(job.sweep if job.sweep is not None else job.path), job_number(job.path) or 0, job.path.name)
+    """By sweep (or run folder), then job number; a sweep's corrupt definition before its jobs."""
+    number = -1 if job.problem is not None else job_number(job.path) or 0
+    return (str(job.sweep if job.sweep is not None else job.path), number, job.path.name)
 
 
 def config_text(value) -> str | None:
@@ -180,6 +192,10 @@ def _display(path: Path | None) -> str | None:
 
 def read_job(job: JobFolder) -> dict:
     """One job folder as a record: overrides, outcome, metrics, provenance; never raises on bad content."""
+    if job.problem is not None:
+        return {"sweep": _display(job.sweep), "job": None, "labels": {}, "overrides": {}, "path": _display(job.path),
+                "folder": job.sweep, "status": CORRUPT, "error": job.problem, "message": None, "metrics": {},
+                "provenance": {}}
     payload = read_metrics(job.path)
     status = payload["status"]
     readable = usable(payload)

@@ -10,7 +10,10 @@ left out). The metrics are every number of the runs' ``metrics.json``: A, B,
 (``metrics.labels``).
 
 A sweep folder on one side compares the run on the other side with each job of
-the sweep, in job order.
+the sweep, in job order. What a side cannot read is said, not guessed: a ``metrics.json``
+that is ``missing`` or ``corrupt`` (its reason), a snapshot that is absent or refused
+(``sinks.safe_read``: not a regular file, too large, aliases that expand too far) leaves
+the config not compared (``RunDiff.config`` is None), with the reason in ``RunDiff.problems``.
 """
 
 from __future__ import annotations
@@ -23,8 +26,9 @@ from pathlib import Path
 import pandas as pd
 
 from heli_cli.errors import KeyedError
-from heli_cli.sinks.run_folder import (is_job, is_sweep, load_config_snapshot, read_metrics, snapshot_choices,
-                                       snapshot_config)
+from heli_cli.sinks.run_folder import (CONFIG_SNAPSHOT, SNAPSHOT, is_job, is_sweep, load_config_snapshot, read_metrics,
+                                       read_yaml, snapshot_choices, usable)
+from heli_cli.sinks.safe_read import Unreadable
 from heli_cli.tables.collect import config_text
 from heli_cli.tables.columns import unit_of
 
@@ -42,21 +46,34 @@ class RunDiff:
     a: Path
     b: Path
     status: tuple[str, str]  #: metrics.json's status of A and B
-    config: pd.DataFrame  #: ``key``, ``A``, ``B``: the config keys (and group choices) that differ
+    #: ``key``, ``A``, ``B``: the config keys (and group choices) that differ; None if a snapshot cannot be read
+    config: pd.DataFrame | None
     metrics: pd.DataFrame  #: ``DIFF_COLUMNS``, one row per metric either run has
+    #: What could not be read, one line each (``A: metrics.json: ...``).
+    problems: tuple[str, ...] = ()
 
 
 def flat_config(folder: Path) -> dict[str, str]:
-    """The run's resolved config as ``{dotted key: value text}``, group choices under their group's name."""
-    try:
-        from omegaconf import OmegaConf
+    """The run's resolved config as ``{dotted key: value text}``, group choices under their group's name.
 
-        data = OmegaConf.to_container(load_config_snapshot(folder), resolve=True)
-    except Exception:  # an interpolation that does not resolve here and now, or a damaged snapshot: as written
-        data = snapshot_config(folder)
+    Raises FileNotFoundError without a ``.hydra/config.yaml``, ``Unreadable`` for a snapshot file refused.
+    """
+    from omegaconf import OmegaConf
+
+    try:
+        snapshot = load_config_snapshot(folder)
+    except (FileNotFoundError, Unreadable):
+        raise
+    except Exception:  # YAML that OmegaConf does not take (a key that is not text): as plain data
+        data = read_yaml(Path(folder) / CONFIG_SNAPSHOT)
+    else:
+        try:
+            data = OmegaConf.to_container(snapshot, resolve=True)
+        except Exception:  # an interpolation that does not resolve here and now: as written
+            data = OmegaConf.to_container(snapshot, resolve=False)
     flat: dict[str, str] = {}
     _flatten(data if isinstance(data, dict) else {}, "", flat)
-    for group, choice in snapshot_choices(folder).items():
+    for group, choice in snapshot_choices(folder, strict=True).items():
         if not str(group).startswith("hydra"):
             flat[str(group)] = config_text(choice)
     return flat
@@ -72,10 +89,24 @@ def _flatten(node: dict, prefix: str, out: dict) -> None:
 
 
 def config_changes(a: Path, b: Path) -> pd.DataFrame:
-    """The keys whose value differs (or that one side lacks), sorted by key."""
-    fa, fb = flat_config(a), flat_config(b)
+    """The keys whose value differs (or that one side lacks), sorted by key; raises as ``flat_config``."""
+    return _changes(flat_config(a), flat_config(b))
+
+
+def _changes(fa: dict[str, str], fb: dict[str, str]) -> pd.DataFrame:
     rows = [(k, fa.get(k, ABSENT), fb.get(k, ABSENT)) for k in sorted(set(fa) | set(fb)) if fa.get(k) != fb.get(k)]
     return pd.DataFrame(rows, columns=["key", "A", "B"])
+
+
+def _side_config(folder: Path, side: str, problems: list[str]) -> dict[str, str] | None:
+    """``flat_config(folder)``, or None with the reason appended to ``problems``."""
+    try:
+        return flat_config(folder)
+    except FileNotFoundError:
+        problems.append(f"{side}: no {folder / CONFIG_SNAPSHOT}")
+    except Unreadable as exc:  # its text starts with the file's name, a file of the snapshot folder
+        problems.append(f"{side}: {folder / SNAPSHOT}/{exc}")
+    return None
 
 
 def _numbers(payload: dict) -> dict[str, float]:
@@ -113,7 +144,10 @@ def _kind(path: Path, key: str) -> str:
 def compare(a: Path, b: Path, patterns=()) -> RunDiff:
     """One run against another."""
     pa, pb = read_metrics(a), read_metrics(b)
-    return RunDiff(a, b, (pa["status"], pb["status"]), config_changes(a, b), metric_deltas(pa, pb, patterns))
+    problems = [f"{side}: {payload['error']}" for side, payload in (("A", pa), ("B", pb)) if not usable(payload)]
+    fa, fb = _side_config(a, "A", problems), _side_config(b, "B", problems)
+    config = _changes(fa, fb) if fa is not None and fb is not None else None
+    return RunDiff(a, b, (pa["status"], pb["status"]), config, metric_deltas(pa, pb, patterns), tuple(problems))
 
 
 def diff(a: str | Path, b: str | Path, patterns=()) -> list[RunDiff]:

@@ -5,7 +5,9 @@ entry with its jobs' status counts (``3 ok, 1 error, 1 missing``; every job the
 sweep was launched with counts, a job without a folder as ``missing``), a run is
 one entry with its headline metrics and, when it has them, its name and tags
 (``config/identity.py``: the ``name`` column, ``baseline [paper,case2]``). A damaged
-``metrics.json`` is ``corrupt``.
+``metrics.json`` is ``corrupt``; so is a sweep whose ``multirun.yaml`` cannot be read or
+defines more jobs than heli reads (``tables.expected``): ``corrupt (<why>); 2 ok``, its
+jobs counted from the folders found.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.metrics.labels import HEADLINE as HEADLINE_METRICS
 from heli_cli.metrics.labels import LABELS
 from heli_cli.overrides import key_of, label
-from heli_cli.sinks.run_folder import (MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
+from heli_cli.sinks.run_folder import (CORRUPT, MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
                                        sweep_task_overrides, usable)
 
 #: (metric, header, format): the headline metrics (``heli_cli.metrics.labels``), pitch/yaw.
@@ -108,7 +110,7 @@ def status_counts(counts: dict[str, int]) -> str:
 
 
 def _sweep_entry(folder: Path) -> Entry:
-    from heli_cli.tables.expected import sweep_jobs
+    from heli_cli.tables.expected import read_definition
 
     counts: dict[str, int] = {}
     numbers = set()
@@ -117,13 +119,17 @@ def _sweep_entry(folder: Path) -> Entry:
             status = read_metrics(child)["status"]
             counts[status] = counts.get(status, 0) + 1
             numbers.add(job_number(child))
-    never = [job for job in sweep_jobs(folder) or [] if job.num not in numbers]
+    definition = read_definition(folder)
+    never = [job for job in definition.jobs or [] if job.num not in numbers]
     if never:
         counts[MISSING] = counts.get(MISSING, 0) + len(never)
+    status = status_counts(counts)
+    if definition.problem is not None:
+        status = f"{CORRUPT} ({definition.problem}); {status}"
     overrides = sweep_task_overrides(folder)
     names = [o.split("=", 1)[1] for o in overrides if key_of(o) == "name" and "=" in o]
     name = names[-1] if names and "," not in names[-1] else None  # one name for the whole sweep
-    return Entry("sweep", folder, folder_time(folder), status_counts(counts), overrides, name=name)
+    return Entry("sweep", folder, folder_time(folder), status, overrides, name=name)
 
 
 def list_entries(root: Path) -> list[Entry]:
