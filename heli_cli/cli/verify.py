@@ -24,7 +24,7 @@ def verify(run_dirs: list[Path] = typer.Argument(..., help=f"Run folders (with {
     prepared = []
     for run_dir in run_dirs:
         for needed in (run_dir / CONFIG_SNAPSHOT, run_dir / METRICS):
-            if not needed.is_file():
+            if not needed.exists():  # one that is there but not a regular file: load_* say what it is
                 fail(f"{run_dir}: not a finished run folder (missing {needed.relative_to(run_dir)})")
         try:
             prepared.append((run_dir, load_record(run_dir), load_snapshot(run_dir)))

@@ -17,6 +17,11 @@ holds that the rerun does not write is reported too. Not compared: wall time,
 versions and git state (provenance), warnings, the traceback text and
 ``recording.rrd`` (a view of the run; its bytes depend on the Rerun version).
 The simulation is deterministic (same config, same bits; tests/test_reproducibility.py).
+
+The recorded files are read as every reader of a folder reads them
+(``heli_cli.sinks.safe_read``: a regular file only, of bounded size): a recorded
+artefact that is a FIFO or too large is a difference; a ``metrics.json`` or a
+``.hydra/`` snapshot that cannot be read is ``Unverifiable``, before anything runs.
 """
 
 from __future__ import annotations
@@ -28,8 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from heli_cli.sinks.run_folder import (ARTEFACTS, CONFIG_SNAPSHOT, METRICS, load_config_snapshot, read_metrics,
-                                       snapshot_choices, usable)
+from heli_cli.sinks.run_folder import (ARTEFACTS, CONFIG_SNAPSHOT, METRICS, SNAPSHOT, load_config_snapshot,
+                                       read_payload, snapshot_choices, usable)
+from heli_cli.sinks.safe_read import JSON_BYTES, Unreadable, open_binary, read_text
 
 #: Fields of metrics.json compared (the rest is provenance and diagnostics).
 RECORD_FIELDS = ("status", "message", "error", "metrics", "mc")
@@ -62,14 +68,14 @@ def load_record(run_dir: Path) -> dict:
     """metrics.json as written (nulls stay None); Unverifiable unless it has the shape heli writes
     (``sinks.run_folder.read_payload``, the check every reader makes)."""
     path = Path(run_dir) / METRICS
-    checked = read_metrics(run_dir)
+    checked = read_payload(path, nan_nulls=False)
     if not usable(checked):
         reason = str(checked.get("error", "")).removeprefix(f"{METRICS}: ")
         raise Unverifiable(f"{path}: not a readable run record ({reason})")
-    return json.loads(path.read_text())
+    return checked
 
 
-def _typed(run_dir: Path, snapshot):
+def _typed(choices: dict, snapshot):
     """The snapshot merged into heli's schema for the run's group choices (.hydra/hydra.yaml), so it
     resolves to the types the run had; the plain snapshot when that cannot be rebuilt."""
     from omegaconf import OmegaConf
@@ -77,8 +83,7 @@ def _typed(run_dir: Path, snapshot):
     from heli_cli.config.compose import compose_config
 
     try:
-        choices = snapshot_choices(run_dir)
-        if not choices:  # no or a damaged hydra.yaml
+        if not choices:  # no hydra.yaml, or one without choices
             return snapshot
         overrides = [f'{group}="{option}"' for group, option in choices.items()
                      if option is not None and not str(group).startswith("hydra/")]
@@ -94,11 +99,14 @@ def load_snapshot(run_dir: Path):
     path = Path(run_dir) / CONFIG_SNAPSHOT
     try:
         snapshot = load_config_snapshot(run_dir)
+        choices = snapshot_choices(run_dir, strict=True)
+    except Unreadable as exc:  # its text starts with the file's name, a file of the snapshot folder
+        raise Unverifiable(f"{Path(run_dir) / SNAPSHOT}/{exc}") from None
     except Exception as exc:
         raise Unverifiable(f"{path}: not a readable config snapshot ({_first_line(exc)})") from None
     if not isinstance(snapshot, DictConfig):
         raise Unverifiable(f"{path}: not a readable config snapshot (not a mapping)")
-    cfg = _typed(run_dir, snapshot)
+    cfg = _typed(choices, snapshot)
     try:
         OmegaConf.to_container(cfg, resolve=True)
     except Exception as exc:
@@ -143,17 +151,29 @@ def _same_bits(a, b) -> bool:
 
 def _compare_parquet(name: str, old: Path, new: Path, out: list[str]) -> None:
     """Column by column (one column of each file in memory at a time)."""
-    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    label = name.removesuffix(".parquet")
     fresh = pq.ParquetFile(new)
     try:
-        recorded = pq.ParquetFile(old)
-        rows, columns = recorded.metadata.num_rows, recorded.schema_arrow.names
-    except Exception as exc:
-        out.append(f"{name}: unreadable ({_first_line(exc)})")
-        return
+        with open_binary(old) as file:  # a regular file only: a FIFO would block the reader
+            try:
+                recorded = pq.ParquetFile(file)
+                rows, columns = recorded.metadata.num_rows, recorded.schema_arrow.names
+            except Exception as exc:
+                out.append(f"{name}: unreadable ({_first_line(exc)})")
+                return
+            _compare_columns(name, recorded, fresh, rows, columns, out)
+    except FileNotFoundError:
+        out.append(f"{name}: gone while compared")
+    except Unreadable as exc:
+        out.append(str(exc))
+
+
+def _compare_columns(name: str, recorded, fresh, rows: int, columns: list[str], out: list[str]) -> None:
+    """The columns of two opened Parquet files (``pyarrow.parquet.ParquetFile``), the recorded one first."""
+    import pyarrow as pa
+
+    label = name.removesuffix(".parquet")
     if rows != fresh.metadata.num_rows or columns != fresh.schema_arrow.names:
         out.append(f"{label} shape: recorded {rows} rows x {len(columns)} columns, "
                    f"now {fresh.metadata.num_rows} x {len(fresh.schema_arrow.names)}"
@@ -182,8 +202,11 @@ def _compare_artefact(name: str, old: Path, new: Path, out: list[str]) -> None:
         _compare_parquet(name, old, new, out)
         return
     try:
-        recorded = json.loads(old.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        recorded = json.loads(read_text(old, JSON_BYTES))
+    except Unreadable as exc:
+        out.append(str(exc))
+        return
+    except (OSError, RecursionError, ValueError) as exc:
         out.append(f"{name}: unreadable ({_first_line(exc)})")
         return
     _diff(name.removesuffix(".json"), recorded, json.loads(new.read_text()), out)
