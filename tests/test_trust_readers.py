@@ -73,7 +73,7 @@ def release(paths) -> None:
             pass
 
 
-def bounded_call(function, *args, fifos=()):
+def bounded_call(function, *args, fifos=(), what: str = ""):
     """``function(*args)`` on a thread, failing the test if it does not end within ``DEADLINE``."""
     outcome = {}
 
@@ -90,7 +90,7 @@ def bounded_call(function, *args, fifos=()):
     if blocked:
         release(fifos)
         thread.join(DEADLINE)
-    assert not blocked, f"{getattr(function, '__name__', function)}{args} did not end within {DEADLINE} s (blocked on a reader)"
+    assert not blocked, f"{what or function.__name__} did not end within {DEADLINE} s (blocked on a reader)"
     if "raised" in outcome:
         raise outcome["raised"]
     return outcome["value"]
@@ -98,7 +98,7 @@ def bounded_call(function, *args, fifos=()):
 
 def bounded(*args: str, cwd: Path, fifos=()):
     """``heli ARGS`` in this process (a traceback in a real process is an exception here), within ``DEADLINE``."""
-    return bounded_call(lambda: heli_main(*args, cwd=cwd), fifos=fifos)
+    return bounded_call(lambda: heli_main(*args, cwd=cwd), fifos=fifos, what=f"heli {' '.join(args)}")
 
 
 def rows(text: str) -> list[list[str]]:
@@ -344,3 +344,17 @@ def test_a_resume_never_writes_through_a_symlinked_record(made, tmp_path):
     done = heli_main("run", "--resume", "sw", cwd=tmp_path)
     assert outside.read_text() == "[1]", "the resume wrote through the link"
     assert done.returncode == 2 and f"--resume: {record} is a symlink (to {outside})" in one_line(done.stderr)
+
+
+def test_view_takes_a_fifo_at_the_comparison_for_no_comparison(made, tmp_path):
+    """``heli view SWEEP`` reuses the sweep's comparison.rrd only when it is a Rerun file: a FIFO is read as none."""
+    from heli_cli.cli.view import Recording, comparison_for
+
+    sweep = copy(made, "sw", tmp_path / "sw")
+    pipe = fifo(sweep / "comparison.rrd")
+    jobs = sorted(p for p in sweep.iterdir() if p.is_dir())
+    overlay = bounded_call(comparison_for, [Recording(j / "recording.rrd", j.name) for j in jobs], [sweep], fifos=[pipe])
+    try:
+        assert overlay.parent != sweep and overlay.stat().st_size > 0, "the overlay goes beside, not onto the FIFO"
+    finally:
+        shutil.rmtree(overlay.parent)

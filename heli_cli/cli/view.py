@@ -159,14 +159,13 @@ def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | Non
     made = _made_by_the_sweep(paths, [series for _, series in runs])
     if made is not None:
         return made
-    import pandas as pd
-
     from heli_cli.sinks.rerun_compare import write_comparison
+    from heli_cli.sinks.run_folder import read_timeseries
 
     readable = []
     for name, series in runs:
         try:
-            readable.append((name, Trajectory.from_pandas(pd.read_parquet(series))))
+            readable.append((name, Trajectory.from_pandas(read_timeseries(series.parent))))
         except Exception as exc:  # a truncated or foreign file: that run is shown on its own only
             typer.echo(f"heli: warning: {series}: not readable ({type(exc).__name__}); left out of the comparison", err=True)
     if len(readable) < 2:
@@ -186,14 +185,16 @@ def _made_by_the_sweep(paths: list[Path], series: list[Path]) -> Path | None:
     """
     if len(paths) != 1 or not paths[0].is_dir():
         return None
+    from heli_cli.sinks.safe_read import Unreadable, open_binary
+
     target = paths[0] / COMPARISON
     try:
-        with open(target, "rb") as file:
+        with open_binary(target) as file:  # a regular file only: a FIFO would block the viewer's start
             if file.read(3) != b"RRF":
                 return None
         made = target.stat().st_mtime_ns
         return target if all(s.stat().st_mtime_ns <= made for s in series) else None
-    except OSError:
+    except (OSError, Unreadable):
         return None
 
 
