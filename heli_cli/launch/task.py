@@ -46,7 +46,9 @@ def run_job(cfg, handed=None) -> dict:
     stays flat in its length. Everything else is in the job folder.
     """
     from heli_cli.launch.job import execute
+    from heli_cli.sinks.parent_death import die_with_pool_parent
 
+    die_with_pool_parent()  # a joblib (loky) worker: it must not go on writing folders when heli is killed
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     overrides = list(hc.overrides.task)

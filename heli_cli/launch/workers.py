@@ -23,7 +23,8 @@ future (the task simulates the job again and records the error); a child that
 dies or gives no answer within ``REPLY_TIMEOUT_S`` is killed, and that call and
 the ones after it on its thread run in this process. ``close`` kills and reaps
 every child (a simulation in progress is abandoned); a child whose parent is gone
-exits when its pipe closes. The children ignore Ctrl-C: the parent decides.
+exits when its pipe closes, and on Linux the kernel kills it when the parent ends,
+even mid-simulation (``sinks.parent_death``). The children ignore Ctrl-C: the parent decides.
 """
 
 from __future__ import annotations

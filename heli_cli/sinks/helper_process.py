@@ -11,8 +11,9 @@ the other core while the parent composes and simulates, then waits.
 the parent writes itself, atomically, as it always did: the child writes no file.
 
 The child is a helper, never a source of truth:
-- it ignores Ctrl-C (the parent decides what an interrupt means) and exits when
-  its pipe from the parent closes, so it never outlives the run;
+- it ignores Ctrl-C (the parent decides what an interrupt means), exits when
+  its pipe from the parent closes, and on Linux the kernel kills it when the
+  parent ends (``sinks.parent_death``), so it never outlives the run;
 - an exception raised by the call comes back and is raised in the parent, as
   if the call had been made there;
 - a child that died, or gave no answer within ``TIMEOUT_S``, is killed and
@@ -30,6 +31,8 @@ import sys
 import time
 from contextlib import contextmanager
 from contextvars import ContextVar
+
+from heli_cli.sinks.parent_death import die_with_parent
 
 TIMEOUT_S = 120.0  #: bound on the child's answer: its imports (~0.5 s for rerun) and the call (~0.05 s to encode a 40 s run)
 
@@ -144,10 +147,12 @@ def _fork(imports: tuple[str, ...], serve) -> tuple[int, int, int] | None:
         return None
     request_r, request_w = os.pipe()
     reply_r, reply_w = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: never returns into the parent's code
         code = 1
         try:
+            die_with_parent(parent)  # even while it simulates: a parent killed outright takes its workers along
             os.close(request_w)
             os.close(reply_r)
             serve(imports, request_r, reply_w)

@@ -1,0 +1,61 @@
+"""A worker process that ends with the process that started it, on Linux: no worker outlives its sweep.
+
+A sweep's workers (the processes ``sinks.helper_process`` forks at ``heli run``'s
+start, and the loky workers of Hydra's joblib launcher) simulate and write job
+folders for the ``heli`` process that started them. When that process is killed
+with SIGKILL it cannot stop them: they would go on writing folders that no one
+holds any more, after the sweep's table and lock are gone. On Linux a process
+can ask the kernel to kill it when its parent ends (``prctl(PR_SET_PDEATHSIG)``).
+The parent may have ended before the request was made, so its pid is checked
+right after. Elsewhere nothing is asked: heli's own workers still end when the
+pipe from their parent closes.
+
+The kernel's "parent" is the thread that started the process: heli forks its
+workers from its main thread, and loky starts its workers from the thread that
+submits to its pool, or from the pool's manager thread, which lives as long as
+the pool's workers do.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+PR_SET_PDEATHSIG = 1  #: ``<linux/prctl.h>``: the signal this process gets when its parent ends
+
+#: The parent this process asked the kernel to watch (``die_with_parent``), or None.
+_WATCHED: int | None = None
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Have the kernel SIGKILL this process when its parent ends; kill it at once if its parent is not
+    ``parent_pid`` any more (the parent ended before the request). Linux only; elsewhere nothing happens."""
+    global _WATCHED
+    if not sys.platform.startswith("linux") or _WATCHED == parent_pid:
+        return
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        asked = libc.prctl(PR_SET_PDEATHSIG, ctypes.c_ulong(signal.SIGKILL), ctypes.c_ulong(0), ctypes.c_ulong(0),
+                           ctypes.c_ulong(0)) == 0
+    except (OSError, AttributeError):  # no prctl in this C library
+        asked = False
+    if os.getppid() != parent_pid:
+        os.kill(os.getpid(), signal.SIGKILL)
+    if asked:
+        _WATCHED = parent_pid
+
+
+def die_with_pool_parent() -> None:
+    """In a process that ``multiprocessing`` or loky (joblib's pool) started: ``die_with_parent`` of the process
+    that started it. Elsewhere (heli's own process, a Slurm or submitit job) nothing happens.
+
+    Read off ``multiprocessing.parent_process()`` when ``multiprocessing`` is imported
+    already: a pool's worker imported it to start, and a process that did not is none.
+    """
+    mp = sys.modules.get("multiprocessing")
+    parent = mp.parent_process() if mp is not None else None
+    if parent is not None and parent.pid:
+        die_with_parent(parent.pid)
