@@ -17,7 +17,8 @@ Slurm task that runs several jobs can both call it. For each job, in order:
 3. Hydra's ``run_job`` sequence (``_run_job``) with heli's task, which finds the
    plan and the result (``launch.handoff.Handed``, bound to the task) and writes the folder as for any
    launcher: the ``.hydra/`` snapshot here, then recording, time series and
-   ``metrics.json`` last on one writer thread (``_Writer``, a few jobs behind).
+   ``metrics.json`` last on one writer thread (``_Writer``, a few jobs behind), then
+   the job's line on the terminal, which says what its ``metrics.json`` says.
 
 Folders are written in job order. Everything else (a plan
 that does not build, a Monte Carlo study, solve_ivp, the numpy backend, a

@@ -222,14 +222,16 @@ def _close(payload: dict, run_dir: Path, started: float) -> None:
         payload.update(status="error", error=f"{METRICS} not written: {type(exc).__name__}: {exc}")
 
 
-def _finish(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, result: tuple, started: float) -> None:
-    """What ``execute`` defers: the files of a simulated single run, metrics.json last (never raises)."""
+def _finish(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, result: tuple, started: float) -> dict:
+    """What ``execute`` defers: the files of a simulated single run, metrics.json last (never raises); the payload
+    as written (its status ``error`` if a file, metrics.json included, was not)."""
     try:
         _run_single(plan, run_dir, overrides, payload, None, result)
     except Exception as exc:  # noqa: BLE001  as in execute
         payload.update(status="error", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     finally:
         _close(payload, run_dir, started)
+    return payload
 
 
 def mark_interrupted(run_dir: Path) -> None:

@@ -66,6 +66,9 @@ def run_job(cfg, handed=None) -> dict:
         plan = without_recording(plan)
     result = handed.result if handed is not None else None
     defer = handed.defer if handed is not None else None
+    line = multirun and plan is not None and plan.output.summary  # one line per sweep job, not a summary
+    if line and defer is not None:
+        defer = _LineAfterWrite(defer, run_dir, job_number(hc))
     # parallel workers share one terminal: their bars would overwrite each other, the job lines suffice
     in_process = not multirun or str(hc.launcher.get("_target_", "")).endswith(("BasicLauncher", "BatchedLauncher"))
     # a Monte Carlo study shows its own bar over scenarios (sinks/mc_report.py: study_progress)
@@ -86,11 +89,25 @@ def run_job(cfg, handed=None) -> dict:
         mark_interrupted(run_dir)  # stopped before execute() began
         raise
     payload["run_dir"] = str(run_dir)
-    if plan is not None and plan.output.summary and multirun:
-        _job_line(payload, run_dir, number=job_number(hc))
+    if line:
+        if not getattr(defer, "used", False):  # else the launcher's writer prints it, after the files
+            _job_line(payload, run_dir, number=job_number(hc))
     elif plan is None or plan.output.summary:
         _report(payload, overrides, run_dir)
     return {"status": payload["status"], "error": payload["error"], "run_dir": str(run_dir)}
+
+
+class _LineAfterWrite:
+    """A launcher's ``defer`` (``launch.handoff.Handed``) that prints the job's line once the deferred files are
+    written, on the launcher's writer thread: the line then says what ``metrics.json`` says (the status, the
+    job's wall time), and none is printed for a job whose files were never written. ``used``: a write came."""
+
+    def __init__(self, defer, run_dir: Path, number: str):
+        self.defer, self.run_dir, self.number, self.used = defer, run_dir, number, False
+
+    def __call__(self, write) -> None:
+        self.used = True
+        self.defer(lambda: _job_line(write(), self.run_dir, number=self.number))
 
 
 def _plan_or_none(cfg):
