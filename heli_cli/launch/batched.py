@@ -25,8 +25,9 @@ that does not build, a Monte Carlo study, solve_ivp, the numpy backend, a
 baseline controller, a digital loop, a simulation that raised in the batch)
 takes the task's usual path in the same sweep, so its status and error are what
 any launcher records. Memory is bounded by ``window`` jobs, not by the sweep.
-A signal stops the batch: jobs simulated but not written have no folder (not
-done; ``heli run --resume`` runs them).
+A signal stops the batch: the files already queued for the writer are written,
+the job that was starting or running records ``interrupted``, and jobs simulated
+but not begun have no folder (not done; ``heli run --resume`` runs them).
 """
 
 from __future__ import annotations
@@ -322,6 +323,22 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
             os.chdir(old_cwd)
 
 
+def _run_interruptible(hydra_context, task, job_hydra, job: _Job, hydra_yaml):
+    """``_run_job`` of ``job``; a signal that stops it between its folder and its end leaves ``metrics.json``
+    with status ``interrupted`` there (``launch.job.mark_interrupted``: only in a folder that has its snapshot
+    and no metrics.json yet), so the stop is recorded, not a folder holding only ``.hydra/``."""
+    from heli_cli.launch.job import mark_interrupted
+
+    try:
+        return _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir, hydra_yaml)
+    except KeyboardInterrupt:
+        try:
+            mark_interrupted(Path(job.run_dir))
+        except OSError:  # e.g. a full disk: the sweep still ends interrupted, and the job has no record
+            pass
+        raise
+
+
 class _Comparison:
     """The sweep's ``comparison.rrd``, made from its jobs' results as they are written (``COMPARISON_MAX_RUNS``)."""
 
@@ -480,7 +497,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 with signals_deferred():  # hydra_config writes into the Hydra node shared by the jobs of its choices
                     job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num)
                 hydra_yaml = composer.hydra_yaml(job.overrides) if job.config is None else None
-                ret = _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir, hydra_yaml)
+                ret = _run_interruptible(hydra_context, task, job_hydra, job, hydra_yaml)
                 job.config = job.task_cfg = job.text = job_hydra = None
                 try:
                     overlay.add(job, result, ret)
