@@ -16,16 +16,83 @@ def fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+#: How soon a signal that came during an import is delivered again [s].
+RETRY_S = 0.02
+
+
 @contextmanager
 def signals_interrupt():
-    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so a terminated run marks its job and keeps the rest."""
+    """SIGTERM raises KeyboardInterrupt like Ctrl-C, so a terminated run marks its job and keeps the rest.
+
+    Neither is raised inside an import (Ctrl-C only where it would raise anyway: not
+    where it is ignored). There the exception can leave Python's import lock held,
+    so that another thread's next import waits for good (a batched sweep's writer
+    thread, and the sweep with it), or be swallowed by importlib's own cleanup, so
+    that the stop is lost. The signal is then delivered again ``RETRY_S`` later,
+    until this thread is out of the import; one still held back when the block
+    ends is raised there.
+    """
     import signal
 
+    held = _HeldSignal()
+
     def interrupt(signum, frame):
+        if _in_import(frame):
+            held.hold(signum)
+            return
+        held.release()
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, interrupt)
+    handled = [signal.SIGTERM]
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        handled.append(signal.SIGINT)
+    previous = {sig: signal.signal(sig, interrupt) for sig in handled}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if held.release():
+            raise KeyboardInterrupt
+
+
+class _HeldSignal:
+    """A signal held back from an import: a timer sends it to the main thread again in ``RETRY_S``."""
+
+    def __init__(self):
+        self.pending = False
+        self.timer = None
+
+    def hold(self, signum: int) -> None:
+        import signal
+        import threading
+
+        self.pending = True
+        if self.timer is not None:  # sent again already, in a moment
+            return
+        main = threading.main_thread().ident
+
+        def send() -> None:
+            self.timer = None  # first: the handler may hold it back once more
+            signal.pthread_kill(main, signum)
+
+        self.timer = threading.Timer(RETRY_S, send)
+        self.timer.daemon = True
+        self.timer.start()
+
+    def release(self) -> bool:
+        """Forget the held signal (it is raised now); whether there was one."""
+        timer, self.timer = self.timer, None
+        if timer is not None:
+            timer.cancel()
+        pending, self.pending = self.pending, False
+        return pending
+
+
+def _in_import(frame) -> bool:
+    """Whether ``frame`` or a frame that called it runs importlib's machinery (an import in progress)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
