@@ -14,7 +14,7 @@ from typing import List, Optional
 import typer
 
 from heli_cli.cli.clean import clean
-from heli_cli.cli.common import HYDRA_ARGS, fail, signals_interrupt
+from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_sweep, signals_interrupt
 from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
 from heli_cli.cli.export import export_app
@@ -24,7 +24,6 @@ from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.view import view
 from heli_cli.overrides import MAX_JOBS
-from heli_cli.sinks.run_folder import METRICS
 
 app = typer.Typer(
     help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
@@ -128,10 +127,8 @@ def _run_sweep(args: list[str], ahead=None) -> None:
             outcome = sweep.run_sweep(args, ahead=ahead)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
-    except KeyboardInterrupt as exc:
-        note = sweep.table_note(exc.outcome if isinstance(exc, sweep.SweepInterrupted) else None)
-        fail(f"interrupted; finished jobs are kept in {sweep.shown(sweep_dir)} ({note}); "
-             f"finish it with: heli run --resume {sweep.shown(sweep_dir)}", code=130)
+    except KeyboardInterrupt as exc:  # launch.sweep.SweepInterrupted once its folder is claimed
+        fail(interrupted_sweep(sweep_dir, exc, "heli run --resume"), code=130)
     problem = sweep.report(outcome)
     if problem:
         fail(problem, code=1)
@@ -146,8 +143,8 @@ def _run_single(args: list[str]) -> None:
             outcome = run_single(args)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
-    except KeyboardInterrupt:
-        fail(f"interrupted; the run folder holds {METRICS} with status 'interrupted'", code=130)
+    except KeyboardInterrupt as exc:  # launch.run.RunInterrupted: its folder, read off the disk
+        fail(interrupted_run(getattr(exc, "run_dir", None)), code=130)
     if outcome.result is None:
         fail("the run ended without a result (see the lines above)", code=1)
     if outcome.result["status"] == "error":

@@ -1,8 +1,9 @@
-"""What every ``heli`` command shares: the one-line failure and the signal handling."""
+"""What every ``heli`` command shares: the one-line failure, the signal handling and what a stopped run left."""
 
 from __future__ import annotations
 
 from contextlib import contextmanager
+from pathlib import Path
 
 import typer
 
@@ -96,3 +97,28 @@ def _in_import(frame) -> bool:
             return True
         frame = frame.f_back
     return False
+
+
+def interrupted_run(run_dir: Path | None) -> str:
+    """The line for one run stopped by a signal, read off the disk: its ``metrics.json`` and that file's status,
+    or that nothing was written."""
+    from heli_cli.launch.sweep import shown
+    from heli_cli.sinks.run_folder import METRICS, read_metrics
+
+    if run_dir is None or not run_dir.is_dir():
+        return "interrupted before the run folder was made; nothing was written"
+    if not (run_dir / METRICS).is_file():
+        return f"interrupted; {shown(run_dir)} holds no {METRICS}"
+    return f"interrupted; {shown(run_dir)} holds {METRICS} with status {read_metrics(run_dir).get('status')!r}"
+
+
+def interrupted_sweep(sweep_dir: Path | None, stop: KeyboardInterrupt, resume: str) -> str:
+    """The line for a sweep stopped by a signal (``stop``), read off the disk: where its finished jobs are, whether
+    its table was written, and ``resume`` (the command that finishes it, before the folder)."""
+    from heli_cli.launch import sweep
+
+    if sweep_dir is None or not sweep_dir.is_dir():
+        return "interrupted before the sweep folder was made; nothing was written"
+    note = sweep.table_note(stop.outcome if isinstance(stop, sweep.SweepInterrupted) else None)
+    where = sweep.shown(sweep_dir)
+    return f"interrupted; finished jobs are kept in {where} ({note}); finish it with: {resume} {where}"

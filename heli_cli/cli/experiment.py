@@ -44,7 +44,7 @@ def experiment(
 ) -> None:
     """Run a named study (a sweep) and write its tables into <sweep>/tables/. Extra arguments are
     Hydra overrides added to the study's, e.g. `heli experiment paper_cases hydra/launcher=local_parallel`."""
-    from heli_cli.cli.common import fail
+    from heli_cli.cli.common import fail, interrupted_sweep, signals_interrupt
     from heli_cli.studies.spec import StudyError, available, load
 
     if name is None:
@@ -64,6 +64,7 @@ def experiment(
     from heli_cli.errors import KeyedError
 
     extra = [a for a in ctx.args if a not in sweep.MULTIRUN_FLAGS]
+    sweep_dir = None  #: the sweep's folder, once it is known
     if resume is not None:
         from heli_cli.launch.resume import ResumeError, resume_args
 
@@ -77,9 +78,13 @@ def experiment(
         check_overrides(args)
         # the file that runs, said once the check passed (bad input stays one line)
         typer.echo(f"study {study.name}: {Path(study.path).absolute()}", err=True)
-        outcome = sweep.run_sweep(args, root=EXPERIMENT_ROOT / study.name)
+        args, sweep_dir = sweep.with_sweep_dir(args, EXPERIMENT_ROOT / study.name)
+        with signals_interrupt():  # SIGTERM as Ctrl-C: the job that runs records it, the table is written
+            outcome = sweep.run_sweep(args)
     except KeyedError as exc:  # a bad value, or a folder that is not new, empty or this study's sweep
         fail(str(exc).removeprefix("override: "))
+    except KeyboardInterrupt as exc:
+        fail(interrupted_sweep(sweep_dir, exc, f"heli experiment {study.name} --resume"), code=130)
     problem = sweep.report(outcome)
     if outcome.table is not None and len(outcome.table):
         from heli_cli.studies.steps import resolve

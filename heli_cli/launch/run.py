@@ -140,11 +140,21 @@ class RunOutcome:
     result: dict | None  #: ``task.run_job``'s ``{"status", "error", "run_dir"}``; None when no job ran
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM stopped one run; ``run_dir``: its folder, which holds what was written before (or does
+    not exist: the signal came before it was made)."""
+
+    def __init__(self, run_dir: Path):
+        super().__init__(str(run_dir))
+        self.run_dir = run_dir
+
+
 def run_single(args: list[str]) -> RunOutcome:
     """One run into a new (or empty) folder that this process holds while it writes.
 
     Raises KeyedError for a folder heli may not use or a composition error; a
-    KeyboardInterrupt marks the job ``interrupted`` and is raised again.
+    KeyboardInterrupt marks the job ``interrupted`` if its folder exists and is
+    raised again as ``RunInterrupted``.
     """
     from heli_cli.launch import sweep
     from heli_cli.launch.job import mark_interrupted
@@ -152,13 +162,19 @@ def run_single(args: list[str]) -> RunOutcome:
     from heli_cli.sinks.folders import claim
 
     args, run_dir = sweep.with_run_dir(args)
-    with SingleRun(args) as single:  # composed, its Hydra node checked and its plan built: bad input stops here
-        with claim(run_dir, "hydra.run.dir"):  # removed again only if this process made it and nothing was written
-            try:
-                result = single.run()
-            except KeyboardInterrupt:
-                mark_interrupted(run_dir)
-                raise
+    try:
+        with SingleRun(args) as single:  # composed, its Hydra node checked and its plan built: bad input stops here
+            with claim(run_dir, "hydra.run.dir"):  # removed again only if this process made it and nothing was written
+                try:
+                    result = single.run()
+                except KeyboardInterrupt:
+                    try:
+                        mark_interrupted(run_dir)
+                    except OSError:  # a folder that takes no file (a full disk): the stop is read off the disk as it is
+                        pass
+                    raise
+    except KeyboardInterrupt:
+        raise RunInterrupted(run_dir) from None
     return RunOutcome(run_dir, result)
 
 
