@@ -384,6 +384,9 @@ def export_runs(paths, tracking_uri: str, experiment: str = "heli", timeseries: 
         parents: dict = {}
         cache: dict = {}
         for job in all_jobs:
+            if job.problem is not None:  # the row of a sweep whose multirun.yaml is corrupt
+                result.skipped.append(f"{job.path}: {job.problem}; its jobs are exported from the folders found")
+                continue
             if not job.path.exists():
                 result.skipped.append(f"{job.path}: no job folder (never started, or deleted); not exported")
                 continue
