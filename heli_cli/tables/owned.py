@@ -17,12 +17,10 @@ count neither way.
 
 from __future__ import annotations
 
-import os
 import re
-import stat
 from pathlib import Path
 
-from heli_cli.sinks import run_folder
+from heli_cli.sinks import run_folder, safe_read
 from heli_cli.sinks.run_folder import usable
 
 #: The largest ``.hydra/config.yaml`` read back (heli's are a few kB).
@@ -53,24 +51,12 @@ def _loader():
 
 
 def _small_regular_text(path: Path) -> str | None:
-    """The text of ``path`` if it is a regular file (not a symlink, FIFO or device) of at most
-    ``MAX_SNAPSHOT_BYTES``; None otherwise. Never blocks: the file is opened non-blocking."""
-    try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
-    except OSError:
+    """The text of ``path`` if it is a regular file, not a symlink, that ``safe_read`` accepts; None otherwise."""
+    if path.is_symlink():
         return None
     try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_SNAPSHOT_BYTES:
-            return None
-        data = os.read(fd, MAX_SNAPSHOT_BYTES + 1)
-    except OSError:
-        return None
-    finally:
-        os.close(fd)
-    try:
-        return data.decode()
-    except UnicodeDecodeError:
+        return safe_read.read_yaml_text(path, limit=MAX_SNAPSHOT_BYTES)
+    except (OSError, safe_read.Unreadable):
         return None
 
 
