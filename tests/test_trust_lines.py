@@ -241,18 +241,20 @@ def test_sigterm_before_the_run_folder_exists_says_nothing_was_written(tmp_path)
 
 @pytest.mark.parametrize("launcher", ["batched", "joblib"])
 def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, launcher):
-    """kill -9 of ``heli run -m``: its workers end with it (heli's own, mid-simulation, and joblib's loky
-    workers, mid-job) and write no job folder afterwards."""
+    """kill -9 of ``heli run -m``: its workers end with it (heli's own, mid-simulation; joblib's loky workers,
+    mid-job and idle) and write no job folder afterwards."""
     sweep = tmp_path / "sweep"
     # each job simulates 8000 s on the kernel (log every 1000 steps): ~20 s, far beyond the wait below
-    args = ["run", "-m", "case=1,2,3", "sim.T=8000", "sim.log_every=1000", "rerun.enabled=false",
-            f"hydra/launcher={launcher}", f"hydra.sweep.dir={sweep}"]
-    if launcher == "joblib":
-        args.append("hydra.launcher.n_jobs=2")
+    args = ["run", "-m", "sim.T=8000", "sim.log_every=1000", "rerun.enabled=false", f"hydra/launcher={launcher}",
+            f"hydra.sweep.dir={sweep}"]
+    if launcher == "joblib":  # two jobs on three workers: one of them never gets a job
+        args += ["case=1,2", "hydra.launcher.n_jobs=3"]
+    else:
+        args += ["case=1,2,3"]
     proc = subprocess.Popen([sys.executable, "-m", "heli_cli", *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:
-        if launcher == "joblib":  # two loky workers, each in its job
+        if launcher == "joblib":  # both jobs begun, each in a loky worker
             wait_for(lambda: len(list(sweep.glob("*/.hydra"))) >= 2, proc)
         else:  # the sweep launched: the check started its first simulations on heli's workers
             wait_for(lambda: (sweep / "multirun.yaml").is_file(), proc)

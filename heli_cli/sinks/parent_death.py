@@ -2,7 +2,10 @@
 
 A sweep's workers (the processes ``sinks.helper_process`` forks at ``heli run``'s
 start, and the loky workers of Hydra's joblib launcher) simulate and write job
-folders for the ``heli`` process that started them. When that process is killed
+folders for the ``heli`` process that started them. heli's own ask at the fork;
+a loky worker as it starts (heli's sweeper makes ``die_with_pool_parent`` the
+pool's initializer) and again as its task begins (``launch.task.run_job``: also
+under another sweeper). When that process is killed
 with SIGKILL it cannot stop them: they would go on writing folders that no one
 holds any more, after the sweep's table and lock are gone. On Linux a process
 can ask the kernel to kill it when its parent ends (``prctl(PR_SET_PDEATHSIG)``).
