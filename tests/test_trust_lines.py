@@ -119,6 +119,28 @@ def test_batched_job_stopped_after_its_snapshot_records_the_stop(in_tmp, monkeyp
     assert sorted(p.name.split("_")[0] for p in sweep.iterdir() if p.is_dir()) == ["0", "1"]  # job 2 never began
 
 
+def test_batched_job_stopped_before_its_snapshot_leaves_no_empty_folder(in_tmp, monkeypatch):
+    """A signal between a job's new folder and its ``.hydra/``: the job did not begin, so it has no folder."""
+    import hydra.core.utils as hydra_utils
+
+    real, calls = hydra_utils.configure_log, []
+
+    def stopped_in_the_second_job(*args, **kwargs):  # the job's logging: its folder made, its snapshot not yet
+        if sys._getframe(1).f_code.co_name == "_run_job":
+            calls.append(args)
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(hydra_utils, "configure_log", stopped_in_the_second_job)
+    sweep = in_tmp / "sweep"
+    done = heli_main("run", "-m", "case=1,2,3", *SHORT, f"hydra.sweep.dir={sweep}")
+    assert done.returncode == 130, done.stderr
+    folders = sorted(p.name.split("_")[0] for p in sweep.iterdir() if p.is_dir())
+    assert folders == ["0"], folders
+    assert json.loads(next(sweep.glob("0_*/metrics.json")).read_text())["status"] == "ok"
+
+
 def test_a_signal_during_an_import_is_raised_once_the_import_is_done(tmp_path, monkeypatch):
     """Raised inside importlib it could leave the import lock held (another thread's import then waits for good)
     or be swallowed by importlib's cleanup; it comes right after the import instead."""

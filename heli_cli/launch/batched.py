@@ -326,14 +326,20 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
 def _run_interruptible(hydra_context, task, job_hydra, job: _Job, hydra_yaml):
     """``_run_job`` of ``job``; a signal that stops it between its folder and its end leaves ``metrics.json``
     with status ``interrupted`` there (``launch.job.mark_interrupted``: only in a folder that has its snapshot
-    and no metrics.json yet), so the stop is recorded, not a folder holding only ``.hydra/``."""
+    and no metrics.json yet), so the stop is recorded, not a folder holding only ``.hydra/``. A folder this
+    call made that is still empty is removed: the job did not begin, as one not reached."""
     from heli_cli.launch.job import mark_interrupted
 
+    run_dir = Path(job.run_dir)
+    existed = run_dir.is_dir()  # a resumed job's folder, or one made by Hydra before
     try:
         return _run_job(hydra_context, task, job_hydra, job.task_cfg, job.text, job.run_dir, hydra_yaml)
     except KeyboardInterrupt:
         try:
-            mark_interrupted(Path(job.run_dir))
+            if not existed and run_dir.is_dir() and not any(run_dir.iterdir()):
+                run_dir.rmdir()
+            else:
+                mark_interrupted(run_dir)
         except OSError:  # e.g. a full disk: the sweep still ends interrupted, and the job has no record
             pass
         raise
