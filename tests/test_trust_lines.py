@@ -141,6 +141,25 @@ def test_batched_job_stopped_before_its_snapshot_leaves_no_empty_folder(in_tmp, 
     assert json.loads(next(sweep.glob("0_*/metrics.json")).read_text())["status"] == "ok"
 
 
+def test_an_error_a_signal_left_behind_is_reported_as_the_stop(in_tmp, monkeypatch):
+    """Hydra's config reader closes, in its ``finally``, a file a signal kept it from opening: the
+    ``UnboundLocalError`` it raises there was reported as a bad config (exit 2); it is the stop (exit 130)."""
+    from heli_cli.errors import ConfigError
+    from heli_cli.launch.task import SingleRun
+
+    def composition_stopped(self, args):
+        try:
+            raise KeyboardInterrupt  # what cli.common.signals_interrupt raises inside the library's read
+        finally:
+            raise ConfigError("override", "cannot access local variable 'f' where it is not associated with a value")
+
+    monkeypatch.setattr(SingleRun, "__init__", composition_stopped)
+    done = heli_main("run", *SHORT, "hydra.run.dir=r")
+    assert done.returncode == 130, done.stderr
+    assert done.stderr == "heli: error: interrupted before the run folder was made; nothing was written\n"
+    assert not (in_tmp / "r").exists()
+
+
 def test_a_signal_during_an_import_is_raised_once_the_import_is_done(tmp_path, monkeypatch):
     """Raised inside importlib it could leave the import lock held (another thread's import then waits for good)
     or be swallowed by importlib's cleanup; it comes right after the import instead."""

@@ -34,11 +34,13 @@ def signals_interrupt():
     ends is raised there.
     """
     import signal
+    import sys
 
     held = _HeldSignal()
+    block = sys._getframe(2)  # the frame of the ``with`` (below: this generator, contextlib's __enter__)
 
     def interrupt(signum, frame):
-        if _in_import(frame):
+        if _in_import(frame, block):
             held.hold(signum)
             return
         held.release()
@@ -90,9 +92,10 @@ class _HeldSignal:
         return pending
 
 
-def _in_import(frame) -> bool:
-    """Whether ``frame`` or a frame that called it runs importlib's machinery (an import in progress)."""
-    while frame is not None:
+def _in_import(frame, block) -> bool:
+    """Whether ``frame`` or a frame that called it, up to ``block``, runs importlib's machinery: an import begun
+    inside the block (a block that is itself inside an import, a script's, is not held back for that one)."""
+    while frame is not None and frame is not block:
         if frame.f_code.co_filename.startswith("<frozen importlib"):
             return True
         frame = frame.f_back

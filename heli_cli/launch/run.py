@@ -154,7 +154,8 @@ def run_single(args: list[str]) -> RunOutcome:
 
     Raises KeyedError for a folder heli may not use or a composition error; a
     KeyboardInterrupt marks the job ``interrupted`` if its folder exists and is
-    raised again as ``RunInterrupted``.
+    raised again as ``RunInterrupted``, as is an error that a signal left behind
+    (``stopped_by_signal``).
     """
     from heli_cli.launch import sweep
     from heli_cli.launch.job import mark_interrupted
@@ -175,7 +176,30 @@ def run_single(args: list[str]) -> RunOutcome:
                     raise
     except KeyboardInterrupt:
         raise RunInterrupted(run_dir) from None
+    except Exception as exc:
+        if stopped_by_signal(exc):
+            raise RunInterrupted(run_dir) from exc
+        raise
     return RunOutcome(run_dir, result)
+
+
+def stopped_by_signal(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among the exceptions ``exc`` was raised from or while handling.
+
+    A library's cleanup can turn the interrupt into an error of its own: Hydra's
+    config reader closes a file it never opened (``UnboundLocalError``), and heli's
+    composition reports that as a bad config. It is the stop, and is reported as one.
+    """
+    seen, todo = set(), [exc]
+    while todo:
+        current = todo.pop()
+        if current is None or id(current) in seen:
+            continue
+        if isinstance(current, KeyboardInterrupt):
+            return True
+        seen.add(id(current))
+        todo += [current.__cause__, current.__context__]
+    return False
 
 
 def print_only(args: list[str]) -> None:
