@@ -179,6 +179,24 @@ def test_a_signal_during_an_import_is_raised_once_the_import_is_done(tmp_path, m
     sys.modules.pop("heli_signal_mid_import", None)
 
 
+def test_a_signal_held_back_as_the_block_ends_is_raised_there_and_not_sent_again(tmp_path, monkeypatch):
+    import threading
+
+    from heli_cli.cli.common import signals_interrupt
+
+    (tmp_path / "heli_signal_last_import.py").write_text("import os, signal\nos.kill(os.getpid(), signal.SIGTERM)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(KeyboardInterrupt):
+        with signals_interrupt():
+            importlib.import_module("heli_signal_last_import")  # the block ends before the signal comes again
+    assert "heli_signal_last_import" in sys.modules  # the import itself was not broken off
+    sys.modules.pop("heli_signal_last_import")
+    deadline = time.monotonic() + 5  # the timer that would send it again is gone (its default would end pytest)
+    while any(isinstance(t, threading.Timer) for t in threading.enumerate()):
+        assert time.monotonic() < deadline, "a timer still runs after the block"
+        time.sleep(0.005)
+
+
 # --- real processes: signals and killed parents --------------------------------------------------------------
 
 

@@ -122,13 +122,14 @@ def _run_sweep(args: list[str], ahead=None) -> None:
     from heli_cli.launch import sweep
 
     args, sweep_dir = sweep.with_sweep_dir(args)
+    outcome = None
     try:
         with signals_interrupt():
             outcome = sweep.run_sweep(args, ahead=ahead)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
-    except KeyboardInterrupt as exc:  # launch.sweep.SweepInterrupted once its folder is claimed
-        fail(interrupted_sweep(sweep_dir, exc, "heli run --resume"), code=130)
+    except KeyboardInterrupt as exc:  # launch.sweep.SweepInterrupted, or a signal as the sweep returned
+        fail(interrupted_sweep(sweep_dir, getattr(exc, "outcome", outcome), "heli run --resume"), code=130)
     problem = sweep.report(outcome)
     if problem:
         fail(problem, code=1)
@@ -138,13 +139,14 @@ def _run_single(args: list[str]) -> None:
     from heli_cli.errors import KeyedError
     from heli_cli.launch.run import run_single
 
+    outcome = None
     try:
         with signals_interrupt():
             outcome = run_single(args)
     except KeyedError as exc:
         fail(str(exc).removeprefix("override: "))
-    except KeyboardInterrupt as exc:  # launch.run.RunInterrupted: its folder, read off the disk
-        fail(interrupted_run(getattr(exc, "run_dir", None)), code=130)
+    except KeyboardInterrupt as exc:  # launch.run.RunInterrupted, or a signal as the run returned: read off the disk
+        fail(interrupted_run(getattr(exc, "run_dir", outcome.run_dir if outcome is not None else None)), code=130)
     if outcome.result is None:
         fail("the run ended without a result (see the lines above)", code=1)
     if outcome.result["status"] == "error":

@@ -53,9 +53,10 @@ def signals_interrupt():
     try:
         yield
     finally:
+        pending = held.close()  # first: no signal sent again once the previous handlers are back
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-        if held.release():
+        if pending:
             raise KeyboardInterrupt
 
 
@@ -63,33 +64,48 @@ class _HeldSignal:
     """A signal held back from an import: a timer sends it to the main thread again in ``RETRY_S``."""
 
     def __init__(self):
+        import threading
+
         self.pending = False
         self.timer = None
+        self.closed = False
+        self.lock = threading.RLock()  #: the timer's send and the block's end in turn (re-entered by a handler in them)
 
     def hold(self, signum: int) -> None:
         import signal
         import threading
 
-        self.pending = True
-        if self.timer is not None:  # sent again already, in a moment
-            return
-        main = threading.main_thread().ident
+        with self.lock:
+            self.pending = True
+            if self.timer is not None or self.closed:  # sent again in a moment, or raised as the block ends
+                return
+            main = threading.main_thread().ident
 
-        def send() -> None:
-            self.timer = None  # first: the handler may hold it back once more
-            signal.pthread_kill(main, signum)
+            def send() -> None:
+                with self.lock:
+                    if self.closed or self.timer is None:
+                        return
+                    self.timer = None  # the handler may hold it back once more
+                    signal.pthread_kill(main, signum)
 
-        self.timer = threading.Timer(RETRY_S, send)
-        self.timer.daemon = True
-        self.timer.start()
+            self.timer = threading.Timer(RETRY_S, send)
+            self.timer.daemon = True
+            self.timer.start()
 
     def release(self) -> bool:
         """Forget the held signal (it is raised now); whether there was one."""
-        timer, self.timer = self.timer, None
-        if timer is not None:
-            timer.cancel()
-        pending, self.pending = self.pending, False
-        return pending
+        with self.lock:
+            if self.timer is not None:
+                self.timer.cancel()
+            self.timer = None
+            pending, self.pending = self.pending, False
+            return pending
+
+    def close(self) -> bool:
+        """The block's end: nothing is sent again; whether a signal is still held back."""
+        with self.lock:
+            self.closed = True
+        return self.release()
 
 
 def _in_import(frame, block) -> bool:
@@ -115,13 +131,14 @@ def interrupted_run(run_dir: Path | None) -> str:
     return f"interrupted; {shown(run_dir)} holds {METRICS} with status {read_metrics(run_dir).get('status')!r}"
 
 
-def interrupted_sweep(sweep_dir: Path | None, stop: KeyboardInterrupt, resume: str) -> str:
-    """The line for a sweep stopped by a signal (``stop``), read off the disk: where its finished jobs are, whether
-    its table was written, and ``resume`` (the command that finishes it, before the folder)."""
+def interrupted_sweep(sweep_dir: Path | None, outcome, resume: str) -> str:
+    """The line for a sweep stopped by a signal, read off the disk: where its finished jobs are, whether its table
+    was written (``outcome``: the ``launch.sweep.SweepOutcome`` as far as it got, or None), and ``resume`` (the
+    command that finishes it, before the folder)."""
     from heli_cli.launch import sweep
 
     if sweep_dir is None or not sweep_dir.is_dir():
         return "interrupted before the sweep folder was made; nothing was written"
-    note = sweep.table_note(stop.outcome if isinstance(stop, sweep.SweepInterrupted) else None)
+    note = sweep.table_note(outcome)
     where = sweep.shown(sweep_dir)
     return f"interrupted; finished jobs are kept in {where} ({note}); finish it with: {resume} {where}"

@@ -64,7 +64,7 @@ def experiment(
     from heli_cli.errors import KeyedError
 
     extra = [a for a in ctx.args if a not in sweep.MULTIRUN_FLAGS]
-    sweep_dir = None  #: the sweep's folder, once it is known
+    sweep_dir = outcome = None  #: the sweep's folder, once it is known; what the sweep returned
     if resume is not None:
         from heli_cli.launch.resume import ResumeError, resume_args
 
@@ -84,7 +84,8 @@ def experiment(
     except KeyedError as exc:  # a bad value, or a folder that is not new, empty or this study's sweep
         fail(str(exc).removeprefix("override: "))
     except KeyboardInterrupt as exc:
-        fail(interrupted_sweep(sweep_dir, exc, f"heli experiment {study.name} --resume"), code=130)
+        fail(interrupted_sweep(sweep_dir, getattr(exc, "outcome", outcome), f"heli experiment {study.name} --resume"),
+             code=130)
     problem = sweep.report(outcome)
     if outcome.table is not None and len(outcome.table):
         from heli_cli.studies.steps import resolve
