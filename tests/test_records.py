@@ -8,14 +8,14 @@ exit code 2 and nothing written.
 from __future__ import annotations
 
 import json
-import resource
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
+
+from file_limits import limit_file_size
 
 from heli_cli.cli.app import app
 from heli_cli.config.build import ConfigError
@@ -107,17 +107,10 @@ def test_a_failure_while_writing_the_time_series_makes_the_run_error(in_tmp, mon
     assert not (metrics.parent / "timeseries.parquet").exists()
 
 
-def _limit_file_size(limit: int):
-    def apply():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-    return apply
-
-
 def test_a_full_disk_in_a_real_process_gives_status_error_and_no_temp_files(tmp_path):
     """RLIMIT_FSIZE stands in for a full disk: metrics.json (small) fits, the time series does not."""
     run = subprocess.run([sys.executable, "-m", "heli_cli", "run", "sim.T=2", "hydra.run.dir=r", *QUIET],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=300, preexec_fn=_limit_file_size(40_000))
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300, preexec_fn=limit_file_size(40_000))
     assert run.returncode == 1, run.stderr
     assert "Traceback" not in run.stderr and run.stderr.count("\n") == 1
     payload = json.loads((tmp_path / "r" / "metrics.json").read_text())

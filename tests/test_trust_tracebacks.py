@@ -14,8 +14,6 @@ import errno
 import io
 import json
 import os
-import resource
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +22,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from in_process import heli_main
+from file_limits import limit_file_size
 
 QUIET = ("rerun.enabled=false", "output.summary=false")
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,17 +53,10 @@ def _refuse_replace(monkeypatch, names: set[str], code: int) -> None:
 
 # --- the snapshot -------------------------------------------------------------------------------------
 
-def _limit_file_size(limit: int):
-    def apply():
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit fails with EFBIG instead
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-    return apply
-
-
 def test_a_snapshot_past_a_size_limit_is_one_line_and_the_run_is_error(tmp_path):
     """RLIMIT_FSIZE 1000: config.yaml does not fit, the error's metrics.json does; no partial snapshot file."""
     run = subprocess.run([sys.executable, "-m", "heli_cli", "run", "sim.T=0.05", "hydra.run.dir=r", *QUIET],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=120, preexec_fn=_limit_file_size(1000))
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120, preexec_fn=limit_file_size(1000))
     assert run.returncode == 1, run.stderr
     assert "Traceback" not in run.stderr and run.stderr.count("\n") == 1, run.stderr
     assert ".hydra/config.yaml not written: File too large" in run.stderr
