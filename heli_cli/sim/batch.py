@@ -91,7 +91,7 @@ class KeptTables:
     """The whole-horizon tables of the scenario this process simulated last, for the next run of the same scenario.
 
     A sweep's jobs differ mostly in gains and seeds, not in their reference,
-    envelope and disturbance, whose tables are ~60 % of a 40 s run's CPU on the
+    envelope and disturbance, whose tables are a large share of a run's CPU on the
     compiled kernel (made chunk by chunk for each run otherwise). The batch above
     shares a table between members with the same objects; a worker process gets
     each job's objects anew, so here two scenarios are the same when they pickle

@@ -22,17 +22,17 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
   the same numbers as ``StepReducer`` on the same samples, tested bit for
   bit), into ``StepReducer.running()``'s vector, which carries the running
   sums, extremes and the last two samples from chunk to chunk. No step rows
-  are stored (they cost the previous kernel ~10 ms of numpy and ~1300 page
-  faults per 40 s run).
+  are stored (a row per step would cost numpy temporaries and page faults
+  on every run).
 - The RBF activations use ``_exp_nonpositive``, a branch-free, call-free exp
-  (libm's exp is a call per node and was half the run time); its relative
+  (libm's exp is a call per node, which would dominate the run time); its relative
   error is below 2 ulp + 5e-17 |v| (tested; reassociation may merge the two
   parts of ln 2 of the reduction, hence the |v| term).
 - The kernel is one function whose hot loop calls no function that takes a
   shared array: numba increfs every array argument of such a call on entry and
   decrefs it on exit, atomic operations on counters that the batch threads
-  share (the path table), which were a third of the time of the previous
-  kernel (a stage function called four times a step). The one array-taking
+  share (the path table), which a stage function called four times a step
+  would pay on every stage. The one array-taking
   call, ``reduce_sample`` once a step, takes the run's own vectors (no other
   thread touches their counters) and LLVM inlines it (no call in the
   kernel's assembly). A step evaluates the
@@ -53,8 +53,8 @@ rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
 numba is imported only here (and in ``kernel_cache``, which loads the cached
 kernel without numba's compiler registries), and this module only when the
 compiled path runs, so ``heli --help`` does not pay for it. The first call in a fresh install
-compiles the kernel (3 s on this 2-core machine when idle, 9 s when loaded;
-the previous kernel took 6-18 s) and caches it in ``__pycache__``; later
+compiles the kernel (a few seconds, once per install; benchmarks/RESULTS.md
+has the figures) and caches it in ``__pycache__``; later
 processes load it from disk. A cache that cannot be loaded (garbage or truncated
 ``.nbi``/``.nbc`` files) is detected by the failing load: heli removes its own
 kernel's cache files, recompiles, says so on stderr and keeps the note for the
@@ -302,7 +302,7 @@ def reduce_sample(red, t, row):
 
 # One function with no calls that take shared arrays: numba increfs every array argument of a call on
 # entry and decrefs it on exit, atomic operations on counters that the batch threads share (the
-# path table) and that were a third of the previous kernel's time. The helpers above take scalars,
+# path table), which a call per stage would pay four times a step. The helpers above take scalars,
 # except reduce_sample (once a step, on this run's own vectors; LLVM inlines it).
 @njit(cache=True, nogil=True, fastmath=_FM, error_model="numpy")
 def rk4_chunk(s, n_steps, dt, log_every, path, dist, index, p, flags, net, sig, log_first, red, k0):
@@ -543,7 +543,7 @@ def _tables(loop: ClosedLoop, dt: float, k0: int, k1: int):
 def kernel_is_cached() -> bool | None:
     """Whether numba's on-disk cache holds the kernel (None if numba's layout is unknown).
 
-    False means the next call compiles it (3-9 s, once per install).
+    False means the next call compiles it (a few seconds, once per install).
     """
     try:
         return os.path.exists(rk4_chunk._cache._cache_file._index_path)
@@ -575,7 +575,7 @@ def _kernel_dispatchers() -> list:
     return [f for f in globals().values() if getattr(getattr(f, "_cache", None), "_cache_file", None) is not None]
 
 
-for _dispatcher in _kernel_dispatchers():  # a cached kernel loads without numba's compiler registries (~0.35 s)
+for _dispatcher in _kernel_dispatchers():  # a cached kernel loads without numba's compiler registries (kernel_cache)
     load_without_registries(_dispatcher)
 
 

@@ -4,7 +4,7 @@ numba's ``Cache.load_overload`` refreshes the target context before it reads the
 cache. The first refresh in a process imports and installs every lowering
 registry numba has (``numba.np.arraymath``, ``numba.np.linalg`` and some thirty
 more; ``arraymath`` imports scipy.linalg's BLAS bindings to see whether ``np.dot``
-can work): about 0.35 s of a 1.5 s ``heli run``, and work that only compiling
+can work): a large share of a cached ``heli run``'s start, and work that only compiling
 needs. Loading a cached function needs numba's runtime (NRT) initialised and
 nothing else: its object code goes into the JIT and its wrapper is called.
 

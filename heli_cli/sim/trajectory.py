@@ -67,7 +67,7 @@ class Trajectory:
         """Arrow table of ``columns()``: what a run writes, with pyarrow alone.
 
         Built from the arrays' buffers: ``pa.array`` on a numpy array would import
-        pandas (pyarrow checks for pandas types), ~0.35 s of a run's start-up.
+        pandas (pyarrow checks for pandas types), a slow import a run does not need.
         """
         import pyarrow as pa
 
