@@ -86,7 +86,7 @@ class _Composer:
             self.launchers[choices] = str(base.hydra.launcher.get("_target_", ""))
             with open_dict(base):
                 del base["hydra"]
-            self.bases[choices] = pickle.dumps(base)  # a pickled copy loads 4x faster than a deepcopy
+            self.bases[choices] = pickle.dumps(base)  # a pickled copy loads faster than a deepcopy
         cfg = pickle.loads(self.bases[choices])
         ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
         return cfg, choices, values

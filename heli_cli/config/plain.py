@@ -2,7 +2,7 @@
 
 The builders (``config/build.py`` and the per-group modules) read a config by
 attribute (``cfg.controller.c1``), item (``cfg[key]``), ``get`` and ``in``.
-OmegaConf validates and resolves on every such read (~15 us each, a hundred and
+OmegaConf validates and resolves on every such read (a hundred and
 more per plan); a config without interpolations (``ConfigText.plain``) holds the
 same values as plain dicts and lists, so ``PlainNode`` over them gives the
 builders the same values at the cost of a dict lookup. ``tests/test_config_plain.py``
@@ -147,8 +147,8 @@ class PlainJobs:
         (a value that is not a mapping: what it leaves at its key does not depend on what was there, so the
         overrides of other jobs applied before change nothing there); a fresh copy for one that merges a mapping.
 
-        A sweep over seeds has as many distinct overrides as jobs: a fresh copy each (~1 ms to unpickle)
-        was most of what reading its job configs cost."""
+        A sweep over seeds has as many distinct overrides as jobs: a fresh copy each (an unpickled base)
+        would be most of what reading its job configs costs."""
         if isinstance(override.value(), dict):
             return self.load_base(choices)
         if choices not in self.scratch:

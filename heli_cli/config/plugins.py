@@ -18,7 +18,7 @@ class BatchedLauncherConf:
     _target_: str = "hydra_plugins.heli_plugins.batched_launcher.BatchedLauncher"
     #: jobs prepared and simulated ahead of the one being written (memory grows with it, not with the sweep).
     #: Up to 2 x window jobs are held at once (~0.5 MB each: their configs, plan, result); 8 keeps a sweep of
-    #: more than 16 jobs at the memory of a 20-job one (issue 15 item 6) and two cores as busy as 32 did.
+    #: more than 16 jobs at the memory of a 20-job one and two cores as busy as a window of 32 keeps them.
     window: int = 8
     #: threads of the batch; null: every core this process may use
     threads: Optional[int] = None

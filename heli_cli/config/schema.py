@@ -168,13 +168,13 @@ _GROUP_SCHEMAS = {
 class SchemaEntry(ConfigNode):
     """A ConfigStore entry whose config is made from its dataclass when Hydra first loads it.
 
-    ``ConfigStore.store`` converts a schema at once (``OmegaConf.structured``:
-    ~40 ms for heli's 22 at every start-up); one composition loads fewer than half
+    ``ConfigStore.store`` converts a schema at once (``OmegaConf.structured``,
+    each of heli's 22 at every start-up); one composition loads fewer than half
     of them. Hydra reads an entry only through ``ConfigStore.load``, which takes
     ``node`` and deep-copies it, so the composed config is the same. The built
     config is kept in ``_BUILT``, by dataclass, not in the entry: every composition
     deep-copies the whole store (its repository's copy of the sources), and
-    ``register`` stores fresh entries, so a config kept in the entry was built
+    ``register`` stores fresh entries, so a config kept in the entry would be built
     again by every composition (and deep-copied with the store).
     """
 

@@ -1,4 +1,4 @@
-"""``OmegaConf.to_yaml`` with libyaml's emitter: the same text, about three times faster.
+"""``OmegaConf.to_yaml`` with libyaml's emitter: the same text, at a fraction of the cost.
 
 ``OmegaConf.to_yaml`` converts the config to plain containers, then dumps them
 with PyYAML's pure-Python emitter and OmegaConf's string representer (quotes a

@@ -248,8 +248,8 @@ class _Column:
     """The cells of one column as they come: 8 bytes a float (an ``array('d')``, the float objects freed)
     while every cell so far is a float, a list of objects from the first other cell on.
 
-    A 2000-job sweep has ~90 000 metric cells: as float objects in lists they were ~2 MB of the table's
-    peak (issue 15 item 6). ``values()`` gives the cells back as objects, in order.
+    A 2000-job sweep has ~90 000 metric cells: as float objects in lists they would weigh on the table's
+    peak memory (an object and a list slot a cell). ``values()`` gives the cells back as objects, in order.
     """
 
     __slots__ = ("floats", "objects")
@@ -280,8 +280,8 @@ def frame(records, fill: bool = True) -> pd.DataFrame:
     (see the module docstring for its columns).
 
     The records are taken apart into columns as they come, so a long sweep's table
-    holds its cells, not every job's dicts (~6 kB a job: a 2000-job sweep's peak
-    memory grew with them, issue 15 item 6). Keys keep their order of first appearance.
+    holds its cells, not every job's dicts (~6 kB a job, which would make a long
+    sweep's peak memory grow with its length). Keys keep their order of first appearance.
     """
     rows = 0
     meta: dict[str, list] = {"sweep": [], "job": [], "path": [], "folder": []}

@@ -98,8 +98,8 @@ def to_json(table: pd.DataFrame) -> str:
     return table.to_json(orient="records", indent=2, double_precision=15) + "\n"
 
 
-#: Rows pandas formats at a time when a CSV goes to a file: its default (~100 000 cells) held ~11 MB of
-#: cell strings for a 2000-job sweep table at once (issue 15 item 6); 100 rows hold ~1 MB, the same bytes.
+#: Rows pandas formats at a time when a CSV goes to a file: its default (~100 000 cells) holds the cell
+#: strings of a long sweep's whole table at once; 100 rows at a time hold few of them and give the same bytes.
 CSV_CHUNK_ROWS = 100
 
 
