@@ -172,7 +172,7 @@ def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
     ``--resume``, ``--max-jobs``, the first ``--`` and shell completion (an
     ``..._COMPLETE`` variable). Without those, ``main`` calls ``run_arguments`` directly: parsing
     with typer 0.29 builds a pydantic adapter per parameter, and importing
-    pydantic for that cost ~0.1 s of a 1.2 s run.
+    pydantic for that is start-up time a run does not need.
     """
     if argv[:1] != ["run"] or any(name.endswith("_COMPLETE") for name in environ):
         return None
@@ -185,9 +185,9 @@ def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
 
 
 #: The allocator of pyarrow's default memory pool in a heli process (a user's own setting wins). Its default,
-#: mimalloc, kept ~5 MB at its first use and ~2 MB more per text column of a 2000-job sweep table, memory
-#: that the rest of the process could not reuse: a 2000-job sweep peaked 8-13 % above a 20-job one, glibc's
-#: malloc 2-5 % (issue 15 item 6, benchmarks/RESULTS.md). heli's tables are small; speed is the same.
+#: mimalloc, keeps memory at its first use and more per text column of a sweep table, memory that the rest
+#: of the process does not reuse: a long sweep's peak then grows with its length, more than with glibc's
+#: malloc (figures: benchmarks/RESULTS.md). heli's tables are small, so the speed is the same.
 ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")
 
 

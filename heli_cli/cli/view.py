@@ -3,7 +3,7 @@
 A path is a run folder, a sweep folder (every run in it) or ``.rrd`` files;
 with no path, the latest run or sweep under ``./outputs``. The viewer is the
 ``rerun`` binary that ships in the rerun-sdk wheel, so it works offline; it is
-located without importing rerun (that import costs ~400 ms).
+located without importing rerun (a slow import).
 """
 
 from __future__ import annotations

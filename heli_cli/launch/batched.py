@@ -259,7 +259,7 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
 
     Hydra's ``run_job`` deep-copies the job's config (the task's copy, without the
     ``hydra`` node), and ``HydraConfig.set_config`` the Hydra config (to keep in the
-    JobReturn): ~40 % of a batched job's cost. Here the task's copy is ``task_cfg``,
+    JobReturn): a large share of a batched job's cost. Here the task's copy is ``task_cfg``,
     made by ``SweepComposer`` with the config, and ``config`` can be the Hydra config
     alone (``SweepComposer.hydra_config``: ``{"hydra": node}``, what ``set_config``
     would make of the sweep config), set as it is. The rest is Hydra's sequence: the

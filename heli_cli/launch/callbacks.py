@@ -49,8 +49,8 @@ class ReleaseJobConfigs(Callback):
     """Drop the two configs Hydra keeps in every finished job's ``JobReturn``.
 
     The basic launcher returns all of a sweep's JobReturns at its end, each with a
-    deep copy of the job's config and of its Hydra config (~0.2 MB a job): in one
-    process a sweep's memory grew with its length. Nothing reads them after
+    deep copy of the job's config and of its Hydra config (~0.2 MB a job), so in one
+    process a sweep's memory would grow with its length. Nothing reads them after
     ``on_job_end`` (the sweeper reads ``return_value``). Registered after
     ``SweepTable``.
     """

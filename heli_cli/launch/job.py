@@ -50,7 +50,7 @@ def _git_dirty() -> bool | None:
     return bool(out.strip()) if out is not None else None
 
 
-#: (commit, dirty) while ``git_state_once`` holds: a batched sweep asks git once, not twice a job (~10 ms each).
+#: (commit, dirty) while ``git_state_once`` holds: a batched sweep asks git once, not twice a job (a subprocess each).
 _GIT_STATE: tuple | None = None
 
 
@@ -104,7 +104,7 @@ def heli_mark(cfg=None, run_dir: Path | None = None, plan: RunPlan | None = None
 
 
 def kernel_compiles(plan: RunPlan) -> bool:
-    """Whether the plan's first simulation compiles the numba kernel (its on-disk cache is cold; 3-9 s, once)."""
+    """Whether the plan's first simulation compiles the numba kernel (its on-disk cache is cold; once per install)."""
     solver = plan.experiment.solver
     kernel = solver.method == "rk4" and solver.backend == "numba" and plan.experiment.loop.controller.compiled
     if plan.study is None and not kernel:  # a study always runs on the compiled batch

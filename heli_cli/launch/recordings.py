@@ -3,8 +3,8 @@
 The rule: a sweep of more than ``SWEEP_RECORDINGS_MAX`` jobs (``heli run -m``
 sets the count in every job, ``job_env.JOBS_ENV``) writes no ``recording.rrd``
 in its single-run jobs, though ``rerun.enabled`` is true; everything else in the
-folder is as always. A 40 s recording costs about as much CPU as the simulation
-it shows (~35 ms, 2.5 MB) and more lines than this are not readable side by
+folder is as in any job. A recording costs about as much CPU as the simulation
+it shows, and more lines than this are not readable side by
 side anyway. ``heli view`` makes a job's recording from its folder when asked
 to show it: the same series (from ``timeseries.parquet``), config text, limits
 and metrics. A Monte Carlo study keeps its recording (its percentile bands are

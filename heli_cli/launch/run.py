@@ -21,8 +21,8 @@ def collector_paused(pause: bool = True):
 
     For one run's process (``heli run`` without ``-m``): its start-up builds some
     million objects (numba, Hydra, the composed config), and the collector's full
-    passes over them took 0.15-0.2 s of a 1.2-1.5 s run. One job leaves a few MB
-    of cyclic garbage (peak RSS +3 to +5 MB, the same for 40 s and 400 s runs),
+    passes over them are a noticeable share of the run. One job leaves a few MB
+    of cyclic garbage (the same for short and long runs),
     freed at exit. A sweep keeps the collector: its garbage grows with its jobs.
     """
     was = gc.isenabled()

@@ -1,10 +1,10 @@
 """Worker processes that simulate a sweep's jobs, forked at ``heli run -m``'s start.
 
-The batched launcher used to simulate on threads: the compiled kernel releases
-the GIL, but each simulation's Python and numpy steps (the reference and envelope
-tables, the metrics: ~40 % of its CPU) take it in turn with the launcher's own
-thread, which composes and writes every job's folder; the second core also
-waited idle through the sweep's start (imports, the check, Hydra's setup), which
+Why processes, not threads: the compiled kernel releases the GIL, but each
+simulation's Python and numpy steps (the reference and envelope tables, the
+metrics: a large share of its CPU) would take it in turn with the launcher's own
+thread, which composes and writes every job's folder, and the second core would
+wait idle through the sweep's start (imports, the check, Hydra's setup), which
 is Python work on one core. Worker processes have a GIL each:
 
 - ``SimWorkers.fork`` forks one child per usable core at the start of
@@ -76,10 +76,10 @@ def pack(traj) -> tuple:
     """A Trajectory as plain data with its signals side by side in one column-major (Fortran-ordered) array.
 
     The kernel's signals are strided views into its row buffer, and pickle copies
-    each such view element by element (~1.4 ms for a 40 s run's 18 signals); one
+    each such view element by element; one
     contiguous block is one copy. Column-major, so that every column the job's
     ``timeseries.parquet`` is made of is contiguous in memory: ``Trajectory.to_arrow``
-    then copies none of them (it gathered 34 strided columns of a C-ordered block).
+    then copies none of them (a C-ordered block would leave it strided columns to gather).
     ``unpack`` rebuilds the same values, bit for bit.
     """
     import numpy as np

@@ -100,7 +100,7 @@ def write_parquet(target, frame, dictionary: bool = True) -> None:
     """A pandas DataFrame (without its index) or a pyarrow Table as Parquet, written atomically.
 
     ``dictionary=False``: no dictionary encoding, for columns of distinct floats (a time
-    series), where trying it costs 4x the write and makes the file larger.
+    series), where trying it costs several times the write and makes the file larger.
     """
     with atomic_path(target) as tmp:
         if hasattr(frame, "to_parquet"):

@@ -1,14 +1,14 @@
 """A helper process forked at ``heli run``'s start that imports slow modules ahead, then makes one call
 (``HelperProcess``), or many in turn (``WorkerProcess``: a sweep's simulations, ``launch.workers``).
 
-``import rerun`` takes ~0.4 s, a third of a one-run process, and only the
-recording needs it (issue 15, item 5). ``heli run`` (one run, recording not
+``import rerun`` is a large share of a one-run process's start, and only the
+recording needs it. ``heli run`` (one run, recording not
 switched off on the command line, a core spare) forks a child before it imports
 Hydra or numba (``helper_ahead``): the child imports rerun and ``sinks.rerun_sink`` on
 the other core while the parent composes and simulates, then waits.
 ``rerun_sink.write_recording`` hands it the run's (decimated) trajectory
 (``call_ahead(encode_recording, ...)``) and gets back the encoded bytes, which
-the parent writes itself, atomically, as it always did: the child writes no file.
+the parent writes itself, atomically: the child writes no file.
 
 The child is a helper, never a source of truth:
 - it ignores Ctrl-C (the parent decides what an interrupt means), exits when
@@ -34,7 +34,7 @@ from contextvars import ContextVar
 
 from heli_cli.sinks.parent_death import die_with_parent
 
-TIMEOUT_S = 120.0  #: bound on the child's answer: its imports (~0.5 s for rerun) and the call (~0.05 s to encode a 40 s run)
+TIMEOUT_S = 120.0  #: bound on the child's answer: its imports (rerun's) and the call (encoding a run), generously
 
 _HEADER = struct.Struct("<Q")  #: a message's length in bytes, before it
 _ACTIVE: ContextVar["HelperProcess | None"] = ContextVar("heli_helper_process", default=None)
@@ -167,7 +167,7 @@ def _fork(imports: tuple[str, ...], serve) -> tuple[int, int, int] | None:
 def spare_core() -> bool:
     """Whether a core is idle for a helper: the 1-minute load average below this process's usable cores minus 0.5.
 
-    A helper costs CPU (its imports, ~0.5 s for rerun, partly the parent's own
+    A helper costs CPU (its imports, rerun's the largest, partly the parent's own
     again) to save wall time, which it does only on a core nothing else wants:
     on a busy machine the parent imports and calls in-process, as without one.
     """

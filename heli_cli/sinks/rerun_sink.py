@@ -10,7 +10,7 @@ block forever in ``flush`` when its writer thread hit ENOSPC/EFBIG.
 The recording is a view of the run; the record of
 truth is ``timeseries.parquet`` (an .rrd may not open in another Rerun version).
 
-rerun is imported inside the functions: it costs ~400 ms to import.
+rerun is imported inside the functions: it is slow to import, and only a recording needs it.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.files import atomic_path
 from heli_cli.sinks.run_folder import RECORDING
 
-FLUSH_TIMEOUT_S = 120.0  #: bound on encoding a stream in memory (no I/O; takes ~0.5 s for 20 000 samples)
+FLUSH_TIMEOUT_S = 120.0  #: bound on encoding a stream in memory (no I/O, so a wide margin)
 
 
 recording_name = label  #: a recording's display name: ``['case="2"']`` -> ``case=2``
@@ -158,7 +158,7 @@ def default_blueprint(limits: tuple | None, bands: bool, measured: bool):
 
     Rerun 0.41 keeps native memory for every blueprint object it logs (~12 KB
     for this one: its views' fresh ids), for the life of the process: a new
-    blueprint per recording made a sweep's memory grow with its length. The same
+    blueprint per recording would make a sweep's memory grow with its length. The same
     object logged again costs nothing more, and gives the same file content apart
     from those ids (random either way). ``tests/test_sweep_memory.py`` checks it.
     """
@@ -216,7 +216,7 @@ def _send_default_blueprint(rec, blueprint) -> None:
 
     Rerun 0.41's ``create_in_memory_blueprint`` logs the blueprint into a stream
     whose memory sink refers back to the stream and never disconnects it: each
-    call kept two threads and ~1.6 MB alive for the life of the process. This is
+    call keeps two threads and ~1.6 MB alive for the life of the process. This is
     the same code, with the blueprint stream disconnected once it is sent.
     """
     import rerun as rr
@@ -247,7 +247,7 @@ class _NoPandas:
 def without_pandas():
     """``import pandas`` fails inside, if this process has not imported pandas and runs no other thread.
 
-    pyarrow imports pandas (~0.25 s of a run) when it first converts Python
+    pyarrow imports pandas (a slow import) when it first converts Python
     objects (every rerun blueprint component, the metadata values), only to see
     whether they are pandas ones or pandas' missing values: a recording hands it
     lists, strings and numpy arrays only, so the bytes are the same without it.

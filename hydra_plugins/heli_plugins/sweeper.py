@@ -1,7 +1,7 @@
 """Hydra's basic sweeper, with the check of every job's config at the cost of one composition per set of group choices.
 
 ``BasicSweeper.validate_batch_is_legal`` composes every job's sweep config with
-Hydra's loader (~0.1 s a job, half of a sweep job's cost besides its simulation)
+Hydra's loader (a composition a job, a large share of a sweep job's cost besides its simulation)
 before the launcher composes it again. This sweeper checks the same jobs with
 ``heli_cli.config.sweep_compose.SweepComposer`` (Hydra's result, composed once per set
 of group choices), and not at all the jobs that ``heli run`` checked already in this
