@@ -5,7 +5,7 @@ attribute (``cfg.controller.c1``), item (``cfg[key]``), ``get`` and ``in``.
 OmegaConf validates and resolves on every such read (a hundred and
 more per plan); a config without interpolations (``ConfigText.plain``) holds the
 same values as plain dicts and lists, so ``PlainNode`` over them gives the
-builders the same values at the cost of a dict lookup. ``tests/test_config_plain.py``
+builders the same values at the cost of a dict lookup. ``tests/test_config_text.py``
 checks that plans built both ways are the same.
 """
 
