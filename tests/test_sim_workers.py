@@ -204,7 +204,7 @@ class _Job:
 
 
 class _KernelExperiment:
-    """What ``kernel_takes`` reads of an experiment: a compiled controller on the numba RK4, no digital loop."""
+    """What ``kernel_takes_experiment`` reads of an experiment: a compiled controller on the numba RK4, no digital loop."""
 
     class loop:  # noqa: N801
         digital = None

@@ -106,8 +106,8 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
             launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
             args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
-            if launch_run.prints_only(args):  # --cfg, --help, ...: Hydra prints and runs nothing
-                launch_run.print_only(args)
+            if launch_run.is_print_request(args):  # --cfg, --help, ...: Hydra prints and runs nothing
+                launch_run.run_print_request(args)
                 return
         except (KeyedError, ResumeError) as exc:
             fail(str(exc).removeprefix("override: "))

@@ -58,9 +58,9 @@ class Ahead:
                 or not job.launcher.endswith("BatchedLauncher")):
             return
         try:
-            from heli_cli.launch.batched import kernel_takes
+            from heli_cli.launch.batched import kernel_takes_experiment
 
-            if kernel_takes(job.experiment, job.study):
+            if kernel_takes_experiment(job.experiment, job.study):
                 self.started[key] = (job.plain, self.workers.submit(job.experiment))
         except Exception:  # noqa: BLE001  (e.g. no thread could be started)
             log.debug("no simulation ahead for %s", key, exc_info=True)

@@ -9,7 +9,7 @@ Slurm task that runs several jobs can both call it. For each job, in order:
    composed once per set of group choices), its job config (as plain containers,
    ``config.plain.PlainJobs``, where that is exact; else composed) and its run
    plan (``build_plan``);
-2. if the compiled kernel can take the plan (``kernel_can_take``), its
+2. if the compiled kernel can take the plan (``kernel_takes_plan``), its
    simulation and metrics up to ``2 * window`` jobs ahead: in the sweep's worker
    processes (``launch.workers``, forked by ``heli run -m``; the first jobs'
    simulations started by its check, ``launch.ahead``), else on a pool of
@@ -68,13 +68,13 @@ COMPARISON_SIGNALS = ("x1", "z1", "u0", "u", "xd", "lower", "upper")
 JOB_SUBDIR = "${hydra.job.num}_${heli_slug:${hydra.job.override_dirname}}"
 
 
-def kernel_can_take(plan) -> bool:
+def kernel_takes_plan(plan) -> bool:
     """A single run on the compiled RK4 kernel (what ``sim.simulate.simulate`` would send there)."""
-    return plan is not None and kernel_takes(plan.experiment, plan.study)
+    return plan is not None and kernel_takes_experiment(plan.experiment, plan.study)
 
 
-def kernel_takes(experiment, study) -> bool:
-    """``kernel_can_take`` of a plan with this experiment and Monte Carlo study (None: a single run)."""
+def kernel_takes_experiment(experiment, study) -> bool:
+    """``kernel_takes_plan`` of a plan with this experiment and Monte Carlo study (None: a single run)."""
     from heli_cli.sim.simulate import runs_on_kernel
 
     return study is None and runs_on_kernel(experiment.loop, experiment.solver)
@@ -473,7 +473,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         started = None
         if ahead is not None and ahead.has(overrides):  # the first job of a set of choices is composed, not plain
             started = ahead.take(overrides, plain if plain is not None else composer.plain_job(overrides))
-        if kernel_can_take(job.plan) and not _already_done(job.task_cfg, job.run_dir):
+        if kernel_takes_plan(job.plan) and not _already_done(job.task_cfg, job.run_dir):
             if started is not None:
                 job.future = started
             else:

@@ -127,7 +127,7 @@ def prepare(args: list[str], resume: Path | None = None, ahead=None, max_jobs: i
     return args
 
 
-def prints_only(args: list[str]) -> bool:
+def is_print_request(args: list[str]) -> bool:
     """``--cfg``, ``--help``, ``--info``, ``-sc``: Hydra prints and runs no job."""
     from heli_cli.overrides import split_args
 
@@ -202,7 +202,7 @@ def stopped_by_signal(exc: BaseException) -> bool:
     return False
 
 
-def print_only(args: list[str]) -> None:
+def run_print_request(args: list[str]) -> None:
     """Let Hydra print (``--cfg job``, ``--help``, ...); a composition error is one ConfigError.
 
     The overrides are checked first, as for a run (Hydra itself would print a bad one over several lines).
