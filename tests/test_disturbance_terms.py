@@ -83,9 +83,9 @@ def test_bad_pulse_names_its_key(override, key):
     assert err.value.key == key
 
 
-def test_readme_example_runs_from_the_shell_as_written(tmp_path):
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    (line,) = [ln for ln in readme.splitlines() if ln.startswith("heli run") and "disturbance.pulses=" in ln]
+def test_docs_example_runs_from_the_shell_as_written(tmp_path):
+    page = (Path(__file__).parents[1] / "docs" / "configuration.md").read_text()
+    (line,) = [ln for ln in page.splitlines() if ln.startswith("heli run") and "disturbance.pulses=" in ln]
     command = line.split("#")[0].strip()
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
     proc = subprocess.run(["bash", "-c", command], cwd=tmp_path, capture_output=True, text=True, timeout=300, env=env)
