@@ -18,7 +18,6 @@ import threading
 from pathlib import Path
 
 import pytest
-import yaml
 
 from in_process import heli_main
 

@@ -45,7 +45,7 @@ from pathlib import Path
 
 from heli_cli.launch.handoff import Handed
 from heli_cli.launch.recordings import SWEEP_RECORDINGS_MAX
-from heli_cli.sinks.run_folder import METRICS, RECORDING, TIMESERIES
+from heli_cli.sinks.run_folder import METRICS, RECORDING, read_timeseries
 
 log = logging.getLogger(__name__)
 
@@ -367,12 +367,10 @@ class _Comparison:
             return
         traj = result[0] if result is not None else None
         if traj is None:  # written by the task already
-            import pandas as pd
-
             if not (folder / RECORDING).is_file():
                 return
             try:
-                traj = Trajectory.from_pandas(pd.read_parquet(folder / TIMESERIES))
+                traj = Trajectory.from_pandas(read_timeseries(folder))
             except Exception:  # noqa: BLE001  no time series (output.timeseries=false): not in the overlay
                 return
         traj = decimate(traj, plan.output.recording.max_points)
