@@ -6,7 +6,8 @@ heli refuses, as one line naming the key:
 - deleting a node (``~rerun``): every node of heli's config is required;
 - any Hydra setting outside a short list: callbacks, logging configs, the search
   path, the output sub-folder and the mode can run code or move files, so only
-  the launcher and sweeper presets, their plain fields, the run and sweep folders
+  the launcher and sweeper presets (Optuna's sweeper and sampler presets too, when
+  installed), their plain fields, the run and sweep folders
   (as plain paths), a per-job ``hydra.sweep.subdir``, ``hydra.job.chdir``,
   ``hydra.job.env_set.NAME`` and ``hydra.verbose`` are open;
 - a ``hydra.sweep.subdir`` that is not unique per job (no ``${hydra.job.num}`` or
@@ -25,7 +26,8 @@ heli refuses, as one line naming the key:
 
 The composed node (``check_hydra_node``: what a user's ``--config-dir`` or a
 resumed sweep's ``multirun.yaml`` brings) is held to the same rules, and
-besides: only the launchers, sweepers and callbacks heli ships, Hydra's logging
+besides: only the launchers, sweepers (and Optuna's samplers, without a storage or
+a custom search space) and callbacks heli allows, Hydra's logging
 presets as they are (a handler of one's own could truncate any file), the
 snapshot in heli's own ``.hydra`` sub-folder, and a plain ``hydra.job.name``
 (it names the job's log file and its Slurm job).
@@ -46,10 +48,19 @@ from heli_cli.overrides import is_hydra_key, key_of, unquote, value_of
 #: Hydra config groups an override may choose, and the options allowed (all shipped by heli or Hydra).
 HYDRA_GROUPS = {
     "hydra/launcher": ("basic", "joblib", "local_parallel", "slurm", "submitit_local", "submitit_slurm", "batched", "slurm_per_job"),
-    "hydra/sweeper": ("heli", "basic"),
+    "hydra/sweeper": ("heli", "basic", "optuna"),
+    "hydra/sweeper/sampler": ("tpe", "random", "cmaes", "nsgaii", "motpe", "grid"),
     "hydra/job_logging": ("none", "disabled", "default"),
     "hydra/hydra_logging": ("none", "disabled", "default"),
 }
+#: The sweepers heli takes that a plugin brings, each with the module it needs and how to install it.
+#: Hydra's nevergrad and ax sweepers are not among them: their plugins pin numpy<1.20 and ax-platform<0.2.1,
+#: which do not install beside heli's numpy 2.
+SWEEPER_PLUGINS = {"optuna": ("hydra_plugins.hydra_optuna_sweeper", "pip install 'heli[tune]'")}
+#: Sweeper fields an override may set (``hydra.sweeper.FIELD``, and any ``hydra.sweeper.sampler.FIELD``). Not
+#: ``params`` and ``search_space`` (a search space goes on the command line: ``controller.c1=interval(5,20)``),
+#: not Optuna's ``storage`` (a database URL: a file anywhere) nor ``custom_search_space`` (a Python function it calls).
+SWEEPER_FIELDS = ("max_batch_size", "n_trials", "n_jobs", "direction", "study_name", "max_failure_rate", "sampler")
 #: Hydra keys an override may set.
 HYDRA_KEYS = ("hydra.run.dir", "hydra.sweep.dir", "hydra.sweep.subdir", "hydra.job.chdir", "hydra.verbose")
 #: Launcher fields that run shell commands (submitit's ``setup`` and ``teardown`` lines, ``srun_args``).
@@ -128,11 +139,31 @@ def _check_folder(key: str, value: str) -> None:
         raise GuardError(key, f"give a plain path, without interpolations: heli must know the folder before Hydra runs, got {text!r}")
 
 
+def _check_installed(sweeper: str) -> None:
+    """A sweeper that a plugin brings is installed, or one line says how to install it."""
+    import importlib.util
+
+    module, install = SWEEPER_PLUGINS.get(sweeper, (None, None))
+    if module is not None and importlib.util.find_spec(module) is None:
+        raise GuardError(f"hydra/sweeper={sweeper}", f"needs {module.rsplit('.', 1)[-1].replace('_', '-')}, "
+                         f"which is not installed: {install}")
+
+
 def _check_hydra(override: str, key: str, value: str | None) -> None:
     if key in HYDRA_GROUPS:
         allowed = HYDRA_GROUPS[key]
-        if unquote(value or "") not in allowed:
+        choice = unquote(value or "")
+        if choice not in allowed:
             raise GuardError(f"{key}={value}", f"unknown option; allowed: {', '.join(allowed)}")
+        if key == "hydra/sweeper":
+            _check_installed(choice)
+        return
+    if key.startswith("hydra.sweeper."):
+        field = key.removeprefix("hydra.sweeper.").split(".", 1)[0]
+        if field not in SWEEPER_FIELDS:
+            raise GuardError(key, f"not a sweeper field heli takes from the command line; allowed: "
+                             f"{', '.join(SWEEPER_FIELDS[:-1])}, sampler.FIELD")
+        _check_text(key, value or "")
         return
     if key.startswith("hydra.launcher."):
         field = key.removeprefix("hydra.launcher.").split(".", 1)[0]
@@ -198,7 +229,10 @@ LAUNCHER_TARGETS = (
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher",
     "hydra_plugins.hydra_submitit_launcher.submitit_launcher.LocalLauncher",
 )
-SWEEPER_TARGETS = ("hydra_plugins.heli_plugins.sweeper.HeliSweeper", "hydra._internal.core_plugins.basic_sweeper.BasicSweeper")
+SWEEPER_TARGETS = ("hydra_plugins.heli_plugins.sweeper.HeliSweeper", "hydra._internal.core_plugins.basic_sweeper.BasicSweeper",
+                   "hydra_plugins.hydra_optuna_sweeper.optuna_sweeper.OptunaSweeper")
+#: The ``_target_`` of every Optuna sampler heli allows (the presets of ``hydra/sweeper/sampler``).
+SAMPLER_TARGETS = tuple(f"optuna.samplers.{name}Sampler" for name in ("TPE", "Random", "CmaEs", "NSGAII", "MOTPE", "Grid"))
 CALLBACKS = {"sweep_table": "heli_cli.launch.callbacks.SweepTable",
              "release_job_configs": "heli_cli.launch.callbacks.ReleaseJobConfigs"}
 
@@ -209,9 +243,7 @@ def check_hydra_node(hydra_cfg) -> None:
 
     node = OmegaConf.to_container(hydra_cfg, resolve=False)
     _check_launcher(hydra_cfg, node.get("launcher") or {})
-    sweeper = (node.get("sweeper") or {}).get("_target_")
-    if sweeper not in SWEEPER_TARGETS:
-        raise GuardError("hydra.sweeper._target_", f"{sweeper!r} is not a sweeper heli allows; allowed: hydra/sweeper=heli|basic")
+    _check_sweeper(node.get("sweeper") or {})
     for name, callback in (node.get("callbacks") or {}).items():
         if CALLBACKS.get(name) != (callback or {}).get("_target_"):
             raise GuardError(f"hydra.callbacks.{name}", f"heli runs only its own callbacks ({', '.join(CALLBACKS)})")
@@ -222,6 +254,28 @@ def check_hydra_node(hydra_cfg) -> None:
                              "write any file")
     _check_job(node.get("job") or {})
     _check_output_subdir(node.get("output_subdir"))
+
+
+def _check_sweeper(sweeper: dict) -> None:
+    """The sweeper is one heli allows; inside it, only an Optuna sampler preset's ``_target_``, and neither
+    Optuna's ``storage`` (a file anywhere) nor its ``custom_search_space`` (a function it calls)."""
+    target = sweeper.get("_target_")
+    if target not in SWEEPER_TARGETS:
+        raise GuardError("hydra.sweeper._target_", f"{target!r} is not a sweeper heli allows; allowed: "
+                         f"hydra/sweeper={'|'.join(HYDRA_GROUPS['hydra/sweeper'])}")
+    for name in ("storage", "custom_search_space"):
+        if sweeper.get(name) is not None:
+            raise GuardError(f"hydra.sweeper.{name}", "must be null: heli keeps a study in memory and calls no "
+                             "function a config names")
+    sampler = sweeper.get("sampler")
+    if isinstance(sampler, dict):
+        if sampler.get("_target_") not in SAMPLER_TARGETS:
+            raise GuardError("hydra.sweeper.sampler._target_", f"{sampler.get('_target_')!r} is not a sampler heli "
+                             f"allows; choose hydra/sweeper/sampler={'|'.join(HYDRA_GROUPS['hydra/sweeper/sampler'])}")
+        sampler = {k: v for k, v in sampler.items() if k != "_target_"}
+    if _has_target({k: v for k, v in sweeper.items() if k not in ("_target_", "sampler")}) or _has_target(sampler):
+        raise GuardError("hydra.sweeper", "a _target_ inside the sweeper is refused (heli never instantiates code "
+                         "a config names)")
 
 
 def _check_launcher(hydra_cfg, launcher: dict) -> None:
