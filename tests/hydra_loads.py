@@ -13,7 +13,7 @@ during a test session is shared: configs of the installed package (``pkg://``) a
 entries (keyed by the entry object, or for heli's ``SchemaEntry`` by its dataclass and header, so a
 re-stored other entry or a removed one is loaded afresh). Files in a
 ``file://`` source (a test's ``--config-dir``) are read as Hydra reads them, every time.
-``tests/test_config_defaults.py::test_loads_once_composes_what_hydra_composes`` checks it against
+``tests/config/test_config_defaults.py::test_loads_once_composes_what_hydra_composes`` checks it against
 Hydra key for key, ``hydra`` node included. ``tests/conftest.py`` turns it on for the whole session
 (in-process compositions only: a ``heli`` subprocess composes as a user's does).
 """

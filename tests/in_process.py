@@ -2,7 +2,7 @@
 
 For tests of what heli prints and its exit code where the process itself is not the point: a
 subprocess costs ~1.3 s of imports. Each behaviour about the process keeps a real subprocess test
-(``tests/test_cli.py``, ``tests/test_cli_help.py``, ``tests/test_startup.py``).
+(``tests/cli/test_cli.py``, ``tests/cli/test_cli_help.py``, ``tests/test_startup.py``).
 """
 
 from __future__ import annotations

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +11,9 @@ from typer.testing import CliRunner
 import heli_cli as heli
 from heli_cli.cli.app import app
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+from paths import ROOT
+
+README = ROOT / "README.md"
 
 
 def readme_example() -> str:

@@ -13,7 +13,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from paths import ROOT
+
 PACKAGE = ROOT / "heli_cli"
 PLUGINS = ROOT / "hydra_plugins" / "heli_plugins"
 PLUGIN_PACKAGE = "hydra_plugins.heli_plugins"

@@ -1,9 +1,8 @@
 """pyproject lists every subpackage (the configs live outside heli_cli/ and need an explicit list)."""
 
 import tomllib
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from paths import ROOT
 
 
 def test_every_subpackage_is_listed():

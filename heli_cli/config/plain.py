@@ -5,7 +5,7 @@ attribute (``cfg.controller.c1``), item (``cfg[key]``), ``get`` and ``in``.
 OmegaConf validates and resolves on every such read (a hundred and
 more per plan); a config without interpolations (``ConfigText.plain``) holds the
 same values as plain dicts and lists, so ``PlainNode`` over them gives the
-builders the same values at the cost of a dict lookup. ``tests/test_config_text.py``
+builders the same values at the cost of a dict lookup. ``tests/config/test_config_text.py``
 checks that plans built both ways are the same.
 """
 
@@ -85,7 +85,7 @@ class PlainJobs:
     reused by every job that has it (a grid sweep repeats its values). The same
     error as Hydra's is raised for an override it refuses (it is Hydra's). Where
     those conditions do not hold, ``job`` returns None and the caller composes.
-    ``tests/test_batched_launcher.py`` checks the result against Hydra's composition.
+    ``tests/launch/test_batched_launcher.py`` checks the result against Hydra's composition.
 
     ``load_base(choices)`` gives a fresh copy of the job config of a set of choices
     (without ``hydra``). A job shares its unchanged subtrees with the base: read them, never write.

@@ -24,7 +24,7 @@ class SweepComposer(_Composer):
     ``hydra.overrides.task`` and ``hydra.job.override_dirname``. So the config is composed once per set
     of choices (with Hydra's loader, so ``hydra.runtime.choices``, ``config_sources``, ... are Hydra's)
     and each job gets a copy with its values applied and those two keys set as Hydra sets them.
-    ``tests/test_batched_launcher.py`` checks the result against ``load_sweep_config`` key for key.
+    ``tests/launch/test_batched_launcher.py`` checks the result against ``load_sweep_config`` key for key.
     Job lists with a Hydra override (never made by the basic sweeper) go to Hydra's own loader.
     """
 

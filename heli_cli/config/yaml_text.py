@@ -7,7 +7,7 @@ conversion and the representer and swaps only the emitter for libyaml's
 (``yaml.CDumper``), which writes the same block-style YAML. A sweep job dumps
 three or four configs (its ``.hydra/`` snapshot, the config hash), so this is a
 fair share of a batched job's cost. Without libyaml it is ``OmegaConf.to_yaml``.
-``tests/test_batched_launcher.py`` checks the two give the same text.
+``tests/launch/test_batched_launcher.py`` checks the two give the same text.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ class Fragments:
     job number), each in its place (``yaml.dump`` of the keys above it, whose lines
     are dropped: the same indentation, so the same line breaks). ``nest``: the
     mappings are the value of this one top-level key (``hydra``). The texts equal
-    ``yaml.dump`` of the whole (``tests/test_config_text.py``).
+    ``yaml.dump`` of the whole (``tests/config/test_config_text.py``).
     """
 
     def __init__(self, base: dict, nest: str | None = None):

@@ -16,7 +16,7 @@ An artefact the rerun writes that the folder lacks is ``missing``; one the folde
 holds that the rerun does not write is reported too. Not compared: wall time,
 versions and git state (provenance), warnings, the traceback text and
 ``recording.rrd`` (a view of the run; its bytes depend on the Rerun version).
-The simulation is deterministic (same config, same bits; tests/test_reproducibility.py).
+The simulation is deterministic (same config, same bits; tests/launch/test_reproducibility.py).
 
 The recorded files are read as every reader of a folder reads them
 (``heli_cli.sinks.safe_read``: a regular file only, of bounded size): a recorded

@@ -17,7 +17,7 @@ voltage [V] (heli's reading: with it the level hover needs 12.5 V of the 24 V
 amplifier; see docs/rig.md for the other reading of the script's cable gains).
 
 Pure numbers and functions; ``conf/plant/quanser.yaml`` holds the same values
-(tests/test_rig_plant.py checks one against the other).
+(tests/model/test_rig_plant.py checks one against the other).
 """
 
 from __future__ import annotations

@@ -99,7 +99,7 @@ class KeptTables:
     only cost a new table) on the same grid (dt, steps). One path table and one
     disturbance table are kept: ~13 MB for a 40 s run at dt = 1 ms, at most
     ``KEPT_PATH_LIMIT`` for the path table. The numbers are
-    those of a run that makes its own tables, bit for bit (``tests/test_batch.py``).
+    those of a run that makes its own tables, bit for bit (``tests/sim/test_batch.py``).
     """
 
     def __init__(self):

@@ -1,7 +1,7 @@
 """Compiled fixed-step RK4 for the closed loop (numba, cached on disk).
 
 The same numbers as the numpy reference ``integrate.simulate_rk4``, up to
-rounding (tests/test_compiled.py checks every recorded signal to 1e-9):
+rounding (tests/sim/test_compiled.py checks every recorded signal to 1e-9):
 
 - The scenario (reference, envelope, disturbance) depends on time only. It is
   evaluated in numpy by the scenario objects themselves, chunk by chunk, at the

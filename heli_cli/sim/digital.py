@@ -40,7 +40,7 @@ CHUNK_STEPS = 20_000
 def plant_rates(p: PlantParams):
     """f(x, u, d) -> x' of (1)-(4) on plain floats (x = theta, psi, theta', psi'): the plant between samples.
 
-    The same terms as ``plant.acceleration`` (tests/test_rig_digital.py compares them); floats
+    The same terms as ``plant.acceleration`` (tests/control/test_rig_digital.py compares them); floats
     because this runs four times per step on one state, where numpy's per-call cost dominates.
     """
     ml2 = p.M_o * p.l_o**2

@@ -160,7 +160,7 @@ def default_blueprint(limits: tuple | None, bands: bool, measured: bool):
     for this one: its views' fresh ids), for the life of the process: a new
     blueprint per recording would make a sweep's memory grow with its length. The same
     object logged again costs nothing more, and gives the same file content apart
-    from those ids (random either way). ``tests/test_sweep_memory.py`` checks it.
+    from those ids (random either way). ``tests/sinks/test_sweep_memory.py`` checks it.
     """
     key = (None if limits is None else tuple(tuple(float(v) for v in side) for side in limits), bool(bands), bool(measured))
     found = _BLUEPRINTS.get(key)

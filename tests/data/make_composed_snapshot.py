@@ -1,7 +1,7 @@
 """Write tests/data/composed_configs.json: every group option and case, composed and resolved.
 
 Run once on the tree *before* a refactor of the config defaults (issue 12, item 5);
-``tests/test_config_defaults.py`` then checks the refactored tree composes the same.
+``tests/config/test_config_defaults.py`` then checks the refactored tree composes the same.
 Usage: python tests/data/make_composed_snapshot.py
 """
 

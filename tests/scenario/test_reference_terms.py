@@ -75,7 +75,7 @@ def test_stress_tube_unchanged_bit_for_bit():
 def test_compiled_equals_numpy_with_terms_and_a_per_side_tube(experiment_for):
     from heli_cli.sim.compiled import simulate_compiled
     from heli_cli.sim.integrate import simulate_rk4
-    from tests.test_compiled import assert_same
+    from tests.sim.test_compiled import assert_same
 
     e = experiment_for("reference.steps=[{height:[0.1,-0.1],start:0.1,duration:0.3}]",
                        "reference.ramps=[{rate:[0.2,0],start:0.2,duration:0.2,rise:0.1}]", "envelope=tube",

@@ -94,7 +94,7 @@ def test_md_table_escapes_cells_but_keeps_marked_bold():
 
 def test_claims_markdown_has_four_cells_per_row_with_bars_in_the_evidence():
     t = np.arange(0, 2.0001, 0.01)
-    from test_claims import make
+    from tests.studies.test_claims import make
 
     run = make(t, np.zeros((t.size, 2)), np.zeros((t.size, 2)))
     claims = check_claims(run, run, run)

@@ -29,7 +29,7 @@ JOBS = [["controller.c1=[10,15]", "controller.rbf.seed=0", "sim.T=2"],
 
 def in_fresh_python(tmp_path: Path, body: str) -> dict:
     """``test_helper_process.in_fresh_python`` with ``JOBS`` defined."""
-    from test_helper_process import in_fresh_python as fresh
+    from tests.sinks.test_helper_process import in_fresh_python as fresh
 
     return fresh(tmp_path, f"JOBS = {JOBS!r}\n{textwrap.dedent(body)}")
 

@@ -81,7 +81,7 @@ def test_bad_sensor_settings_name_their_key(experiment_for, override, key):
 
 
 def test_recording_holds_measured_and_true_signals_on_the_same_panels(tmp_path):
-    from test_rerun_sink import read_back, series, synthetic_trajectory
+    from tests.sinks.test_rerun_sink import read_back, series, synthetic_trajectory
 
     from heli_cli.sinks import rerun_layout as layout
     from heli_cli.sinks.rerun_sink import write_recording

@@ -5,7 +5,7 @@ import pandas as pd
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from test_rerun_sink import read_back, series
+from tests.sinks.test_rerun_sink import read_back, series
 
 
 def test_mc_recording_holds_worst_case_and_bands(tmp_path, monkeypatch):

@@ -7,7 +7,7 @@ import math
 import pandas as pd
 
 from heli_cli.studies.rig import rig_claims, rig_points, sample_time_frontier
-from test_markup import assert_rectangular
+from tests.sinks.test_markup import assert_rectangular
 
 SAMPLE_TIMES = (0.0005, 0.001, 0.002, 0.005, 0.01, 0.02)
 

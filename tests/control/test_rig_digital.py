@@ -114,7 +114,7 @@ def test_bad_digital_settings_name_their_key(experiment_for, overrides, key):
 
 
 def test_bad_sample_time_on_the_command_line_is_one_line_exit_two(tmp_path):
-    from in_process import heli_main  # heli's main in this process (a subprocess's exit 2: tests/test_cli.py)
+    from in_process import heli_main  # heli's main in this process (a subprocess's exit 2: tests/cli/test_cli.py)
 
     proc = heli_main("run", "controller.sample_time=0.0015", cwd=tmp_path)
     assert proc.returncode == 2

@@ -14,6 +14,8 @@ import pytest
 from heli_cli.config.build import ConfigError, build_disturbance
 from heli_cli.config.compose import compose_config
 
+from paths import ROOT
+
 GUSTS = ("disturbance.pulses=[{axis:pitch,amplitude:-18,start:8,duration:0.4,edge:tanh,eps:0.02},"
          "{axis:yaw,amplitude:8,start:15,duration:0.5}]")
 
@@ -84,7 +86,7 @@ def test_bad_pulse_names_its_key(override, key):
 
 
 def test_docs_example_runs_from_the_shell_as_written(tmp_path):
-    page = (Path(__file__).parents[1] / "docs" / "configuration.md").read_text()
+    page = (ROOT / "docs" / "configuration.md").read_text()
     (line,) = [ln for ln in page.splitlines() if ln.startswith("heli run") and "disturbance.pulses=" in ln]
     command = line.split("#")[0].strip()
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}")
@@ -102,7 +104,7 @@ def test_docs_example_runs_from_the_shell_as_written(tmp_path):
 def test_compiled_equals_numpy_with_smooth_and_rect_gusts(experiment_for):
     from heli_cli.sim.compiled import simulate_compiled
     from heli_cli.sim.integrate import simulate_rk4
-    from tests.test_compiled import assert_same
+    from tests.sim.test_compiled import assert_same
 
     e = experiment_for("disturbance.pulses=[{axis:pitch,amplitude:-18,start:0.1,duration:0.2,edge:tanh,eps:0.02},"
                        "{direction:[0.5,0.5],amplitude:8,start:0.25,duration:0.1}]", "sim.T=0.5")

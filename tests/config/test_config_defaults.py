@@ -18,7 +18,9 @@ from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
 
-SNAPSHOT = json.loads((Path(__file__).parent / "data" / "composed_configs.json").read_text())
+from paths import ROOT, TESTS
+
+SNAPSHOT = json.loads((TESTS / "data" / "composed_configs.json").read_text())
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +59,7 @@ def test_loads_once_composes_what_hydra_composes():
 
 
 def test_snapshot_covers_every_option():
-    conf = Path(__file__).resolve().parents[1] / "conf"
+    conf = ROOT / "conf"
     options = {f'{"/".join(p.relative_to(conf).parts[:-1])}="{p.stem}"' for p in conf.rglob("*.yaml")
                if len(p.relative_to(conf).parts) > 1 and p.relative_to(conf).parts[0] != "hydra"}
     assert options <= set(SNAPSHOT)
@@ -92,7 +94,7 @@ def test_every_option_composes_as_before(composer, share):
     assert changed == [] and labelled == []
 
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+CONF = ROOT / "conf"
 
 
 def _base(group: str, path: Path):

@@ -319,7 +319,7 @@ def test_the_sweep_writes_its_comparison_from_the_batch_up_to_the_limit(in_tmp, 
 
     import heli_cli.launch.batched as batched
     from heli_cli.cli.view import collect_recordings, comparison_for
-    from test_rerun_sink import read_back, series
+    from tests.sinks.test_rerun_sink import read_back, series
 
     assert heli("run", "-m", "controller=full,pd", "sim.T=0.2", "output.summary=false", "hydra.sweep.dir=sw").exit_code == 0
     target = in_tmp / "sw" / "comparison.rrd"

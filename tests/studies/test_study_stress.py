@@ -43,7 +43,7 @@ from heli_cli.scenario.disturbance import ShapeDisturbance
 from heli_cli.scenario.reference import Reference
 from heli_cli.scenario.signals import Constant, Sinusoid
 from heli_cli.studies.stress import frontier, points, pulse_feasibility_bound, stress_claims, swept_keys
-from test_markup import assert_rectangular
+from tests.sinks.test_markup import assert_rectangular
 
 
 def synthetic_table():

@@ -22,9 +22,9 @@ from omegaconf import OmegaConf
 
 from in_process import heli_main
 from file_limits import limit_file_size
+from paths import ROOT
 
 QUIET = ("rerun.enabled=false", "output.summary=false")
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _one_error_line(done, *words: str) -> str:

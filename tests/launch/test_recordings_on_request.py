@@ -19,7 +19,7 @@ def _jobs(sweep: Path) -> list[Path]:
 
 
 def test_a_long_sweep_leaves_recordings_to_heli_view_which_makes_the_runs_own(in_tmp, monkeypatch):
-    from test_rerun_sink import assert_same_recording
+    from tests.sinks.test_rerun_sink import assert_same_recording
 
     import heli_cli.launch.recordings as recordings
     from heli_cli.cli.view import make_recordings

@@ -8,7 +8,7 @@ import pytest
 
 from heli_cli.studies.rig_gains import compare_frontiers, gain_keys, gain_rows, gains_claims, main, select_gains
 from heli_cli.studies.spec import load
-from test_markup import assert_rectangular
+from tests.sinks.test_markup import assert_rectangular
 
 MARGINS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 

@@ -1,14 +1,14 @@
 """Every config option composes and builds; bad input is refused naming its key."""
 
-from pathlib import Path
-
 import pytest
 
 from heli_cli.config.build import ConfigError, build_experiment
 from heli_cli.config.compose import check_overrides
 from heli_cli.overrides import quote_case, split_args
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+from paths import ROOT
+
+CONF = ROOT / "conf"
 GROUPS = ["plant", "controller", "controller/nominal", "reference", "envelope", "disturbance", "sim", "case"]
 
 
