@@ -159,7 +159,7 @@ def build_experiment(cfg, check_keys: bool = True, plain: dict | None = None) ->
     unknown = [k for k in given if k not in allowed and k != "hydra"]
     if unknown:
         raise ConfigError(str(unknown[0]), f"unknown key; allowed keys: {', '.join(allowed)}")
-    missing = [k for k in allowed if k not in given and k not in LABEL_KEYS]  # a snapshot from before the labels
+    missing = [k for k in allowed if k not in given and k not in (*LABEL_KEYS, "objective")]  # a snapshot from before them
     if missing:
         raise ConfigError(missing[0], "missing: every node of heli's config is required")
     if check_keys:

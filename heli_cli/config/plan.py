@@ -27,6 +27,9 @@ from heli_cli.config.yaml_text import ConfigText, to_yaml
 from heli_cli.errors import ConfigError
 from heli_cli.montecarlo.settings import StudySettings, build_study
 
+#: The top-level keys the config hash leaves out: the run's labels, and the metric a search minimises.
+UNHASHED = (*LABEL_KEYS, "objective")
+
 
 @dataclass(frozen=True)
 class RecordingSettings:
@@ -63,16 +66,17 @@ class RunPlan:
 def config_hash(cfg, text: ConfigText | None = None) -> str:
     """sha256 of the resolved job config (without the ``hydra`` node), first 16 hex digits.
 
-    The run's labels (``name``, ``tags``, ``notes``) are left out: they name the
-    experiment, they are not part of it. A config without them (a run made before
-    they existed) hashes as it did then. ``text``: the config's ``ConfigText``, if
+    The run's labels (``name``, ``tags``, ``notes``) and ``objective`` are left out
+    (``UNHASHED``): they name the experiment or say what a search reads of it, they
+    are not part of it. A config without them (a run made before they existed)
+    hashes as it did then. ``text``: the config's ``ConfigText``, if
     the caller has it (the same hash, from its one container conversion).
     """
     text = ConfigText(cfg) if text is None else text
     if text.plain is not None:
-        yaml_text = text.plain_sorted(without=LABEL_KEYS)
+        yaml_text = text.plain_sorted(without=UNHASHED)
     else:
-        kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
+        kept = [k for k in cfg.keys() if k not in UNHASHED]
         if len(kept) != len(cfg):
             cfg = OmegaConf.masked_copy(cfg, kept)
         yaml_text = to_yaml(cfg, resolve=True, sort_keys=True)
@@ -95,6 +99,16 @@ def _max_points(cfg) -> int:
     return max_points
 
 
+def check_objective(cfg) -> str | None:
+    """The config's ``objective``: None, or one of ``metrics.labels.OBJECTIVES``; else ConfigError naming the key."""
+    from heli_cli.metrics.labels import OBJECTIVES
+
+    objective = cfg.get("objective")
+    if objective is not None and objective not in OBJECTIVES:
+        raise ConfigError("objective", f"{objective!r} is not a metric a sweep minimises; allowed: {', '.join(OBJECTIVES)}")
+    return objective
+
+
 def build_output(cfg, text: ConfigText | None = None) -> OutputSettings:
     text = ConfigText(cfg) if text is None else text
     recording = RecordingSettings(_max_points(cfg), text.resolved()) if cfg.rerun.enabled else None
@@ -111,6 +125,7 @@ def build_plan(cfg, check_keys: bool = True, text: ConfigText | None = None) -> 
     experiment = build_experiment(cfg, check_keys=check_keys, plain=text.plain)
     node = cfg if text.plain is None else PlainNode(text.plain)
     study = build_study(node.mc, experiment)
+    check_objective(node)
     identity = RunIdentity(config_hash(cfg, text), _seeds(node), labels_of(node))
     return RunPlan(experiment, study, build_output(node, text), identity)
 
@@ -125,4 +140,5 @@ def check_plan(cfg, check_keys: bool = True) -> tuple[Experiment, StudySettings 
     experiment = build_experiment(cfg, check_keys=check_keys, plain=text.plain)
     study = build_study(node.mc, experiment)
     _max_points(node)
+    check_objective(node)
     return experiment, study

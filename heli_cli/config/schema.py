@@ -138,6 +138,10 @@ class HeliConfig:
     name: Optional[str] = None
     tags: list[str] = field(default_factory=list)
     notes: str = ""
+    #: the metric a sweep job returns to its sweeper (``rmse_z1_1``, ...: ``metrics.labels.OBJECTIVES``), +inf for a
+    #: job whose status is not ``ok``, so a search sweeper (``hydra/sweeper=optuna``) minimises it; null: the job
+    #: returns its status. Not in the config hash (it says what a search looks at, not what a run is)
+    objective: Optional[str] = None
     plant: PlantConfig = MISSING
     controller: ControllerOption = MISSING
     reference: ReferenceOption = MISSING

@@ -345,6 +345,14 @@ def _run_interruptible(hydra_context, task, job_hydra, job: _Job, hydra_yaml):
         raise
 
 
+def _status(returned) -> str | None:
+    """A finished job's status, from what its task returned: the status dict, or the objective's value handed to
+    a search sweeper (``task.ObjectiveValue``, a float that carries the status); None if it tells none."""
+    if isinstance(returned, dict):
+        return returned.get("status")
+    return getattr(returned, "status", None)
+
+
 class _Comparison:
     """The sweep's ``comparison.rrd``, made from its jobs' results as they are written (``COMPARISON_MAX_RUNS``)."""
 
@@ -362,7 +370,7 @@ class _Comparison:
         folder = Path(job.run_dir)
         if self.target is None or plan is None or plan.output.recording is None:
             return
-        status = ret.return_value.get("status") if isinstance(ret.return_value, dict) else None
+        status = _status(ret.return_value)
         if status not in STATUSES:
             return
         traj = result[0] if result is not None else None

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import math
 import os
 import sys
 from contextlib import nullcontext
@@ -36,8 +37,9 @@ if not OmegaConf.has_resolver("heli_slug"):
     OmegaConf.register_new_resolver("heli_slug", slug)
 
 
-def run_job(cfg, handed=None) -> dict:
-    """One job, in the folder Hydra made for it; returns ``{"status", "error", "run_dir"}``.
+def run_job(cfg, handed=None) -> dict | ObjectiveValue:
+    """One job, in the folder Hydra made for it; returns ``{"status", "error", "run_dir"}``, or in a sweep with
+    ``objective`` set, that metric's value for the sweeper to minimise (``objective_value``).
 
     ``handed`` (``launch.handoff.Handed``): the plan, and perhaps the simulation,
     that the caller computed already (a launcher binds it with functools.partial).
@@ -60,6 +62,8 @@ def run_job(cfg, handed=None) -> dict:
         if done is not None:
             if cfg.output.summary:
                 _job_line(done, run_dir, skipped=True, number=job_number(hc))
+            if cfg.get("objective") is not None:
+                return objective_value({**done, "run_dir": str(run_dir)}, cfg.objective)
             return {"status": done["status"], "error": done.get("error"), "run_dir": str(run_dir), "skipped": True}
     plan = handed.plan if handed is not None else _plan_or_none(cfg)
     if multirun and on_request(plan):  # a long sweep: heli view makes the job's recording when asked
@@ -94,7 +98,32 @@ def run_job(cfg, handed=None) -> dict:
             _job_line(payload, run_dir, number=job_number(hc))
     elif plan is None or plan.output.summary:
         _report(payload, overrides, run_dir)
+    if multirun and cfg.get("objective") is not None:
+        return objective_value(payload, cfg.objective)
     return {"status": payload["status"], "error": payload["error"], "run_dir": str(run_dir)}
+
+
+class ObjectiveValue(float):
+    """What a sweep job with ``objective`` set returns: the metric's value, a float for the sweeper to minimise
+    (Optuna's sweeper takes ``float(return_value)``), that carries the job's ``status`` and ``run_dir`` for heli
+    (the batched launcher's overlay reads the status of what a job returned)."""
+
+    def __new__(cls, value: float, status: str, run_dir: str | None = None):
+        self = super().__new__(cls, value)
+        self.status, self.run_dir = status, run_dir
+        return self
+
+    def __reduce__(self):  # a launcher that returns it from another process (joblib, submitit)
+        return ObjectiveValue, (float(self), self.status, self.run_dir)
+
+
+def objective_value(payload: dict, metric: str) -> ObjectiveValue:
+    """What a sweep job with ``objective=METRIC`` returns to its sweeper, which minimises it: the metric's value
+    from the job's ``metrics.json`` payload; +inf for a job whose status is not ``ok`` (the barrier crossed,
+    diverged, failed) or that has no finite value of it, so a search never takes such a job as its best."""
+    value = (payload.get("metrics") or {}).get(metric) if payload.get("status") == "ok" else None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    return ObjectiveValue(float(value) if ok else math.inf, payload.get("status"), payload.get("run_dir"))
 
 
 class _LineAfterWrite:
@@ -135,7 +164,7 @@ class SweepTask:
     def __init__(self, ahead):
         self.ahead = ahead
 
-    def __call__(self, cfg, handed=None) -> dict:
+    def __call__(self, cfg, handed=None) -> dict | ObjectiveValue:
         return run_job(cfg, handed)
 
     def __reduce__(self):

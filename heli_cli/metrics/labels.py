@@ -86,3 +86,10 @@ RUN_LABELS: dict[str, MetricLabel] = {
 }
 #: The one-value rows of a run's summary table, after its status, in order.
 SUMMARY_RUN = ("W_norm_peak", "W_norm_final", "Dhat_peak", "Dhat_final", "t_end", "wall_time_s")
+
+#: The metrics a sweep may minimise (``objective=NAME``, a key of metrics.json's ``metrics``): the per-axis ones
+#: for which lower is better, with their axis suffix (``rmse_z1_1``: pitch, ``rmse_z1_2``: yaw).
+OBJECTIVES = tuple(f"{name}_{axis}" for name in ("rmse_z1", "iae_z1", "itae_z1", "max_abs_z1", "max_abs_z1_late",
+                                                 "settling_time", "time_outside", "violations", "max_abs_u0", "max_abs_u",
+                                                 "saturated_fraction", "control_energy", "total_variation_u")
+                   for axis in (1, 2))

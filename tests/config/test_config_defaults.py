@@ -80,14 +80,15 @@ def test_the_shares_hold_every_option_set_once():
 def test_every_option_composes_as_before(composer, share):
     """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first.
 
-    The run labels (``name``, ``tags``, ``notes``, issue 16) came later: every option leaves them at their defaults.
+    The run labels (``name``, ``tags``, ``notes``, issue 16) and ``objective`` came later: every option leaves them
+    at their defaults.
     """
     from heli_cli.config.identity import KEYS
 
     changed, labelled = [], []
     for key in list(SNAPSHOT)[share::SHARES]:
         now = composer(key.split(" "))
-        if {k: now.pop(k) for k in KEYS} != {"name": None, "tags": [], "notes": ""}:
+        if {k: now.pop(k) for k in (*KEYS, "objective")} != {"name": None, "tags": [], "notes": "", "objective": None}:
             labelled.append(key)
         if now != yaml.load(SNAPSHOT[key], Loader=SAFE_LOADER):
             changed.append(key)

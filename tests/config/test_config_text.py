@@ -27,8 +27,9 @@ CONFIGS = [
 
 
 def _old_hash(cfg) -> str:
-    """``config_hash`` as it was before ``ConfigText``: a masked copy without the labels, ``OmegaConf.to_yaml``."""
-    kept = [k for k in cfg.keys() if k not in LABEL_KEYS]
+    """``config_hash`` as it was before ``ConfigText``: a masked copy without the labels, ``OmegaConf.to_yaml``
+    (and without ``objective``, which came later: the hash of a config that sets none is the one before it)."""
+    kept = [k for k in cfg.keys() if k not in (*LABEL_KEYS, "objective")]
     masked = OmegaConf.masked_copy(cfg, kept) if len(kept) != len(cfg) else cfg
     return hashlib.sha256(OmegaConf.to_yaml(masked, resolve=True, sort_keys=True).encode()).hexdigest()[:16]
 
