@@ -261,3 +261,70 @@ def _values(override) -> int:
         raise ValueError(f"{override.input_line}: a glob is counted once its group's options are known")
     raise KeyedError(key, f"{text}: a sweep of a list of values is a,b,c or range(start,stop,step); "
                           "an interval has no such list")
+
+
+#: The sweepers that search a space (each job's values sampled from the swept keys' choices, ranges and intervals)
+#: rather than run the grid of its lists: a sweep on one runs ``hydra.sweeper.n_trials`` jobs.
+SEARCH_SWEEPERS = ("optuna",)
+
+
+def search_sweeper(overrides: list[str]) -> str | None:
+    """The search sweeper the command line chooses (``hydra/sweeper=optuna``: ``SEARCH_SWEEPERS``), or None."""
+    chosen = [unquote(value_of(o) or "") for o in overrides if key_of(o) == "hydra/sweeper" and not o.startswith("~")]
+    return chosen[-1] if chosen and chosen[-1] in SEARCH_SWEEPERS else None
+
+
+def search_trials(overrides: list[str]) -> int:
+    """How many jobs a search sweep runs: its last ``hydra.sweeper.n_trials=N``, else the sweeper's default;
+    with ``hydra/sweeper/sampler=grid``, at most the grid's size (Optuna's grid sampler stops there)."""
+    given = [unquote(value_of(o) or "") for o in overrides if key_of(o) == "hydra.sweeper.n_trials"]
+    if given:
+        if not given[-1].isdigit():
+            from heli_cli.errors import KeyedError
+
+            raise KeyedError("hydra.sweeper.n_trials", f"must be a whole number of jobs, got {given[-1]!r}")
+        trials = int(given[-1])
+    else:
+        from hydra_plugins.hydra_optuna_sweeper.config import OptunaSweeperConf
+
+        trials = OptunaSweeperConf.n_trials
+    samplers = [unquote(value_of(o) or "") for o in overrides if key_of(o) == "hydra/sweeper/sampler"]
+    if samplers and samplers[-1] == "grid":
+        trials = min(trials, count_jobs([o for o in overrides if not is_hydra(o)]))
+    return trials
+
+
+def search_bounds(overrides: list[str]) -> list[list[str]]:
+    """The jobs that check a search space once at its bounds: the first job has every swept key at its first
+    value (a choice's first, a range's or interval's low end); then one job for each other value of one key (each
+    of a choice's values, a range's last step, an interval's high end), the other keys at their first value.
+    Not the grid: a search samples its jobs, so a key's bounds are what can be checked before it runs."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import ChoiceSweep, IntervalSweep, RangeSweep
+
+    from heli_cli.errors import KeyedError
+
+    parsed = OverridesParser.create().parse_overrides(overrides)
+    values: list[list[str]] = []
+    for override in parsed:
+        key, value = override.input_line.split("=", 1)[0], override.value()
+        if not override.is_sweep_override():
+            ends = [override.get_value_element_as_str()]
+        elif isinstance(value, ChoiceSweep):
+            ends = list(override.sweep_string_iterator())
+        elif isinstance(value, IntervalSweep):
+            ends = [str(value.start), str(value.end)]
+        elif isinstance(value, RangeSweep):  # Optuna's range ends at the last step at or below its stop
+            from decimal import Decimal
+
+            start, stop, step = (Decimal(str(x)) for x in (value.start, value.stop, value.step))
+            if step <= 0 or stop < start:
+                raise KeyedError(override.key_or_group, f"{override.input_line.split('=', 1)[1]}: a search's range "
+                                 "goes up from its start to its stop, with a step above 0")
+            last = start + step * ((stop - start) // step)
+            ends = [str(value.start), str(type(value.start + value.step)(last))]
+        else:  # a glob: config.compose writes it out as its options first
+            raise ValueError(f"{override.input_line}: a glob is checked once its group's options are known")
+        values.append([f"{key}={v}" for v in dict.fromkeys(ends)])
+    first = [v[0] for v in values]
+    return [first] + [first[:i] + [other] + first[i + 1:] for i, v in enumerate(values) for other in v[1:]]

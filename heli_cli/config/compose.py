@@ -15,7 +15,8 @@ from pathlib import Path
 
 from heli_cli.config.plain import PlainJobs, PlainNode
 from heli_cli.errors import ConfigError, KeyedError
-from heli_cli.overrides import MAX_JOBS, count_jobs, is_hydra, parse_hydra_args, split_args, split_jobs
+from heli_cli.overrides import (MAX_JOBS, count_jobs, is_hydra, parse_hydra_args, search_bounds, search_sweeper,
+                                search_trials, split_args, split_jobs)
 
 #: A sweep of at least this many jobs shows the progress of its check (on a terminal).
 CHECK_PROGRESS_MIN = 200
@@ -212,8 +213,10 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
     every combination of the sweep is composed (see ``_Composer``: a few milliseconds
     each) with the Hydra settings (their ``hydra`` node checked by
     ``guard.check_hydra_node``) and built into an experiment, with a progress bar on
-    a terminal for a long sweep. ``on_job``: called with each job's ``CheckedJob`` as
-    it passes (``launch.ahead.Ahead.checked``).
+    a terminal for a long sweep. A search sweep (``hydra/sweeper=optuna``) samples its
+    ``hydra.sweeper.n_trials`` jobs as it runs: its swept keys are checked at their
+    bounds instead (``overrides.search_bounds``), and its ``objective`` must be set.
+    ``on_job``: called with each job's ``CheckedJob`` as it passes (``launch.ahead.Ahead.checked``).
 
     Returns ``args`` with every ``glob(...)`` written out as its options (what
     Hydra's sweeper will make of it), for the launch.
@@ -245,12 +248,16 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
             composer = _Composer(config_name, search_path)
             expanded = composer.expand_globs(overrides)
             own = [o for o in expanded if not is_hydra(o)]
-            jobs = count_jobs(own)
+            search = search_sweeper(overrides) is not None
+            jobs = search_trials(expanded) if search else count_jobs(own)
             if jobs > max_jobs:
                 raise KeyedError("--max-jobs", f"the sweep has {jobs:,} jobs, more than the limit of {max_jobs:,}; "
                                                f"check its values, or pass --max-jobs {jobs} to run them all")
-            with _check_progress(jobs) as advance:
-                for combo in split_jobs(own):
+            combos = search_bounds(own) if search else split_jobs(own)
+            if search:
+                _check_objective(composer.compose(combos[0]))
+            with _check_progress(len(combos)) as advance:
+                for combo in combos:
                     try:
                         checked = composer.check(combo)
                     except ConfigError:
@@ -271,6 +278,15 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
         GlobalHydra.instance().clear()
     written_out = {old: new for old, new in zip(overrides, expanded) if old != new}
     return [written_out.get(arg, arg) for arg in args]
+
+
+def _check_objective(cfg) -> None:
+    """A search sweep (``hydra/sweeper=optuna``) minimises its jobs' ``objective``: one must be set."""
+    from heli_cli.metrics.labels import OBJECTIVES
+
+    if cfg.get("objective") is None:
+        raise ConfigError("objective", "a search sweep (hydra/sweeper=optuna) minimises a metric: set objective=NAME; "
+                                       f"allowed: {', '.join(OBJECTIVES)}")
 
 
 def _check_progress(jobs: int):

@@ -73,6 +73,7 @@ def sweep_ahead(args: list[str], resume: Path | None, single: bool):
         return
     from heli_cli.launch.ahead import Ahead
     from heli_cli.launch.sweep import expected_jobs
+    from heli_cli.overrides import search_sweeper, split_args
     from heli_cli.launch.workers import SimWorkers, usable_cores
 
     # forked first, before counting the jobs imports Hydra: the children import the kernel meanwhile
@@ -81,7 +82,9 @@ def sweep_ahead(args: list[str], resume: Path | None, single: bool):
     if workers is not None and jobs is not None and jobs < 2:  # one simulation: no core to share
         workers.close()
         workers = None
-    ahead = Ahead(workers, simulate=resume is None)  # a resume skips its finished jobs: none is simulated ahead
+    # a resume skips its finished jobs, and a search (hydra/sweeper=optuna) samples its jobs as it runs (the check
+    # composes its bounds, no job of it): neither has a job to simulate ahead
+    ahead = Ahead(workers, simulate=resume is None and search_sweeper(split_args(args)[0]) is None)
     try:
         yield ahead
     finally:

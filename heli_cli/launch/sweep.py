@@ -82,12 +82,16 @@ def shown(path: Path) -> str:
 
 
 def expected_jobs(args: list[str]) -> int | None:
-    """How many jobs the basic sweeper makes of these overrides, counted without making them (None if it
-    cannot tell: a glob, whose options the check writes out, or an exotic sweeper syntax)."""
-    from heli_cli.overrides import count_jobs, is_hydra, split_args
+    """How many jobs the sweep makes of these overrides, counted without making them: the grid of the basic
+    sweeper, or a search sweeper's trials (``overrides.search_trials``); None if it cannot tell (a glob, whose
+    options the check writes out, or an exotic sweeper syntax)."""
+    from heli_cli.overrides import count_jobs, is_hydra, search_sweeper, search_trials, split_args
 
+    overrides = split_args(args)[0]
     try:
-        return count_jobs([o for o in split_args(args)[0] if not is_hydra(o)])
+        if search_sweeper(overrides) is not None:
+            return search_trials(overrides)
+        return count_jobs([o for o in overrides if not is_hydra(o)])
     except Exception:  # the table still counts what ran
         return None
 
@@ -224,6 +228,19 @@ def _recordings_left(outcome: SweepOutcome) -> bool:
         return False
 
 
+def search_best(sweep_dir: Path) -> str | None:
+    """A search's line (``hydra/sweeper=optuna``): its best values and objective, from the file the sweeper wrote
+    at its end (``run_folder.SEARCH_RESULT``); None for a sweep without it."""
+    from heli_cli.sinks.run_folder import SEARCH_RESULT, load_yaml
+
+    path = sweep_dir / SEARCH_RESULT
+    result = load_yaml(path) if path.is_file() else None
+    if not isinstance(result, dict) or not isinstance(result.get("best_params"), dict):
+        return None
+    params = " ".join(f"{k}={v}" for k, v in result["best_params"].items())
+    return f"search: best {params}, objective {result.get('best_value')}; {shown(path)}"
+
+
 def report(outcome: SweepOutcome) -> str | None:
     """Print the sweep's one-line summary; return the failure message, if any."""
     import typer
@@ -234,6 +251,9 @@ def report(outcome: SweepOutcome) -> str | None:
     where = f"{shown(outcome.sweep_dir)}/{{{','.join(TABLE_NAMES)}}}" if outcome.table_written else (
         "not written" if outcome.table_error else "no table")
     typer.echo(f"sweep {shown(outcome.sweep_dir)}: {outcome.jobs} job(s): {counts}; table: {where}")
+    best = search_best(outcome.sweep_dir)
+    if best is not None:
+        typer.echo(best)
     if _recordings_left(outcome):
         typer.echo(f"recordings: made on request (a sweep of more than {recordings.SWEEP_RECORDINGS_MAX} jobs): "
                    f"heli view {shown(outcome.sweep_dir)} makes them")

@@ -53,6 +53,8 @@ OVERRIDES_SNAPSHOT = f"{SNAPSHOT}/overrides.yaml"
 HYDRA_SNAPSHOT = f"{SNAPSHOT}/hydra.yaml"
 SWEEP_MARKER = "multirun.yaml"
 TABLE_NAMES = ("metrics.parquet", "metrics.csv")
+#: What Hydra's Optuna sweeper writes into a search's sweep folder at its end: ``best_params`` and ``best_value``.
+SEARCH_RESULT = "optimization_results.yaml"
 #: Files ``heli verify`` compares bit for bit when either folder has them (besides metrics.json).
 ARTEFACTS = (TIMESERIES, MC_METRICS, MC_WORST_TIMESERIES, MC_SUMMARY)
 #: Hydra's job log, written only under ``hydra/job_logging=default`` (``hydra.job.name`` is ``heli``).
