@@ -251,6 +251,7 @@ def error_lines(err: str) -> list[str]:
     return [line for line in err.splitlines() if line.startswith("heli: error:")]
 
 
+@pytest.mark.slow  # a real sweep stopped by a signal
 def test_sigterm_on_a_batched_sweep_leaves_lines_that_match_the_disk(tmp_path):
     sweep = tmp_path / "sweep"
     proc = heli_process(tmp_path, "run", "-m", "case=1,2,3", "controller.rbf.seed=0,1", "sim.T=100",
@@ -268,6 +269,7 @@ def test_sigterm_on_a_batched_sweep_leaves_lines_that_match_the_disk(tmp_path):
             assert found.groupdict().get("status", "error") == statuses.get(found["name"]), (line, statuses)
 
 
+@pytest.mark.slow  # a real sweep stopped by a signal
 def test_sigterm_stops_heli_experiment_as_it_stops_heli_run(tmp_path):
     """The job that runs records ``interrupted``, the table is written, one line says how to finish it."""
     proc = heli_process(tmp_path, "experiment", "paper_cases", "sim.T=20", "sim.backend=numpy", "rerun.enabled=false")
@@ -298,6 +300,7 @@ def test_sigterm_before_the_run_folder_exists_says_nothing_was_written(tmp_path)
         assert line == "heli: error: interrupted before the run folder was made; nothing was written", line
 
 
+@pytest.mark.slow  # a real sweep stopped by a signal
 @pytest.mark.parametrize("launcher", ["batched", "joblib"])
 def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, launcher):
     """kill -9 of ``heli run -m``: its workers end with it (heli's own, mid-simulation; joblib's loky workers,
