@@ -214,7 +214,11 @@ def test_a_batched_sweep_writes_the_folders_of_a_basic_sweep(in_tmp):
         assert _hydra_yaml(a) == _hydra_yaml(b)
         ma, mb = (json.loads((j / "metrics.json").read_text()) for j in (a, b))
         assert ma["status"] == mb["status"] == "ok" and ma["overrides"] == mb["overrides"]
-        assert ma["provenance"] == mb["provenance"] and ma.get("warnings") == mb.get("warnings")
+        source = ("git_commit", "git_dirty")  # the checkout's state when each sweep ran, not the launcher's doing
+        assert all(key in ma["provenance"] and key in mb["provenance"] for key in source)
+        assert {k: v for k, v in ma["provenance"].items() if k not in source} == \
+            {k: v for k, v in mb["provenance"].items() if k not in source}
+        assert ma.get("warnings") == mb.get("warnings")
         assert ma["metrics"].keys() == mb["metrics"].keys()
         for key, value in mb["metrics"].items():
             assert ma["metrics"][key] == (pytest.approx(value, rel=0, abs=1e-12) if isinstance(value, float) else value), key
