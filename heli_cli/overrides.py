@@ -270,26 +270,39 @@ SEARCH_SWEEPERS = ("optuna",)
 
 def search_sweeper(overrides: list[str]) -> str | None:
     """The search sweeper the command line chooses (``hydra/sweeper=optuna``: ``SEARCH_SWEEPERS``), or None."""
-    chosen = [unquote(value_of(o) or "") for o in overrides if key_of(o) == "hydra/sweeper" and not o.startswith("~")]
-    return chosen[-1] if chosen and chosen[-1] in SEARCH_SWEEPERS else None
+    chosen = _last_value([o for o in overrides if not o.startswith("~")], "hydra/sweeper")
+    return chosen if chosen in SEARCH_SWEEPERS else None
+
+
+def _last_value(overrides: list[str], key: str) -> str | None:
+    """The value the last override of ``key`` gives it (unquoted), or None when no override sets it."""
+    given = [unquote(value_of(o) or "") for o in overrides if key_of(o) == key]
+    return given[-1] if given else None
+
+
+def sweep_job_count(overrides: list[str]) -> int:
+    """How many jobs a sweep of these overrides makes, counted without making them: a search sweeper's trials
+    (``search_trials``), else the grid of the non-Hydra overrides (``count_jobs``)."""
+    if search_sweeper(overrides) is not None:
+        return search_trials(overrides)
+    return count_jobs([o for o in overrides if not is_hydra(o)])
 
 
 def search_trials(overrides: list[str]) -> int:
     """How many jobs a search sweep runs: its last ``hydra.sweeper.n_trials=N``, else the sweeper's default;
     with ``hydra/sweeper/sampler=grid``, at most the grid's size (Optuna's grid sampler stops there)."""
-    given = [unquote(value_of(o) or "") for o in overrides if key_of(o) == "hydra.sweeper.n_trials"]
-    if given:
-        if not given[-1].isdigit():
+    given = _last_value(overrides, "hydra.sweeper.n_trials")
+    if given is not None:
+        if not given.isdigit():
             from heli_cli.errors import KeyedError
 
-            raise KeyedError("hydra.sweeper.n_trials", f"must be a whole number of jobs, got {given[-1]!r}")
-        trials = int(given[-1])
+            raise KeyedError("hydra.sweeper.n_trials", f"must be a whole number of jobs, got {given!r}")
+        trials = int(given)
     else:
         from hydra_plugins.hydra_optuna_sweeper.config import OptunaSweeperConf
 
         trials = OptunaSweeperConf.n_trials
-    samplers = [unquote(value_of(o) or "") for o in overrides if key_of(o) == "hydra/sweeper/sampler"]
-    if samplers and samplers[-1] == "grid":
+    if _last_value(overrides, "hydra/sweeper/sampler") == "grid":
         trials = min(trials, count_jobs([o for o in overrides if not is_hydra(o)]))
     return trials
 

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from heli_cli.config.plain import PlainJobs, PlainNode
 from heli_cli.errors import ConfigError, KeyedError
-from heli_cli.overrides import (MAX_JOBS, count_jobs, is_hydra, parse_hydra_args, search_bounds, search_sweeper,
-                                search_trials, split_args, split_jobs)
+from heli_cli.overrides import (MAX_JOBS, is_hydra, parse_hydra_args, search_bounds, search_sweeper, split_args,
+                                split_jobs, sweep_job_count)
 
 #: A sweep of at least this many jobs shows the progress of its check (on a terminal).
 CHECK_PROGRESS_MIN = 200
@@ -248,8 +248,8 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
             composer = _Composer(config_name, search_path)
             expanded = composer.expand_globs(overrides)
             own = [o for o in expanded if not is_hydra(o)]
-            search = search_sweeper(overrides) is not None
-            jobs = search_trials(expanded) if search else count_jobs(own)
+            search = search_sweeper(expanded) is not None
+            jobs = sweep_job_count(expanded)
             if jobs > max_jobs:
                 raise KeyedError("--max-jobs", f"the sweep has {jobs:,} jobs, more than the limit of {max_jobs:,}; "
                                                f"check its values, or pass --max-jobs {jobs} to run them all")
@@ -268,8 +268,7 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
                         raise ConfigError("override", one_line(exc)) from exc
                     if on_job is not None:
                         on_job(checked)
-                    if advance is not None:
-                        advance()
+                    advance()
     except KeyedError:
         raise
     except Exception as exc:
@@ -290,11 +289,11 @@ def _check_objective(cfg) -> None:
 
 
 def _check_progress(jobs: int):
-    """A progress bar over the sweep's check (``sinks.terminal.count_bar``) when it is long; else a context of None."""
+    """A progress bar over the sweep's check (``sinks.terminal.count_bar``) when it is long; yields ``advance()``."""
     from contextlib import nullcontext
 
     if jobs < CHECK_PROGRESS_MIN:
-        return nullcontext()
+        return nullcontext(lambda: None)
     from heli_cli.sinks.terminal import count_bar
 
     return count_bar(jobs, "checking the sweep's jobs")

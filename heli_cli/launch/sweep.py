@@ -85,13 +85,10 @@ def expected_jobs(args: list[str]) -> int | None:
     """How many jobs the sweep makes of these overrides, counted without making them: the grid of the basic
     sweeper, or a search sweeper's trials (``overrides.search_trials``); None if it cannot tell (a glob, whose
     options the check writes out, or an exotic sweeper syntax)."""
-    from heli_cli.overrides import count_jobs, is_hydra, search_sweeper, search_trials, split_args
+    from heli_cli.overrides import split_args, sweep_job_count
 
-    overrides = split_args(args)[0]
     try:
-        if search_sweeper(overrides) is not None:
-            return search_trials(overrides)
-        return count_jobs([o for o in overrides if not is_hydra(o)])
+        return sweep_job_count(split_args(args)[0])
     except Exception:  # the table still counts what ran
         return None
 
@@ -177,16 +174,13 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT, ahead=None) -> SweepOutc
         # the k/N of each job line: Hydra's run_job sets it around the task wherever the job runs, then restores it
         args = [*args, f"++hydra.job.env_set.{JOBS_ENV}={outcome.expected}"]
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
-        interrupted = False
         try:
             with caller_writes_table():  # below, once
                 outcome.hydra_exit = call_hydra(args, ahead=ahead)
         except KeyboardInterrupt:
-            interrupted = True
+            raise SweepInterrupted(outcome) from None
         finally:
             _write_table(outcome)
-    if interrupted:
-        raise SweepInterrupted(outcome)
     if outcome.table is not None and len(outcome.table):
         table = outcome.table
         outcome.counts = table["status"].value_counts(sort=False).to_dict()
@@ -234,7 +228,7 @@ def search_best(sweep_dir: Path) -> str | None:
     from heli_cli.sinks.run_folder import SEARCH_RESULT, load_yaml
 
     path = sweep_dir / SEARCH_RESULT
-    result = load_yaml(path) if path.is_file() else None
+    result = load_yaml(path)
     if not isinstance(result, dict) or not isinstance(result.get("best_params"), dict):
         return None
     params = " ".join(f"{k}={v}" for k, v in result["best_params"].items())
