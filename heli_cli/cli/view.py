@@ -17,7 +17,6 @@ import subprocess
 import sys
 import time
 import urllib.parse
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -27,6 +26,8 @@ import typer
 from heli_cli.environment import program_env
 from heli_cli.overrides import label
 from heli_cli.sinks.run_folder import COMPARISON, RECORDING, TIMESERIES
+from heli_cli.sinks.parent_death import ends_with_this_process
+from heli_cli.sinks.terminal import count_bar
 
 LOOPBACK = "127.0.0.1"
 
@@ -117,7 +118,7 @@ def make_recordings(jobs: list[Path]) -> int:
     typer.echo(f"making {len(jobs)} recording(s) from the runs' time series (a sweep of more than 32 jobs "
                "leaves them to heli view)", err=True)
     made = 0
-    with _counting_bar(len(jobs), "recordings") as advance:
+    with count_bar(len(jobs), "recordings") as advance:
         for job in jobs:
             try:
                 make_recording(job)
@@ -126,21 +127,6 @@ def make_recordings(jobs: list[Path]) -> int:
                 typer.echo(f"heli: warning: {job}: recording not made: {type(exc).__name__}: {exc}", err=True)
             advance()
     return made
-
-
-@contextmanager
-def _counting_bar(total: int, what: str):
-    """Yield ``advance()``: a bar over ``total`` items on a terminal, nothing otherwise."""
-    if not sys.stderr.isatty():
-        yield lambda: None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-    with Progress(TextColumn(what), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                  console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(what, total=total)
-        yield lambda: bar.advance(task)
 
 
 def comparison_for(recordings: list[Recording], paths: list[Path]) -> Path | None:
@@ -271,35 +257,11 @@ def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-
-
-def _die_with_parent():
-    """A ``preexec_fn`` that has the kernel send the viewer SIGTERM when heli dies (even by SIGKILL); Linux only.
-
-    Without it a killed ``heli view --web`` leaves the viewer's servers running.
-    ``prctl`` is looked up here, before the fork: the child only calls it.
-    """
-    if not sys.platform.startswith("linux"):
-        return None
-    import ctypes
-
-    prctl = ctypes.CDLL(None, use_errno=True).prctl
-    parent = os.getpid()
-
-    def arm() -> None:
-        prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM))
-        if os.getppid() != parent:  # heli died before the line above: nobody will send the signal
-            os._exit(1)
-
-    return arm
-
-
 def _quiet() -> dict:
     """The viewer's environment (heli's own at its start) and its death with heli."""
     env = program_env()
     env.setdefault("RUST_LOG", "warn")  # the viewer's own log lines are noise on the terminal; errors still reach stderr
-    return {"env": env, "preexec_fn": _die_with_parent()}
+    return {"env": env, "preexec_fn": ends_with_this_process(signal.SIGTERM)}
 
 
 PORTS = (1, 65535)

@@ -8,11 +8,11 @@ file of the same name that someone else put there.
 from __future__ import annotations
 
 import os
-import stat
 from pathlib import Path
 
 import heli_cli
 from heli_cli.sinks.files import atomic_path
+from heli_cli.sinks.safe_read import Unreadable, open_regular
 
 #: Resolution of raster formats (PNG) [dots per inch]; PDF and SVG are vector.
 DPI = 200
@@ -51,13 +51,10 @@ def made_by_heli(path: str | os.PathLike) -> bool:
     if mark is None:
         return False
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
-    except OSError:
+        fd, st = open_regular(Path(path), follow_symlinks=False)
+    except (OSError, Unreadable):
         return False
     try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            return False
         ends = os.pread(fd, _MARK_SPAN, 0) + os.pread(fd, _MARK_SPAN, max(st.st_size - _MARK_SPAN, 0))
     except OSError:
         return False

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from heli_cli.errors import KeyedError
 
-_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+#: What a path that is not a regular file is, for a one-line reason: (test of ``st_mode``, its name).
+FILE_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
@@ -47,7 +48,7 @@ def output_target(path: str | os.PathLike, key: str = "--out") -> Path:
     if mode is not None:
         if stat.S_ISREG(mode):
             return target
-        kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+        kind = next((name for test, name in FILE_KINDS if test(mode)), "not a regular file")
         via = f" (a symlink to {target})" if given.is_symlink() else ""
         raise KeyedError(key, f"{path}{via} is {kind}; give a new file name or an existing regular file")
     for parent in target.parents:

@@ -31,24 +31,49 @@ PR_SET_PDEATHSIG = 1  #: ``<linux/prctl.h>``: the signal this process gets when 
 _WATCHED: int | None = None
 
 
+def _request(sig: int):
+    """A call that asks the kernel to send this process ``sig`` when its parent ends (returns whether it was
+    taken), or None off Linux or without ``prctl`` in the C library. Made before a fork, the child only calls it."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    args = (ctypes.c_ulong(sig), ctypes.c_ulong(0), ctypes.c_ulong(0), ctypes.c_ulong(0))
+    return lambda: prctl(PR_SET_PDEATHSIG, *args) == 0
+
+
 def die_with_parent(parent_pid: int) -> None:
     """Have the kernel SIGKILL this process when its parent ends; kill it at once if its parent is not
     ``parent_pid`` any more (the parent ended before the request). Linux only; elsewhere nothing happens."""
     global _WATCHED
     if not sys.platform.startswith("linux") or _WATCHED == parent_pid:
         return
-    import ctypes
-
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        asked = libc.prctl(PR_SET_PDEATHSIG, ctypes.c_ulong(signal.SIGKILL), ctypes.c_ulong(0), ctypes.c_ulong(0),
-                           ctypes.c_ulong(0)) == 0
-    except (OSError, AttributeError):  # no prctl in this C library
-        asked = False
+    request = _request(signal.SIGKILL)
+    asked = request is not None and request()
     if os.getppid() != parent_pid:
         os.kill(os.getpid(), signal.SIGKILL)
     if asked:
         _WATCHED = parent_pid
+
+
+def ends_with_this_process(sig: int):
+    """A ``preexec_fn`` for a program heli starts (the Rerun viewer): the kernel sends it ``sig`` when heli ends,
+    even by SIGKILL; it exits at once if heli ended before the request. None off Linux."""
+    request = _request(sig)
+    if request is None:
+        return None
+    parent = os.getpid()
+
+    def arm() -> None:
+        request()
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return arm
 
 
 def die_with_pool_parent() -> None:

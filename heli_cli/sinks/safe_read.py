@@ -18,15 +18,14 @@ import stat
 from contextlib import contextmanager
 from pathlib import Path
 
+from heli_cli.sinks.files import FILE_KINDS
+
 #: The most bytes a JSON record (metrics.json, mc_summary.json) may hold: heli writes a few kB.
 JSON_BYTES = 1 << 20
 #: The most bytes a YAML file (the ``.hydra/`` snapshot, multirun.yaml) may hold: heli and Hydra write a few kB.
 YAML_BYTES = 1 << 20
 #: The most nodes a YAML document may have, every alias expanded: heli's snapshots have a few hundred.
 YAML_NODES = 10_000
-
-_KINDS = ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
-          (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
 
 
 class Unreadable(ValueError):
@@ -37,13 +36,15 @@ def _size(count: int) -> str:
     return f"{count / (1 << 20):.3g} MiB" if count >= 1 << 20 else f"{count} bytes"
 
 
-def _open_regular(path: Path) -> tuple[int, os.stat_result]:
-    """A read-only descriptor of ``path`` and its stat, after checking it is a regular file.
+def open_regular(path: Path, follow_symlinks: bool = True) -> tuple[int, os.stat_result]:
+    """A read-only descriptor of ``path`` and its stat, after checking it is a regular file (the caller closes it).
 
     ``O_NONBLOCK``: opening a FIFO returns at once instead of waiting for a writer.
+    ``follow_symlinks=False``: a symlink is refused (``O_NOFOLLOW``).
     """
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | (0 if follow_symlinks else os.O_NOFOLLOW)
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+        fd = os.open(path, flags)
     except FileNotFoundError:
         raise
     except OSError as exc:
@@ -51,7 +52,7 @@ def _open_regular(path: Path) -> tuple[int, os.stat_result]:
     info = os.fstat(fd)
     if not stat.S_ISREG(info.st_mode):
         os.close(fd)
-        kind = next((name for test, name in _KINDS if test(info.st_mode)), "a special file")
+        kind = next((name for test, name in FILE_KINDS if test(info.st_mode)), "a special file")
         raise Unreadable(f"{path.name}: not a regular file ({kind})")
     os.set_blocking(fd, True)
     return fd, info
@@ -60,7 +61,7 @@ def _open_regular(path: Path) -> tuple[int, os.stat_result]:
 def read_bytes(path: str | os.PathLike, limit: int) -> bytes:
     """The bytes of the regular file ``path``; Unreadable beyond ``limit`` bytes, FileNotFoundError if absent."""
     path = Path(path)
-    fd, info = _open_regular(path)
+    fd, info = open_regular(path)
     try:
         if info.st_size > limit:
             raise Unreadable(f"{path.name}: {_size(info.st_size)}, more than the {_size(limit)} heli reads")
@@ -83,7 +84,7 @@ def read_bytes(path: str | os.PathLike, limit: int) -> bytes:
 @contextmanager
 def open_binary(path: str | os.PathLike):
     """The regular file ``path`` opened for reading in binary (for pyarrow, which reads what it needs of it)."""
-    fd, _ = _open_regular(Path(path))
+    fd, _ = open_regular(Path(path))
     with os.fdopen(fd, "rb") as file:
         yield file
 

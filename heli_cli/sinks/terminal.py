@@ -121,9 +121,9 @@ def progress_bar(total: float, description: str, compiling: bool = False):
 
 @contextmanager
 def count_bar(total: int, description: str):
-    """Yield ``advance()`` that moves a bar of ``total`` steps (jobs) one step on; silent off a terminal (yields None)."""
+    """Yield ``advance()`` that moves a bar of ``total`` steps (jobs) one step on; a no-op off a terminal."""
     if not sys.stderr.isatty():
-        yield None
+        yield lambda: None
         return
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
 
