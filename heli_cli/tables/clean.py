@@ -134,6 +134,7 @@ def plan_clean(path, recordings: bool = False, timeseries: bool = False, failed:
         raise CleanError("PATH", f"no runs or sweeps under {path}")
     plan = CleanPlan(root)
     foreign_sweeps: dict = {}  #: sweep folder -> why it is not heli's (None: it is)
+    checked: dict = {}  #: job folder -> why it is not heli's (None: it is), checked once
     wanted = ((recordings, (run_folder.RECORDING,), "recording"), (timeseries, run_folder.TIMESERIES_FILES, "time series"))
     for job in jobs:
         folder, listed = job.path, len(plan.files)
@@ -149,7 +150,9 @@ def plan_clean(path, recordings: bool = False, timeseries: bool = False, failed:
         if status == CORRUPT:
             plan.kept.append(f"{folder}: {payload['error']}; left alone")
             continue
-        problem = job_problem(folder, payload)
+        if folder not in checked:  # sweep_problem may have checked it for an earlier job of its sweep
+            checked[folder] = job_problem(folder, payload)
+        problem = checked[folder]
         if problem is not None:
             plan.kept.append(f"{folder}: not a run folder heli wrote ({problem}); left alone")
             continue
@@ -163,7 +166,7 @@ def plan_clean(path, recordings: bool = False, timeseries: bool = False, failed:
             plan.folders += ([snapshot] if snapshot.is_dir() else []) + [folder]
             if job.sweep is not None and job.sweep not in plan.sweeps:
                 if job.sweep not in foreign_sweeps:
-                    foreign_sweeps[job.sweep] = sweep_problem(job.sweep, jobs)
+                    foreign_sweeps[job.sweep] = sweep_problem(job.sweep, jobs, known=checked)
                     if foreign_sweeps[job.sweep] is not None:
                         plan.kept.append(f"{job.sweep}: its table is not rebuilt: {foreign_sweeps[job.sweep]}")
                 if foreign_sweeps[job.sweep] is None:

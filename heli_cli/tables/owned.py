@@ -123,16 +123,24 @@ def job_problem(folder: Path, payload: dict) -> str | None:
     return None
 
 
-def sweep_problem(sweep: Path, jobs) -> str | None:
-    """Why ``sweep`` is not a sweep folder heli made, or None; ``jobs``: its JobFolders (``tables.collect.find_jobs``)."""
+def sweep_problem(sweep: Path, jobs, known: dict[Path, str | None] | None = None) -> str | None:
+    """Why ``sweep`` is not a sweep folder heli made, or None; ``jobs``: its JobFolders (``tables.collect.find_jobs``).
+
+    ``known``: ``job_problem`` of the job folders with a usable ``metrics.json`` that the caller checked already
+    (by folder); the ones checked here are added to it.
+    """
+    known = {} if known is None else known
+    sweep = Path(sweep).resolve()
     helis = 0
     for job in jobs:
-        if job.sweep is None or Path(job.sweep).resolve() != Path(sweep).resolve() or not job.path.is_dir():
+        if job.sweep is None or Path(job.sweep).resolve() != sweep or not job.path.is_dir():
             continue
-        payload = run_folder.read_metrics(job.path)
-        if not usable(payload):
-            continue
-        problem = job_problem(job.path, payload)
+        if job.path not in known:
+            payload = run_folder.read_metrics(job.path)
+            if not usable(payload):
+                continue
+            known[job.path] = job_problem(job.path, payload)
+        problem = known[job.path]
         if problem is not None:
             return f"its job {job.path.name} is not heli's: {problem}"
         helis += 1
