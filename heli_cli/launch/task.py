@@ -63,7 +63,7 @@ def run_job(cfg, handed=None) -> dict | ObjectiveValue:
             if cfg.output.summary:
                 _job_line(done, run_dir, skipped=True, number=job_number(hc))
             if cfg.get("objective") is not None:
-                return objective_value({**done, "run_dir": str(run_dir)}, cfg.objective)
+                return objective_value(done, cfg.objective)
             return {"status": done["status"], "error": done.get("error"), "run_dir": str(run_dir), "skipped": True}
     plan = handed.plan if handed is not None else _plan_or_none(cfg)
     if multirun and on_request(plan):  # a long sweep: heli view makes the job's recording when asked
@@ -105,16 +105,16 @@ def run_job(cfg, handed=None) -> dict | ObjectiveValue:
 
 class ObjectiveValue(float):
     """What a sweep job with ``objective`` set returns: the metric's value, a float for the sweeper to minimise
-    (Optuna's sweeper takes ``float(return_value)``), that carries the job's ``status`` and ``run_dir`` for heli
+    (Optuna's sweeper takes ``float(return_value)``), that carries the job's ``status`` for heli
     (the batched launcher's overlay reads the status of what a job returned)."""
 
-    def __new__(cls, value: float, status: str, run_dir: str | None = None):
+    def __new__(cls, value: float, status: str):
         self = super().__new__(cls, value)
-        self.status, self.run_dir = status, run_dir
+        self.status = status
         return self
 
     def __reduce__(self):  # a launcher that returns it from another process (joblib, submitit)
-        return ObjectiveValue, (float(self), self.status, self.run_dir)
+        return ObjectiveValue, (float(self), self.status)
 
 
 def objective_value(payload: dict, metric: str) -> ObjectiveValue:
@@ -123,7 +123,7 @@ def objective_value(payload: dict, metric: str) -> ObjectiveValue:
     diverged, failed) or that has no finite value of it, so a search never takes such a job as its best."""
     value = (payload.get("metrics") or {}).get(metric) if payload.get("status") == "ok" else None
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    return ObjectiveValue(float(value) if ok else math.inf, payload.get("status"), payload.get("run_dir"))
+    return ObjectiveValue(float(value) if ok else math.inf, payload.get("status"))
 
 
 class _LineAfterWrite:

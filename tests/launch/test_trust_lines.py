@@ -168,14 +168,16 @@ def test_a_signal_during_an_import_is_raised_once_the_import_is_done(tmp_path, m
     (tmp_path / "heli_signal_mid_import.py").write_text(
         "import os, signal, time\nos.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(0.05)\nfinished = True\n")
     monkeypatch.syspath_prepend(str(tmp_path))
-    module = None
+    module, waited_out = None, False
     with pytest.raises(KeyboardInterrupt):
         with signals_interrupt():
             module = importlib.import_module("heli_signal_mid_import")
             deadline = time.monotonic() + 5
             while time.monotonic() < deadline:  # the signal comes again as soon as the import is over
                 time.sleep(0.005)
+            waited_out = True  # the block's end would raise a held signal too: this says it came inside the block
     assert module is not None and module.finished
+    assert not waited_out, "the signal held back during the import was not sent again after it"
     sys.modules.pop("heli_signal_mid_import", None)
 
 

@@ -130,8 +130,8 @@ def test_a_job_outside_the_envelope_returns_inf():
     assert objective_value({"status": "ok", "metrics": {"rmse_z1_1": 0.25}}, "rmse_z1_1") == 0.25
     assert objective_value({"status": "barrier_crossed", "metrics": {"rmse_z1_1": 0.1}}, "rmse_z1_1") == math.inf
     assert objective_value({"status": "ok", "metrics": {"rmse_z1_1": None}}, "rmse_z1_1") == math.inf
-    value = objective_value({"status": "diverged", "metrics": {}, "run_dir": "x"}, "rmse_z1_1")
-    assert (float(value), value.status, value.run_dir) == (math.inf, "diverged", "x")
+    value = objective_value({"status": "diverged", "metrics": {}}, "rmse_z1_1")
+    assert (float(value), value.status) == (math.inf, "diverged")
 
 
 def test_the_objective_leaves_the_config_hash_as_it_is():
