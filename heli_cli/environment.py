@@ -28,7 +28,7 @@ JOB_ENV_RULE = f"{', '.join(JOB_ENV_NAMES)} or a thread count (NAME_NUM_THREADS,
 _COUNTS = re.compile(r"[0-9]+(?:,[0-9]+)*")
 
 #: This process's environment before any job ran: taken when this module is first imported, which the
-#: module of Hydra's task does at its own import (``launch/task.py``, through ``launch/job_env.py``).
+#: module of Hydra's task does at its own import (``launch/task.py``).
 _AT_START = dict(os.environ)
 
 

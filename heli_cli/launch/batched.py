@@ -401,7 +401,7 @@ class _Comparison:
 
 def _already_done(job_config, run_dir: str) -> bool:
     """A resumed sweep's finished job: the task skips it, so it is not simulated again."""
-    from heli_cli.launch.job_env import RESUME_ENV
+    from heli_cli.environment import RESUME_ENV
 
     if os.environ.get(RESUME_ENV) != "1" or not (Path(run_dir) / METRICS).exists():
         return False

@@ -1,7 +1,7 @@
 """Job recordings of a long sweep: made on request (``heli view``), not while the sweep runs.
 
 The rule: a sweep of more than ``SWEEP_RECORDINGS_MAX`` jobs (``heli run -m``
-sets the count in every job, ``job_env.JOBS_ENV``) writes no ``recording.rrd``
+sets the count in every job, ``environment.JOBS_ENV``) writes no ``recording.rrd``
 in its single-run jobs, though ``rerun.enabled`` is true; everything else in the
 folder is as in any job. A recording costs about as much CPU as the simulation
 it shows, and more lines than this are not readable side by
@@ -17,7 +17,7 @@ import dataclasses
 import os
 from pathlib import Path
 
-from heli_cli.launch.job_env import JOBS_ENV
+from heli_cli.environment import JOBS_ENV
 
 #: The longest sweep whose jobs write their recordings as they run (the batched launcher's
 #: ``comparison.rrd`` of all the runs follows the same limit).

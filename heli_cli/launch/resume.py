@@ -21,7 +21,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from heli_cli.launch.job_env import JOBS_ENV, RESUME_ENV as ENV
+from heli_cli.environment import JOBS_ENV, RESUME_ENV as ENV
 from heli_cli.overrides import is_hydra, key_of, quote_value
 from heli_cli.sinks.run_folder import SWEEP_MARKER, read_sweep_file
 from heli_cli.sinks.safe_read import Unreadable

@@ -164,7 +164,7 @@ def run_sweep(args: list[str], root: Path = SWEEP_ROOT, ahead=None) -> SweepOutc
     from heli_cli.sinks.folders import claim
     from heli_cli.sinks.run_folder import SWEEP_MARKER
     from heli_cli.tables.collect import FAILED
-    from heli_cli.launch.job_env import JOBS_ENV
+    from heli_cli.environment import JOBS_ENV
     from heli_cli.launch.resume import RESUME_OVERRIDE
     from heli_cli.launch.callbacks import caller_writes_table
 

@@ -24,7 +24,7 @@ from omegaconf import OmegaConf
 
 from heli_cli.config.schema import register
 from heli_cli.launch.plugins import register_plugins
-from heli_cli.launch.job_env import JOBS_ENV, RESUME_ENV
+from heli_cli.environment import JOBS_ENV, RESUME_ENV
 from heli_cli.launch.recordings import on_request, without_recording
 from heli_cli.overrides import slug
 
@@ -359,7 +359,7 @@ def _shell_completion(parsed) -> None:
 def job_number(hc) -> str:
     """``k/N`` of a sweep job: Hydra's job number (from 0) plus one, over the sweep's length.
 
-    N comes from ``job_env.JOBS_ENV``, which ``heli run -m`` sets in every job; a
+    N comes from ``environment.JOBS_ENV``, which ``heli run -m`` sets in every job; a
     sweep started another way (plain Hydra, an exotic sweeper) shows ``k`` alone.
     """
     k = int(hc.job.num) + 1 if hc.job.get("num") is not None else None

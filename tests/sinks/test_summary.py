@@ -17,7 +17,7 @@ from rich.console import Console
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.launch.job_env import JOBS_ENV
+from heli_cli.environment import JOBS_ENV
 from heli_cli.metrics.labels import LABELS, RUN_LABELS, SUMMARY, SUMMARY_RUN
 from heli_cli.sinks import terminal
 
