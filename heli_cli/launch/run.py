@@ -113,6 +113,7 @@ def prepare(args: list[str], resume: Path | None = None, ahead=None, max_jobs: i
     sweep too large) or ResumeError.
     """
     from heli_cli.config.compose import check_allowed, check_overrides
+    from heli_cli.config.same_jobs import SameJobs
     from heli_cli.overrides import quote_case, split_args
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import resume_args
@@ -124,7 +125,9 @@ def prepare(args: list[str], resume: Path | None = None, ahead=None, max_jobs: i
         return args
     if sweep.is_multirun(args):
         # every combination and the Hydra settings, before any folder is made or any job starts
-        args = check_overrides(args, on_job=None if ahead is None else ahead.checked, max_jobs=max_jobs)
+        same = SameJobs(args, then=None if ahead is None else ahead.checked)  # two jobs of one config: named
+        args = check_overrides(args, on_job=same.checked, max_jobs=max_jobs)
+        same.warn()
     else:  # a single run is composed and checked once, by run_single (task.SingleRun), before its folder
         check_allowed(args)
     return args
