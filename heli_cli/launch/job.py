@@ -220,6 +220,10 @@ def _close(payload: dict, run_dir: Path, started: float) -> None:
         write_metrics(run_dir, payload)
     except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
         payload.update(status="error", error=f"{METRICS} not written: {type(exc).__name__}: {exc}")
+    else:
+        from heli_cli.tables.index import record_finished
+
+        record_finished(run_dir, payload)
 
 
 def _finish(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, result: tuple, started: float) -> dict:

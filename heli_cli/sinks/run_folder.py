@@ -41,6 +41,8 @@ from heli_cli.sinks.safe_read import JSON_BYTES, Unreadable, open_binary, read_b
 from heli_cli.sinks.safe_read import load_yaml as safe_load_yaml
 
 METRICS = "metrics.json"
+#: A running job's live status (``heli_cli.sinks.live_status``): present only while it runs, or after it was killed.
+STATUS = "status.json"
 TIMESERIES = "timeseries.parquet"
 RECORDING = "recording.rrd"
 COMPARISON = "comparison.rrd"
@@ -69,7 +71,7 @@ FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 FIGURE_DIR, TABLE_DIR = "figures", "tables"
 STUDY_DIRS = (TABLE_DIR, FIGURE_DIR)
 #: Every file heli (or Hydra for it) writes directly in a job folder: ``heli clean`` removes no other.
-JOB_FILES = (METRICS, RECORDING, *TIMESERIES_FILES, *STUDY_FILES, JOB_LOG)
+JOB_FILES = (METRICS, STATUS, RECORDING, *TIMESERIES_FILES, *STUDY_FILES, JOB_LOG)
 
 #: Statuses ``read_payload`` gives a job folder whose metrics.json it cannot use.
 MISSING, CORRUPT = "missing", "corrupt"

@@ -1,0 +1,514 @@
+"""The run index: one SQLite row per job folder under a results root, a cache the folders stay the truth of.
+
+Where it lives: ``<root>/.heli-index.sqlite`` (``INDEX_NAME``), ``root`` being the
+results folder a reader is given (``outputs``), only inside the working directory
+(``index_file``); on a network filesystem (NFS, Lustre, ...: SQLite's locks are not
+safe there) one file per host, ``.heli-index-<host>.sqlite``, that only readers on that
+host write. Why SQLite and how many writers share it: ``docs/run-index.md``.
+
+Tables: ``runs`` (one row per job folder: ``FIXED`` columns, the folder's ``metrics.json``
+or ``status.json`` size and mtime that tell a changed folder), ``vals`` (one row per
+(run, key): every metric, every overridden config key, scalar provenance, a key's
+effective value looked up from the snapshot when a query needs it), ``meta``.
+
+Feeding: ``record_finished`` (the hook at the end of ``launch/job.py``'s writer) adds a job
+whose ``metrics.json`` was just written, only to an index that already exists on a local
+disk; ``sync`` brings an index up to date with the folders (new, changed, deleted), reading
+only the folders whose marker file changed; ``rebuild`` starts it afresh.
+
+Querying: ``query`` takes ``tables.query`` conditions (``KEY=V``, ``KEY<V``, ...), sort keys
+and columns; every value is a bound parameter and every column name is either one of
+``FIXED`` (a whitelisted SQL column) or a key matched as a parameter in ``vals``: no text
+of the user's becomes SQL.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import sqlite3
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from heli_cli.config.identity import KEYS as LABEL_KEYS
+from heli_cli.config.identity import joined
+from heli_cli.overrides import split_override
+from heli_cli.sinks import live_status
+from heli_cli.sinks.run_folder import METRICS, STATUS, job_number, read_payload, usable
+
+INDEX_NAME = ".heli-index.sqlite"
+SCHEMA_VERSION = 1
+#: Milliseconds a writer waits for another's lock before giving up (the index is a cache: it is synced later).
+BUSY_MS = 2000
+#: Columns of ``runs`` a query may name, each its SQL column (a whitelist: nothing else is spliced in).
+FIXED = {"path": "path", "sweep": "sweep", "job": "job", "status": "status", "error": "error", "message": "message",
+         "name": "name", "tags": "tags", "notes": "notes", "host": "host", "pid": "pid", "started": "started",
+         "heartbeat": "heartbeat", "finished": "finished", "wall_time_s": "wall_time_s", "config_hash": "config_hash"}
+_TEXT_FIXED = {"path", "sweep", "status", "error", "message", "name", "tags", "notes", "host", "config_hash"}
+#: Filesystems whose locks SQLite cannot trust (``/proc/mounts`` types).
+NETWORK_FS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "lustre", "gpfs", "beegfs", "ceph", "fuse.sshfs", "9p")
+_KEY = re.compile(r"^[A-Za-z0-9_.+/@-]+$")
+_SQL_OPS = {"=": "=", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY, path TEXT UNIQUE NOT NULL, sweep TEXT, job INTEGER,
+    status TEXT, error TEXT, message TEXT, name TEXT, tags TEXT, notes TEXT,
+    host TEXT, pid INTEGER, started REAL, heartbeat REAL, finished REAL, wall_time_s REAL, config_hash TEXT,
+    overrides TEXT, marker TEXT, mtime_ns INTEGER, size INTEGER);
+CREATE TABLE IF NOT EXISTS vals (
+    run INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE, key TEXT NOT NULL, kind TEXT NOT NULL,
+    num REAL, text TEXT, PRIMARY KEY (run, key)) WITHOUT ROWID;
+CREATE INDEX IF NOT EXISTS vals_key_num ON vals (key, num);
+CREATE INDEX IF NOT EXISTS vals_key_text ON vals (key, text);
+CREATE INDEX IF NOT EXISTS runs_sweep ON runs (sweep, job);
+CREATE INDEX IF NOT EXISTS runs_status ON runs (status);
+"""
+
+
+class IndexError_(RuntimeError):
+    """The index file cannot be opened or used (its reason in one line)."""
+
+
+# --- where the index lives --------------------------------------------------------------------------
+
+def _mount_type(path: Path) -> str | None:
+    """The filesystem type of the mount holding ``path`` (``/proc/mounts``), None when unknown."""
+    try:
+        mounts = Path("/proc/mounts").read_text().splitlines()
+    except OSError:
+        return None
+    real, best, kind = os.path.realpath(path), "", None
+    for line in mounts:
+        parts = line.split()
+        if len(parts) >= 3:
+            point = parts[1].replace("\\040", " ")
+            if (real == point or real.startswith(point.rstrip("/") + "/")) and len(point) >= len(best):
+                best, kind = point, parts[2]
+    return kind
+
+
+def on_network_fs(path: Path) -> bool:
+    return (_mount_type(path) or "") in NETWORK_FS
+
+
+def index_file(root: Path) -> Path | None:
+    """The index file of the results folder ``root``; None when ``root`` is not inside the working directory
+    (heli writes no file outside it: a reader then keeps its index in memory)."""
+    real, here = Path(os.path.realpath(root)), Path(os.path.realpath(os.getcwd()))
+    if real != here and here not in real.parents:
+        return None
+    if on_network_fs(real):
+        return real / f".heli-index-{live_status.host()}.sqlite"
+    return real / INDEX_NAME
+
+
+def results_root(run_dir: Path) -> Path | None:
+    """The results folder a job folder belongs to: its first folder below the working directory
+    (``outputs`` for ``outputs/sweeps/<date>/<time>/0_case=1``), None outside the working directory."""
+    real, here = Path(os.path.realpath(run_dir)), Path(os.path.realpath(os.getcwd()))
+    if here not in real.parents:
+        return None
+    return here / real.relative_to(here).parts[0]
+
+
+# --- opening ----------------------------------------------------------------------------------------
+
+def connect(file: Path | None) -> sqlite3.Connection:
+    """The index at ``file`` (created if absent; None: in memory), WAL, ``busy_timeout``; raises IndexError_."""
+    target = ":memory:" if file is None else str(file)
+    if file is not None and file.is_symlink():
+        raise IndexError_(f"{file}: a symlink, not an index heli made")
+    try:
+        db = sqlite3.connect(target, timeout=BUSY_MS / 1000, isolation_level=None, check_same_thread=False)
+        db.execute(f"PRAGMA busy_timeout = {int(BUSY_MS)}")
+        if file is not None:
+            mode = "delete" if on_network_fs(file.parent) else "wal"
+            db.execute(f"PRAGMA journal_mode = {mode}")
+            db.execute("PRAGMA synchronous = NORMAL")
+        db.execute("PRAGMA foreign_keys = ON")
+        db.executescript(_SCHEMA)
+        version = db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
+        if version is None:
+            db.execute("INSERT OR REPLACE INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+        elif version[0] != str(SCHEMA_VERSION):
+            db.close()
+            raise IndexError_(f"{file}: index of another heli (schema {version[0]}); rebuild it with heli runs --reindex")
+    except sqlite3.Error as exc:
+        raise IndexError_(f"{file}: {exc}") from None
+    return db
+
+
+# --- one job folder -> one row ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Marker:
+    """Which file tells the folder's state (metrics.json, else status.json), and its size and mtime."""
+
+    name: str | None
+    mtime_ns: int
+    size: int
+
+
+def marker(folder: Path) -> Marker:
+    for name in (METRICS, STATUS):
+        try:
+            st = os.stat(folder / name)
+        except OSError:
+            continue
+        return Marker(name, st.st_mtime_ns, st.st_size)
+    return Marker(None, 0, 0)
+
+
+def _cell(value):
+    """(num, text) of a value: a number also as text, a bool as true/false, anything else as text."""
+    if isinstance(value, bool):
+        return (1.0 if value else 0.0), ("true" if value else "false")
+    if isinstance(value, (int, float)):
+        number = float(value)
+        return (None if math.isnan(number) else number), repr(value) if isinstance(value, float) else str(value)
+    if value is None:
+        return None, None
+    text = str(value)
+    try:
+        number = float(text)
+    except ValueError:
+        number = None
+    return (number if number is not None and math.isfinite(number) else None), text
+
+
+def folder_row(folder: Path, payload: dict | None = None, mark: Marker | None = None) -> tuple[dict, list]:
+    """(the ``runs`` row, the ``vals`` rows) of a job folder; ``payload``: its metrics.json as just written."""
+    folder = Path(os.path.realpath(folder))
+    mark = marker(folder) if mark is None else mark
+    sweep = folder.parent if (folder.parent / "multirun.yaml").is_file() else None
+    row = {"path": str(folder), "sweep": None if sweep is None else str(sweep),
+           "job": job_number(folder) if sweep is not None else None, "marker": mark.name, "mtime_ns": mark.mtime_ns,
+           "size": mark.size, "host": None, "pid": None, "started": None, "heartbeat": None, "finished": None}
+    if payload is None and mark.name == METRICS:
+        payload = read_payload(folder / METRICS)
+    vals: list = []
+    if payload is None:  # running, or killed: status.json, else nothing yet
+        live = live_status.read_status(folder) if mark.name == STATUS else None
+        row.update(status=live_status.RUNNING if live else "missing", error=None, message=None)
+        if live:
+            row.update(host=live["host"], pid=live["pid"], started=live["started"], heartbeat=live["heartbeat"])
+        overrides = _snapshot_overrides(folder)
+    else:
+        row.update(status=payload["status"], error=payload.get("error"), message=payload.get("message") or None,
+                   finished=mark.mtime_ns / 1e9 if mark.name else None)
+        overrides = [str(o) for o in payload.get("overrides") or []] if usable(payload) else _snapshot_overrides(folder)
+        if usable(payload):
+            prov = payload.get("provenance") or {}
+            row.update(wall_time_s=payload.get("wall_time_s"), config_hash=prov.get("config_hash"))
+            if isinstance(payload.get("wall_time_s"), (int, float)) and row["finished"]:
+                row["started"] = row["finished"] - payload["wall_time_s"]
+            for key, value in (payload.get("metrics") or {}).items():
+                if key != "status":
+                    vals.append((key, "metric", *_cell(value)))
+            for key, value in (prov.get("seeds") or {}).items():
+                vals.append((f"seed_{key}", "provenance", *_cell(value)))
+            for key in ("heli_version", "git_commit", "git_dirty"):
+                if key in prov:
+                    vals.append((key, "provenance", *_cell(prov[key])))
+            row.update(_labels(payload))
+    pairs = [split_override(o) for o in overrides]
+    if payload is None or not usable(payload):
+        row.update(_override_labels(dict(pairs)))
+    vals.extend((key.lstrip("+~"), "override", *_cell(value)) for key, value in pairs if key not in LABEL_KEYS)
+    row["overrides"] = json.dumps(overrides)
+    row.setdefault("wall_time_s", None)
+    row.setdefault("config_hash", None)
+    for key in LABEL_KEYS:
+        row.setdefault(key, None)
+    return row, list({v[0]: v for v in vals}.values())
+
+
+def _labels(payload: dict) -> dict:
+    def text(value):
+        return value if isinstance(value, str) and value else None
+
+    tags = payload.get("tags")
+    return {"name": text(payload.get("name")), "notes": text(payload.get("notes")),
+            "tags": text(joined(tags)) if isinstance(tags, list) else None}
+
+
+def _override_labels(overrides: dict) -> dict:
+    tags = (overrides.get("tags") or "").strip("[]")
+    name = overrides.get("name")
+    return {"name": name if name and name != "null" else None, "notes": overrides.get("notes") or None,
+            "tags": ",".join(t.strip() for t in tags.split(",") if t.strip()) or None}
+
+
+def _snapshot_overrides(folder: Path) -> list[str]:
+    from heli_cli.sinks.run_folder import OVERRIDES_SNAPSHOT, load_yaml
+
+    recorded = load_yaml(folder / OVERRIDES_SNAPSHOT)
+    return [str(o) for o in recorded] if isinstance(recorded, list) else []
+
+
+_COLUMNS = ("path", "sweep", "job", "status", "error", "message", "name", "tags", "notes", "host", "pid", "started",
+            "heartbeat", "finished", "wall_time_s", "config_hash", "overrides", "marker", "mtime_ns", "size")
+_UPSERT = (f"INSERT INTO runs ({', '.join(_COLUMNS)}) VALUES ({', '.join('?' * len(_COLUMNS))}) "
+           f"ON CONFLICT(path) DO UPDATE SET {', '.join(f'{c}=excluded.{c}' for c in _COLUMNS[1:])} RETURNING id")
+
+
+def _store(db: sqlite3.Connection, row: dict, vals: list) -> None:
+    run = db.execute(_UPSERT, [row[c] for c in _COLUMNS]).fetchone()[0]
+    db.execute("DELETE FROM vals WHERE run = ?", (run,))
+    db.executemany("INSERT INTO vals VALUES (?, ?, ?, ?, ?)", [(run, *v) for v in vals])
+
+
+# --- feeding ----------------------------------------------------------------------------------------
+
+_connections: dict[tuple[str, int], sqlite3.Connection] = {}
+_reported = False
+
+
+def record_finished(run_dir: Path, payload: dict) -> None:
+    """Add the job whose metrics.json (``payload``) was just written to its results root's index, if that
+    index exists on a local disk. Never raises: a failure is one line on stderr, once a process (the index
+    is a cache; the next reader syncs it from the folders)."""
+    global _reported
+    try:
+        root = results_root(run_dir)
+        if root is None:
+            return
+        file = root / INDEX_NAME
+        if not file.is_file() or file.is_symlink():  # no index here (or on NFS: a per-host file only readers write)
+            return
+        key = (str(file), os.getpid())
+        db = _connections.get(key)
+        if db is None:
+            db = _connections[key] = connect(file)
+        row, vals = folder_row(run_dir, payload, marker(Path(os.path.realpath(run_dir))))
+        row.update(host=live_status.host(), pid=os.getpid())  # the job's own host: a rebuild from folders cannot tell
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            _store(db, row, vals)
+            db.execute("COMMIT")
+        except BaseException:
+            db.execute("ROLLBACK")
+            raise
+    except Exception as exc:  # noqa: BLE001  the run's status is its folder's, never the index's
+        if not _reported:
+            _reported = True
+            print(f"heli: run index not updated ({type(exc).__name__}: {exc}); heli runs --reindex rebuilds it",
+                  file=sys.stderr)
+
+
+def job_folders(root: Path) -> list[Path]:
+    """Every job folder under ``root`` (real paths), as ``tables.collect.find_jobs`` finds them."""
+    from heli_cli.tables.collect import find_jobs
+
+    return [Path(os.path.realpath(j.path)) for j in find_jobs([root], expected=False)]
+
+
+@dataclass(frozen=True)
+class SyncReport:
+    added: int
+    changed: int
+    removed: int
+
+
+def sync(db: sqlite3.Connection, root: Path) -> SyncReport:
+    """Bring the index up to date with the job folders under ``root``: read a folder only when it is new or its
+    marker file changed (size, mtime); drop the rows of folders that are gone."""
+    root_real = os.path.realpath(root)
+    known = {path: (name, mtime, size) for path, name, mtime, size in
+             db.execute("SELECT path, marker, mtime_ns, size FROM runs WHERE path = ? OR path LIKE ? ESCAPE '\\'",
+                        (root_real, _like_prefix(root_real)))}
+    added = changed = 0
+    db.execute("BEGIN IMMEDIATE")
+    try:
+        seen = set()
+        for folder in job_folders(root):
+            path = str(folder)
+            seen.add(path)
+            mark = marker(folder)
+            before = known.get(path)
+            if before == (mark.name, mark.mtime_ns, mark.size):  # a heartbeat changes status.json's mtime too
+                continue
+            _store(db, *folder_row(folder, mark=mark))
+            added, changed = (added + 1, changed) if before is None else (added, changed + 1)
+        gone = [p for p in known if p not in seen]
+        db.executemany("DELETE FROM runs WHERE path = ?", [(p,) for p in gone])
+        db.execute("COMMIT")
+    except BaseException:
+        db.execute("ROLLBACK")
+        raise
+    return SyncReport(added, changed, len(gone))
+
+
+def rebuild(db: sqlite3.Connection, root: Path) -> SyncReport:
+    """The index of ``root`` afresh from its folders."""
+    root_real = os.path.realpath(root)
+    db.execute("DELETE FROM runs WHERE path = ? OR path LIKE ? ESCAPE '\\'", (root_real, _like_prefix(root_real)))
+    return sync(db, root)
+
+
+def _like_prefix(path: str) -> str:
+    escaped = path.rstrip("/").replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+    return escaped + "/%"
+
+
+def open_synced(root: Path, reindex: bool = False) -> sqlite3.Connection:
+    """The index of ``root`` (its file, or in memory outside the working directory), synced with the folders."""
+    db = connect(index_file(root))
+    try:
+        (rebuild if reindex else sync)(db, root)
+    except sqlite3.Error as exc:
+        db.close()
+        raise IndexError_(f"run index: {exc}") from None
+    return db
+
+
+# --- querying ---------------------------------------------------------------------------------------
+
+def keys(db: sqlite3.Connection) -> list[str]:
+    """Every column a query may name: the fixed ones, then every key of ``vals``."""
+    found = [k for (k,) in db.execute("SELECT DISTINCT key FROM vals ORDER BY key")]
+    return [*FIXED, *(k for k in found if k not in FIXED)]
+
+
+def _check_key(db: sqlite3.Connection, key: str, option: str) -> None:
+    from heli_cli.tables.query import QueryError
+
+    if key in FIXED:
+        return
+    if not _KEY.match(key) or db.execute("SELECT 1 FROM vals WHERE key = ? LIMIT 1", (key,)).fetchone() is None:
+        raise QueryError(option, f"unknown column {key!r}; columns: {', '.join(keys(db))}")
+
+
+def _fill_effective(db: sqlite3.Connection, key: str) -> None:
+    """For a key some job overrides: the value every other job used (its snapshot), stored once per job."""
+    if db.execute("SELECT 1 FROM vals WHERE key = ? AND kind = 'override' LIMIT 1", (key,)).fetchone() is None:
+        return
+    lacking = db.execute("SELECT id, path FROM runs WHERE id NOT IN (SELECT run FROM vals WHERE key = ?)",
+                         (key,)).fetchall()
+    if not lacking:
+        return
+    from heli_cli.tables.collect import effective_value
+
+    cache: dict = {}
+    rows = [(run, key, "effective", *_cell(effective_value(Path(path), key, cache))) for run, path in lacking]
+    db.execute("BEGIN IMMEDIATE")
+    db.executemany("INSERT OR REPLACE INTO vals VALUES (?, ?, ?, ?, ?)", rows)
+    db.execute("COMMIT")
+
+
+def _number(cond) -> float | None:
+    try:
+        value = float(cond.value)
+    except ValueError:
+        return None
+    return value
+
+
+def _condition_sql(db: sqlite3.Connection, cond) -> tuple[str, list]:
+    """The SQL of one ``tables.query.Condition`` and its parameters (the column whitelisted, every value bound)."""
+    from heli_cli.tables.query import QueryError
+
+    _check_key(db, cond.column, "--where")
+    op = _SQL_OPS[cond.op]
+    number = _number(cond)
+    if cond.op not in ("=", "!=") and (number is None or math.isnan(number)):
+        raise QueryError("--where", f"{cond}: {cond.op} compares numbers, {cond.value!r} is not a number")
+    if cond.column == "tags":
+        if cond.op not in ("=", "!="):
+            raise QueryError("--where", f"{cond}: tags is a list; only = (one of them) and != (none of them) apply")
+        sql = "instr(',' || coalesce(tags, '') || ',', ?) > 0"
+        return (sql if cond.op == "=" else f"NOT ({sql})"), [f",{cond.value},"]
+    if cond.column in FIXED:
+        column = FIXED[cond.column]
+        if cond.column in _TEXT_FIXED:
+            if cond.op not in ("=", "!="):
+                raise QueryError("--where", f"{cond}: {cond.column} is text; only = and != apply")
+            return (f"{column} = ?" if op == "=" else f"({column} IS NULL OR {column} != ?)"), [cond.value]
+        if op == "!=":
+            return f"({column} IS NULL OR {column} != ?)", [number]
+        return f"{column} {op} ?", [number]
+    _fill_effective(db, cond.column)
+    if number is not None and not math.isnan(number):
+        inner, params = f"key = ? AND num {'=' if op == '!=' else op} ?", [cond.column, number]
+    else:
+        inner, params = "key = ? AND text = ?", [cond.column, cond.value]
+    sql = f"id IN (SELECT run FROM vals WHERE {inner})"
+    return (f"NOT ({sql})" if op == "!=" else sql), params
+
+
+@dataclass(frozen=True)
+class Result:
+    columns: list[str]
+    rows: list[list]
+    total: int  # rows matching before the limit
+
+
+def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = False, columns=(), limit: int = 0,
+          root: Path | None = None) -> Result:
+    """Rows of the index (under ``root``) meeting every condition, sorted (missing values last), the
+    ``columns`` asked for (fixed columns or keys), at most ``limit`` rows (0: all)."""
+    from heli_cli.tables.query import Condition, parse_condition
+
+    where, params = [], []
+    if root is not None:
+        real = os.path.realpath(root)
+        where.append("(path = ? OR path LIKE ? ESCAPE '\\')")
+        params += [real, _like_prefix(real)]
+    for cond in conditions:
+        cond = cond if isinstance(cond, Condition) else parse_condition(cond)
+        sql, more = _condition_sql(db, cond)
+        where.append(sql)
+        params += more
+    joins, order = [], []
+    for i, key in enumerate(sort):
+        _check_key(db, key, "--sort")
+        direction = "DESC" if descending else "ASC"
+        if key in FIXED:
+            order += [f"{FIXED[key]} IS NULL", f"{FIXED[key]} {direction}"]
+        else:
+            _fill_effective(db, key)
+            joins.append(f"LEFT JOIN vals s{i} ON s{i}.run = runs.id AND s{i}.key = ?")
+            order += [f"(s{i}.num IS NULL AND s{i}.text IS NULL)", f"s{i}.num {direction}", f"s{i}.text {direction}"]
+    order.append("runs.id ASC")
+    join_params = [k for k in sort if k not in FIXED]
+    body = f"FROM runs {' '.join(joins)} {'WHERE ' + ' AND '.join(where) if where else ''}"
+    total = db.execute(f"SELECT count(*) FROM runs {'WHERE ' + ' AND '.join(where) if where else ''}", params).fetchone()[0]
+    sql = f"SELECT runs.id, {', '.join('runs.' + c for c in FIXED.values())} {body} ORDER BY {', '.join(order)}"
+    if limit:
+        sql += " LIMIT ?"
+    found = db.execute(sql, [*join_params, *params, *([limit] if limit else [])]).fetchall()
+    wanted = list(columns) or ["status", "name", "path"]
+    for key in wanted:
+        _check_key(db, key, "--columns")
+        if key not in FIXED:
+            _fill_effective(db, key)
+    value_keys = [k for k in wanted if k not in FIXED]
+    values: dict[tuple[int, str], object] = {}
+    ids = [r[0] for r in found]
+    for start in range(0, len(ids), 500):
+        chunk = ids[start:start + 500]
+        if not value_keys or not chunk:
+            continue
+        for run, key, kind, num, text in db.execute(
+                f"SELECT run, key, kind, num, text FROM vals WHERE run IN ({','.join('?' * len(chunk))}) "
+                f"AND key IN ({','.join('?' * len(value_keys))})", [*chunk, *value_keys]):
+            values[(run, key)] = num if kind == "metric" and num is not None else text  # a config value as written
+    names = list(FIXED)
+    rows = []
+    for r in found:
+        fixed = dict(zip(names, r[1:]))
+        rows.append([fixed[k] if k in FIXED else values.get((r[0], k)) for k in wanted])
+    return Result(wanted, rows, total)
+
+
+def live_state(status: str, host: str | None, pid: int | None, heartbeat: float | None, now: float | None = None) -> str:
+    """A row's status as shown: a ``running`` row whose heartbeat stopped is ``stale``."""
+    if status != live_status.RUNNING or heartbeat is None:
+        return status
+    return live_status.state({"host": host, "pid": pid, "heartbeat": heartbeat}, time.time() if now is None else now)
