@@ -173,8 +173,9 @@ def one_line(exc: BaseException) -> str:
         options = re.findall(r"^\t(\S+)$", text, flags=re.M)
         if m:
             group, _, name = m.group(1).rpartition("/")
-            allowed = ", ".join(o for o in options if not o.startswith("base_"))
-            return f"{group}={name}: unknown option" + (f"; allowed: {allowed}" if allowed else "")
+            allowed = [o for o in options if not o.startswith("base_")]
+            return (f"{group}={name}: unknown option" + _did_you_mean(name, allowed)
+                    + (f"; allowed: {', '.join(allowed)}" if allowed else ""))
     cause = exc
     while cause.__cause__ is not None and not isinstance(cause, OmegaConfBaseException):
         cause = cause.__cause__
@@ -184,10 +185,21 @@ def one_line(exc: BaseException) -> str:
         obj = getattr(cause, "object_type", None)
         fields = getattr(obj, "__dataclass_fields__", None)
         if "not in" in message and fields:
-            message += f"; allowed keys: {', '.join(fields)}"
+            message += _did_you_mean(key.rpartition(".")[2], list(fields)) + f"; allowed keys: {', '.join(fields)}"
         return f"{key}: {message}"
     lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    answers = [re.sub(r"^\d+\.\s*", "", line) for line in lines[1:] if re.match(r"\d+\.", line)]
+    if answers and len(answers) == len(lines) - 1:  # a question and its numbered answers (Hydra's hints): all of them
+        return f"{lines[0]}: {'; '.join(a[:1].lower() + a[1:] for a in answers)}"
     return " ".join(lines[:2]) if lines else type(exc).__name__
+
+
+def _did_you_mean(word: str, allowed: list[str]) -> str:
+    """``" (did you mean controller?)"`` for the allowed word nearest ``word`` (``difflib``), or ``""``."""
+    import difflib
+
+    nearest = difflib.get_close_matches(word, allowed, n=1)
+    return f" (did you mean {nearest[0]}?)" if nearest else ""
 
 
 def check_allowed(args: list[str], study: bool = False) -> None:

@@ -49,7 +49,7 @@ def test_command_line_beats_case_defaults(compose_cfg):
 
 BAD = [
     (["case=4"], "case=4: unknown option; allowed: 1, 2, 3"),
-    (["controller=pid"], "controller=pid: unknown option; allowed: full, lqr, no_blf, no_sat_comp, pd"),
+    (["controller=pid"], "controller=pid: unknown option (did you mean pd?); allowed: full, lqr, no_blf, no_sat_comp, pd"),
     (["controller.gains=1"], "controller.gains"),
     (["foo=1"], "foo"),
     (["+foo=1"], "foo: unknown key"),
