@@ -63,8 +63,8 @@ def complete(words: list[str], incomplete: str) -> list[str]:
     Groups (``controller=``), options (``controller=no_blf``), keys and their values
     (``controller.c1=``); a Hydra key only when the word starts with ``hydra``.
     """
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
-    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra import initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
     from hydra.plugins.completion_plugin import DefaultCompletionPlugin
 
     from heli_cli.overrides import quote_case
@@ -73,12 +73,15 @@ def complete(words: list[str], incomplete: str) -> list[str]:
     register()
     overrides, word, shown = _split_words([w for w in words if w not in ("-m", "--multirun")], incomplete)
     overrides = quote_case(overrides)
-    loader = ConfigLoaderImpl(config_search_path=create_automatic_config_search_path(None, None, "pkg://heli_cli.conf"))
     line = " ".join([*overrides, word]) if word else " ".join(overrides) + " "
+    GlobalHydra.instance().clear()
     try:
-        found = DefaultCompletionPlugin(loader)._query(config_name="config", line=line)
+        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
+            found = DefaultCompletionPlugin(GlobalHydra.instance().config_loader())._query(config_name="config", line=line)
     except Exception:  # a half-typed override Hydra cannot parse: nothing to offer
         return []
+    finally:
+        GlobalHydra.instance().clear()
     keep = []
     for item in found:
         option = item.rpartition("=")[2]
