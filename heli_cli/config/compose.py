@@ -26,11 +26,11 @@ class _Composer:
     """Hydra's composition of many override lists at the cost of one per distinct set of group choices.
 
     Hydra composes the defaults list (config-group choices) and then applies the
-    value overrides to the merged config in struct mode
-    (``ConfigLoaderImpl._apply_overrides_to_config``). This does the same two
-    steps, composing once per set of group choices and applying each list's value
-    overrides to a copy, with Hydra's own classification (``Overrides``) and
-    override functions, so the result is Hydra's, key for key.
+    value overrides to the merged config in struct mode. This does the same two
+    steps, composing once per set of group choices (``hydra.compose``) and
+    applying each list's value overrides to a copy (``config.apply``), with the
+    overrides parsed by Hydra's ``OverridesParser`` and a key told from a config
+    group by the groups Hydra's config loader lists, so the result is Hydra's, key for key.
     """
 
     def __init__(self, config_name: str, search_path: list[str]):
@@ -40,9 +40,9 @@ class _Composer:
         self.config_name = config_name
         self.search_path = search_path
         self.parser = OverridesParser.create()
-        self.loader = GlobalHydra.instance().hydra.config_loader
-        self.repo = self.loader._parse_overrides_and_create_caching_repo(config_name, search_path)[1]
+        self.loader = GlobalHydra.instance().config_loader()
         self.groups: dict[str, bool] = {}
+        self.group_names: dict[str, frozenset] = {}  #: per parent group ("" at the top): the groups in it
         self.parsed: dict[str, object] = {}
         self.bases: dict[tuple[str, ...], bytes] = {}
         self.keys_checked: set[tuple[str, ...]] = set()
@@ -57,10 +57,27 @@ class _Composer:
             self._compose(list(choices))
         return pickle.loads(self.bases[choices])
 
+    def _group_exists(self, key: str) -> bool:
+        """Whether ``key`` (``controller``, ``hydra/launcher``) is a config group of the search path."""
+        from hydra.core.object_type import ObjectType
+
+        parent, _, name = key.rpartition("/")
+        if parent not in self.group_names:
+            self.group_names[parent] = frozenset(self.loader.get_group_options(
+                parent, results_filter=ObjectType.GROUP, config_name=self.config_name, overrides=self.search_path))
+        return name in self.group_names[parent]
+
+    def _group_options(self, key: str) -> list[str]:
+        """The options of config group ``key``, sorted, as Hydra's sweeper lists them."""
+        from hydra.core.object_type import ObjectType
+
+        return self.loader.get_group_options(key, results_filter=ObjectType.CONFIG, config_name=self.config_name,
+                                             overrides=self.search_path)
+
     def _is_group(self, override) -> bool:
         key = override.key_or_group
         if key not in self.groups:
-            self.groups[key] = bool(self.repo.group_exists(key))
+            self.groups[key] = self._group_exists(key)
         return self.groups[key] and not isinstance(override.value(), dict)
 
     def _parse(self, line: str):
@@ -73,9 +90,9 @@ class _Composer:
         import pickle
 
         from hydra import compose
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl
         from omegaconf import open_dict
 
+        from heli_cli.config.apply import apply_overrides
         from heli_cli.config.guard import check_hydra_node
 
         parsed = [self._parse(line) for line in overrides]
@@ -89,7 +106,7 @@ class _Composer:
                 del base["hydra"]
             self.bases[choices] = pickle.dumps(base)  # a pickled copy loads faster than a deepcopy
         cfg = pickle.loads(self.bases[choices])
-        ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
+        apply_overrides(cfg, values)
         return cfg, choices, values
 
     def expand_globs(self, overrides: list[str]) -> list[str]:
@@ -99,7 +116,6 @@ class _Composer:
         the glob), less heli's schema bases, which are no options. A glob on a key
         that is no config group, or one that selects nothing, is refused naming the key.
         """
-        from hydra.core.object_type import ObjectType
         from hydra.core.override_parser.types import Glob
 
         from heli_cli.config.options import SCHEMA_PREFIX
@@ -111,11 +127,10 @@ class _Composer:
                 out.append(line)
                 continue
             key, text = parsed.key_or_group, line.split("=", 1)
-            if not self.repo.group_exists(key):
+            if not self._group_exists(key):
                 raise ConfigError(key, f"{text[1]} selects among a config group's options, and {key} is a value; "
                                        "sweep a value over a list (a,b,c) or a range(start,stop,step)")
-            known = [o for o in self.repo.get_group_options(key, results_filter=ObjectType.CONFIG)
-                     if not o.startswith(SCHEMA_PREFIX)]
+            known = [o for o in self._group_options(key) if not o.startswith(SCHEMA_PREFIX)]
             chosen = parsed.value().filter(known)
             if not chosen:
                 raise ConfigError(key, f"{text[1]} selects no option; options: {', '.join(known)}")

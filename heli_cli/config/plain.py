@@ -76,7 +76,7 @@ class PlainJobs:
     application per distinct value override.
 
     Hydra applies a job's value overrides to the composed config of its group
-    choices, in order (``ConfigLoaderImpl._apply_overrides_to_config``). When the
+    choices, in order (``config.apply.apply_overrides``). When the
     overrides set distinct keys, none inside another's, none adds or deletes a key
     and nothing interpolates, each changes only the subtree at its key, and what
     it puts there depends on that override alone. So a job here is the base's
@@ -125,12 +125,13 @@ class PlainJobs:
         """(the subtree at ``path`` once Hydra applied ``override`` to the base,), or None where it interpolates."""
         key = (choices, override.input_line)
         if key not in self.subtrees:
-            from hydra._internal.config_loader_impl import ConfigLoaderImpl
             from omegaconf import OmegaConf
+
+            from heli_cli.config.apply import apply_overrides
 
             cfg = self._scratch(choices, override)
             try:
-                ConfigLoaderImpl._apply_overrides_to_config([override], cfg)  # raises Hydra's error for a bad one
+                apply_overrides(cfg, [override])  # raises Hydra's error for a bad one
             except BaseException:
                 self.scratch.pop(choices, None)  # whatever the failed override left there goes with it
                 raise

@@ -18,7 +18,7 @@ class SweepComposer(_Composer):
     """Hydra's ``load_sweep_config`` (a sweep job's config with its ``hydra`` node) at the cost of one
     composition per distinct set of group choices.
 
-    ``ConfigLoaderImpl.load_sweep_config`` composes the primary config with the sweep's Hydra overrides
+    Hydra's ``load_sweep_config`` composes the primary config with the sweep's Hydra overrides
     and the job's overrides (``RunMode.RUN``). What differs between two jobs with the same group choices
     is only: the value overrides applied to the merged config (in order, in struct mode), the job's
     ``hydra.overrides.task`` and ``hydra.job.override_dirname``. So the config is composed once per set
@@ -31,15 +31,15 @@ class SweepComposer(_Composer):
     def __init__(self, config_loader, master_config):
         from omegaconf import OmegaConf
 
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
         self.master = master_config
         self.loader = config_loader
         self.config_name = master_config.hydra.job.config_name
         self.hydra_overrides = list(OmegaConf.to_container(master_config.hydra.overrides.hydra))
-        from hydra.core.override_parser.overrides_parser import OverridesParser
-
+        self.search_path = self.hydra_overrides  # what the config loader lists the groups with
         self.parser = OverridesParser.create()
-        self.repo = self.loader._parse_overrides_and_create_caching_repo(self.config_name, self.hydra_overrides)[1]
-        self.groups, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}
+        self.groups, self.group_names, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}, {}
         self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
         self.keys_checked: set[tuple[str, ...]] = set()
         self.plain = PlainJobs(self._base)
@@ -139,11 +139,12 @@ class SweepComposer(_Composer):
 
     def _job(self, choices: tuple, values: list):
         """The job config of these group choices with these parsed value overrides applied, as Hydra applies them."""
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl
         from omegaconf import OmegaConf
 
+        from heli_cli.config.apply import apply_overrides
+
         job = self._base(choices)
-        ConfigLoaderImpl._apply_overrides_to_config(values, job)
+        apply_overrides(job, values)
         OmegaConf.copy_cache(from_config=self.master, to_config=job)
         return job
 
@@ -159,8 +160,9 @@ class SweepComposer(_Composer):
         same for every job of its choices but for those four keys (and the ``runtime.output_dir``
         that ``run_job`` sets).
         """
-        from hydra._internal.config_loader_impl import get_overrides_dirname
         from omegaconf import read_write
+
+        from heli_cli.config.apply import override_dirname
 
         parsed, choices, hydra_cfg = self._shared_node(overrides)
         if hydra_cfg is None:
@@ -169,8 +171,8 @@ class SweepComposer(_Composer):
         with read_write(hydra):
             hydra.overrides.task = list(overrides)
             naming = hydra.job.config.override_dirname
-            hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
-                                                               item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
+            hydra.job.override_dirname = override_dirname(parsed, kv_sep=naming.kv_sep, item_sep=naming.item_sep,
+                                                          exclude_keys=naming.exclude_keys)
             hydra.job.id = num
             hydra.job.num = num
             hydra.runtime.output_dir = "???"  # missing until run_job sets it, as in Hydra's sweep config
@@ -182,9 +184,9 @@ class SweepComposer(_Composer):
         ``<num>_<slug of override_dirname>``) and whose ``dir`` is a plain path; else None."""
         import os
 
-        from hydra._internal.config_loader_impl import get_overrides_dirname
         from omegaconf import OmegaConf
 
+        from heli_cli.config.apply import override_dirname
         from heli_cli.overrides import slug
 
         parsed, choices, hydra_cfg = self._shared_node(overrides)
@@ -200,8 +202,8 @@ class SweepComposer(_Composer):
         if dirs is None:
             return None
         root, naming = dirs
-        name = get_overrides_dirname(overrides=parsed, kv_sep=naming["kv_sep"], item_sep=naming["item_sep"],
-                                     exclude_keys=naming["exclude_keys"])
+        name = override_dirname(parsed, kv_sep=naming["kv_sep"], item_sep=naming["item_sep"],
+                                exclude_keys=naming["exclude_keys"])
         return os.path.abspath(os.path.join(root, f"{num}_{slug(name)}"))  # as batched._run_dir makes it
 
     def _shared_node(self, overrides: list[str]):
@@ -236,9 +238,10 @@ class SweepComposer(_Composer):
         (``job=False``: None for the second, for a check that needs only the first)."""
         import pickle
 
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
         from hydra.types import RunMode
         from omegaconf import OmegaConf, open_dict, read_write
+
+        from heli_cli.config.apply import apply_overrides, override_dirname
 
         parsed = [self._parse(line) for line in overrides]
         if any(o.is_hydra_override() or o.is_sweep_override() for o in parsed):
@@ -251,14 +254,14 @@ class SweepComposer(_Composer):
                                                   run_mode=RunMode.RUN)
             self.bases[choices] = (pickle.dumps(base), pickle.dumps(_without_hydra(base)))
         full = pickle.loads(self.bases[choices][0])
-        ConfigLoaderImpl._apply_overrides_to_config(values, full)
+        apply_overrides(full, values)
         job = self._job(choices, values) if job else None
         hydra = full.hydra
         with read_write(hydra), open_dict(hydra):
             hydra.overrides.task = list(overrides)
             naming = hydra.job.config.override_dirname
-            hydra.job.override_dirname = get_overrides_dirname(overrides=parsed, kv_sep=naming.kv_sep,
-                                                               item_sep=naming.item_sep, exclude_keys=naming.exclude_keys)
+            hydra.job.override_dirname = override_dirname(parsed, kv_sep=naming.kv_sep, item_sep=naming.item_sep,
+                                                          exclude_keys=naming.exclude_keys)
         OmegaConf.copy_cache(from_config=self.master, to_config=full)
         return full, job
 

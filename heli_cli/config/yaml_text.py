@@ -3,8 +3,9 @@
 ``OmegaConf.to_yaml`` converts the config to plain containers, then dumps them
 with PyYAML's pure-Python emitter and OmegaConf's string representer (quotes a
 string that would read back as a bool, int or float). This keeps the container
-conversion and the representer and swaps only the emitter for libyaml's
-(``yaml.CDumper``), which writes the same block-style YAML. A sweep job dumps
+conversion and that representer (``_str_representer``: the same rule) and swaps
+only the emitter for libyaml's (``yaml.CDumper``), which writes the same
+block-style YAML. A sweep job dumps
 three or four configs (its ``.hydra/`` snapshot, the config hash), so this is a
 fair share of a batched job's cost. Without libyaml it is ``OmegaConf.to_yaml``.
 ``tests/launch/test_batched_launcher.py`` checks the two give the same text.
@@ -14,11 +15,30 @@ from __future__ import annotations
 
 import yaml
 from omegaconf import OmegaConf
-from omegaconf._utils import get_omega_conf_dumper
 
 from heli_cli.config.plain import PlainNode, has_interpolation
 
 _DUMPER = None
+
+#: The texts YAML 1.1 reads as a bool, which ``OmegaConf.to_yaml`` quotes (omegaconf's ``YAML_BOOL_TYPES``).
+_YAML_BOOLS = frozenset(("y", "Y", "yes", "Yes", "YES", "n", "N", "no", "No", "NO", "true", "True", "TRUE",
+                         "false", "False", "FALSE", "on", "On", "ON", "off", "Off", "OFF"))
+
+
+def _reads_as_number(text: str) -> bool:
+    for number in (int, float):
+        try:
+            number(text)
+            return True
+        except ValueError:
+            pass
+    return False
+
+
+def _str_representer(dumper, data: str):
+    """A string as ``OmegaConf.to_yaml`` writes it: single-quoted if it would read back as a bool, int or float."""
+    quoted = data in _YAML_BOOLS or _reads_as_number(data)
+    return dumper.represent_scalar(yaml.resolver.BaseResolver.DEFAULT_SCALAR_TAG, data, style="'" if quoted else None)
 
 
 def _dumper():
@@ -27,7 +47,7 @@ def _dumper():
         class OmegaConfCDumper(yaml.CDumper):  # libyaml's emitter, PyYAML's representer and resolver
             pass
 
-        OmegaConfCDumper.add_representer(str, get_omega_conf_dumper().str_representer)
+        OmegaConfCDumper.add_representer(str, _str_representer)
         _DUMPER = OmegaConfCDumper
     return _DUMPER
 

@@ -271,7 +271,7 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
     (``ReleaseJobConfigs`` drops both configs at the job's end).
     """
     from hydra.core.hydra_config import HydraConfig
-    from hydra.core.utils import JobReturn, JobRuntime, JobStatus, _flush_loggers, configure_log, env_override
+    from hydra.core.utils import JobReturn, JobRuntime, JobStatus, configure_log, env_override
     from omegaconf import OmegaConf, open_dict, read_write
 
     from heli_cli.config.yaml_text import ConfigText, to_yaml
@@ -314,7 +314,11 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
                 ret.return_value = exc
                 ret.status = JobStatus.FAILED
         ret.task_name = JobRuntime.instance().get("name")
-        _flush_loggers()
+        for handler in (*logging.getLogger().handlers, *logging.getLogger("hydra").handlers):  # the job's log, written
+            try:
+                handler.flush()
+            except Exception:  # a handler that cannot flush (a closed stream) keeps the job's result, as in Hydra
+                pass
         callbacks.on_job_end(config=config, job_return=ret)
         return ret
     finally:

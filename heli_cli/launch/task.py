@@ -184,25 +184,18 @@ def launch(args: list[str], ahead=None):
     ``--info``, ``-sc``). Composition errors and launcher failures are raised.
     ``ahead``: what the check of a multirun's jobs started (``launch.ahead.Ahead``).
     """
-    from hydra._internal.utils import _run_hydra, get_args_parser
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser  # noqa: F401  (loads the grammar)
     from hydra.core.utils import JobStatus
 
     from heli_cli.overrides import parse_hydra_args
 
-    parser = get_args_parser()
     parsed = parse_hydra_args(args)
     if parsed.shell_completion:
         _shell_completion(parsed)
         return None
-    if parsed.help or parsed.hydra_help or parsed.cfg or parsed.info or parsed.shell_completion:
-        try:
-            _run_hydra(args=parsed, args_parser=parser, task_function=run_job, config_path=CONFIG_PATH,
-                       config_name=CONFIG_NAME)
-        except SystemExit as exc:
-            if exc.code not in (0, None):
-                raise
+    if parsed.help or parsed.hydra_help or parsed.cfg or parsed.info:
+        _print_only(args)
         return None
     app, config_name = _hydra(parsed)
     try:
@@ -215,20 +208,28 @@ def launch(args: list[str], ahead=None):
         GlobalHydra.instance().clear()
 
 
+def _print_only(args: list[str]) -> None:
+    """``--help``, ``--hydra-help``, ``--info``, ``--cfg``: Hydra prints them from ``hydra.main`` (``hydra_task``),
+    which reads ``sys.argv``; it is set to ``args`` for the call. An error (a bad override) is raised
+    as ``SystemExit`` with a non-zero code, as Hydra ends it."""
+    from heli_cli.overrides import hydra_order
+
+    argv = sys.argv
+    sys.argv = [argv[0] if argv else "heli", *hydra_order(args)]
+    try:
+        hydra_task()
+    except SystemExit as exc:
+        if exc.code not in (0, None):
+            raise
+    finally:
+        sys.argv = argv
+
+
 def _hydra(parsed):
     """Hydra's app object for heli's config (and ``--config-dir``), and the config name."""
-    from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import create_automatic_config_search_path
+    from heli_cli.config.hydra_private import hydra_app
 
-    search_path = create_automatic_config_search_path(None, None, CONFIG_PATH)
-    if parsed.config_dir is not None:
-        from hydra.core.config_search_path import SearchPathQuery
-
-        config_dir = os.path.abspath(parsed.config_dir)
-        if not os.path.isdir(config_dir):
-            raise ValueError(f"--config-dir: {config_dir} is not a folder")
-        search_path.prepend(provider="command-line", path=f"file://{config_dir}", anchor=SearchPathQuery(provider="schema"))
-    return Hydra.create_main_hydra2(task_name="heli", config_search_path=search_path), parsed.config_name or CONFIG_NAME
+    return hydra_app(CONFIG_PATH, parsed.config_dir), parsed.config_name or CONFIG_NAME
 
 
 class SingleRun:
@@ -293,15 +294,15 @@ class SingleRun:
         """
         from hydra.core.utils import JobStatus, configure_log
         from hydra.types import HydraContext
-        from hydra._internal.callbacks import Callbacks
 
+        from heli_cli.config.hydra_private import run_callbacks
         from heli_cli.launch.batched import _run_job
         from heli_cli.launch.handoff import Handed
 
         cfg = self.cfg
         run_dir = Path(os.path.abspath(str(cfg.hydra.run.dir)))
         configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
-        callbacks = Callbacks(cfg)
+        callbacks = run_callbacks(cfg)
         callbacks.on_run_start(config=cfg, config_name=self.config_name)
         task = functools.partial(run_job, handed=Handed(self.plan, None))  # the plan built by the check
         try:
