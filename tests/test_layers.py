@@ -27,7 +27,7 @@ FLOORS = {
     "launch": 9,
     "studies": 8, "tables": 8,
     "config": 7,
-    "montecarlo": 6, "sinks": 6,
+    "montecarlo": 6, "sinks": 6, "identify": 6,
     "metrics": 5,
     "sim": 4,
     "control": 3,
