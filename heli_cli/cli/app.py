@@ -18,6 +18,7 @@ from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_s
 from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
 from heli_cli.cli.export import export_app
+from heli_cli.cli.identify import identify
 from heli_cli.cli.plot import plot
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
@@ -161,6 +162,7 @@ app.command("runs")(runs)
 app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
+app.command("identify")(identify)
 app.add_typer(export_app, name="export")
 
 
