@@ -47,6 +47,7 @@ class _Composer:
         self.bases: dict[tuple[str, ...], bytes] = {}
         self.keys_checked: set[tuple[str, ...]] = set()
         self.launchers: dict[tuple[str, ...], str] = {}  #: per set of choices: its Hydra launcher's ``_target_``
+        self.directions = None  #: the sweeper's ``direction`` in the last set of choices composed
         self.plain = PlainJobs(self._base)
 
     def _base(self, choices: tuple):
@@ -101,6 +102,7 @@ class _Composer:
         if choices not in self.bases:
             base = compose(config_name=self.config_name, overrides=[*choices, *self.search_path], return_hydra_config=True)
             check_hydra_node(base.hydra)  # a group option from a user's --config-dir may set hydra.* too
+            self.directions = base.hydra.sweeper.get("direction")
             self.launchers[choices] = str(base.hydra.launcher.get("_target_", ""))
             with open_dict(base):
                 del base["hydra"]
@@ -282,7 +284,7 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
                                                f"check its values, or pass --max-jobs {jobs} to run them all")
             combos = search_bounds(own) if search else split_jobs(own)
             if search:
-                _check_objective(composer.compose(combos[0]))
+                _check_objective(composer.compose(combos[0]), composer.directions)
             with _check_progress(len(combos)) as advance:
                 for combo in combos:
                     try:
@@ -306,13 +308,24 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
     return [written_out.get(arg, arg) for arg in args]
 
 
-def _check_objective(cfg) -> None:
-    """A search sweep (``hydra/sweeper=optuna``) minimises its jobs' ``objective``: one must be set."""
+def _check_objective(cfg, directions) -> None:
+    """A search sweep (``hydra/sweeper=optuna``) minimises its jobs' ``objective``: one must be set, one metric per
+    ``hydra.sweeper.direction``."""
+    from omegaconf import ListConfig
+
+    from heli_cli.config.plan import check_objective
     from heli_cli.metrics.labels import OBJECTIVES
 
-    if cfg.get("objective") is None:
+    objective = check_objective(cfg)
+    if objective is None:
         raise ConfigError("objective", "a search sweep (hydra/sweeper=optuna) minimises a metric: set objective=NAME; "
                                        f"allowed: {', '.join(OBJECTIVES)}")
+    wanted = len(directions) if isinstance(directions, (list, tuple, ListConfig)) else 1
+    given = 1 if isinstance(objective, str) else len(objective)
+    if wanted != given:
+        raise ConfigError("objective", f"names {given} metric(s) and hydra.sweeper.direction {wanted}: give one "
+                                       "metric per direction (objective=[rmse_z1,control_energy] with "
+                                       "hydra.sweeper.direction=[minimize,minimize])")
 
 
 def _check_progress(jobs: int):

@@ -259,7 +259,7 @@ def check_hydra_node(hydra_cfg) -> None:
 def _check_sweeper(sweeper: dict) -> None:
     """The sweeper is one heli allows; inside it, only an Optuna sampler preset's ``_target_``, neither Optuna's
     ``storage`` (a file anywhere) nor its ``custom_search_space`` (a function it calls), and one direction,
-    ``minimize`` (``objective``: a failed job's +inf must be the worst value)."""
+    ``minimize``, or a list of them (``objective``: a failed job's +inf must be the worst value)."""
     target = sweeper.get("_target_")
     if target not in SWEEPER_TARGETS:
         raise GuardError("hydra.sweeper._target_", f"{target!r} is not a sweeper heli allows; allowed: "
@@ -269,9 +269,11 @@ def _check_sweeper(sweeper: dict) -> None:
             raise GuardError(f"hydra.sweeper.{name}", "must be null: heli keeps a study in memory and calls no "
                              "function a config names")
     direction = sweeper.get("direction", "minimize")
-    if getattr(direction, "name", direction) != "minimize":  # Optuna's structured config holds an enum
-        raise GuardError("hydra.sweeper.direction", f"must be minimize, got {direction!r}: a job returns its "
-                         "objective for the sweeper to minimise, and +inf when it failed or left the envelope")
+    directions = direction if isinstance(direction, (list, tuple)) and direction else [direction]
+    if any(getattr(d, "name", d) != "minimize" for d in directions):  # Optuna's structured config holds an enum
+        raise GuardError("hydra.sweeper.direction", f"must be minimize (or a list of minimize, one per objective), "
+                         f"got {direction!r}: a job returns its objective for the sweeper to minimise, and +inf "
+                         "when it failed or left the envelope")
     sampler = sweeper.get("sampler")
     if isinstance(sampler, dict):
         if sampler.get("_target_") not in SAMPLER_TARGETS:

@@ -99,14 +99,28 @@ def _max_points(cfg) -> int:
     return max_points
 
 
-def check_objective(cfg) -> str | None:
-    """The config's ``objective``: None, or one of ``metrics.labels.OBJECTIVES``; else ConfigError naming the key."""
+def check_objective(cfg) -> str | tuple[str, ...] | None:
+    """The config's ``objective``: None, one of ``metrics.labels.OBJECTIVES``, or a non-empty list of them (a
+    multi-objective search), returned as a tuple; else ConfigError naming the key."""
     from heli_cli.metrics.labels import OBJECTIVES
 
     objective = cfg.get("objective")
-    if objective is not None and objective not in OBJECTIVES:
-        raise ConfigError("objective", f"{objective!r} is not a metric a sweep minimises; allowed: {', '.join(OBJECTIVES)}")
-    return objective
+    if objective is None:
+        return None
+    names = (objective,) if isinstance(objective, str) else tuple(objective) if _is_list(objective) else None
+    if not names:
+        raise ConfigError("objective", f"must be a metric or a list of metrics, got {objective!r}; allowed: "
+                          f"{', '.join(OBJECTIVES)}")
+    for name in names:
+        if name not in OBJECTIVES:
+            raise ConfigError("objective", f"{name!r} is not a metric a sweep minimises; allowed: {', '.join(OBJECTIVES)}")
+    return objective if isinstance(objective, str) else names
+
+
+def _is_list(value) -> bool:
+    from omegaconf import ListConfig
+
+    return isinstance(value, (list, tuple, ListConfig))
 
 
 def build_output(cfg, text: ConfigText | None = None) -> OutputSettings:

@@ -11,7 +11,7 @@ Range checks that a type cannot express live in the builders.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Any, Optional
 
 from hydra.core.config_store import ConfigNode, ConfigStore
 from omegaconf import MISSING, OmegaConf
@@ -139,9 +139,10 @@ class HeliConfig:
     tags: list[str] = field(default_factory=list)
     notes: str = ""
     #: the metric a sweep job returns to its sweeper (``rmse_z1_1``, ...: ``metrics.labels.OBJECTIVES``), +inf for a
-    #: job whose status is not ``ok``, so a search sweeper (``hydra/sweeper=optuna``) minimises it; null: the job
-    #: returns its status. Not in the config hash (it says what a search looks at, not what a run is)
-    objective: Optional[str] = None
+    #: job whose status is not ``ok``, so a search sweeper (``hydra/sweeper=optuna``) minimises it; a list of metrics
+    #: (``[rmse_z1,control_energy]``) for a multi-objective search; null: the job returns its status. Not in the
+    #: config hash (it says what a search looks at, not what a run is)
+    objective: Optional[Any] = None
     plant: PlantConfig = MISSING
     controller: ControllerOption = MISSING
     reference: ReferenceOption = MISSING

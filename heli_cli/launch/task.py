@@ -117,13 +117,29 @@ class ObjectiveValue(float):
         return ObjectiveValue, (float(self), self.status)
 
 
-def objective_value(payload: dict, metric: str) -> ObjectiveValue:
+class ObjectiveValues(list):
+    """What a sweep job with a list ``objective`` returns: one ``ObjectiveValue`` per metric, in order, for a
+    multi-objective sweeper (Optuna's takes ``[float(v) for v in return_value]``), carrying the job's ``status``."""
+
+    def __init__(self, values, status: str):
+        super().__init__(values)
+        self.status = status
+
+    def __reduce__(self):
+        return ObjectiveValues, (list(self), self.status)
+
+
+def objective_value(payload: dict, metric) -> ObjectiveValue | ObjectiveValues:
     """What a sweep job with ``objective=METRIC`` returns to its sweeper, which minimises it: the metric's value
-    from the job's ``metrics.json`` payload; +inf for a job whose status is not ``ok`` (the barrier crossed,
-    diverged, failed) or that has no finite value of it, so a search never takes such a job as its best."""
-    value = (payload.get("metrics") or {}).get(metric) if payload.get("status") == "ok" else None
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    return ObjectiveValue(float(value) if ok else math.inf, payload.get("status"))
+    from the job's ``metrics.json`` payload (a name without its axis suffix, ``rmse_z1``: the mean of its two
+    axes); +inf for a job whose status is not ``ok`` (the barrier crossed, diverged, failed) or that has no finite
+    value of it, so a search never takes such a job as its best. A list of metrics: an ``ObjectiveValues``."""
+    if not isinstance(metric, str):
+        return ObjectiveValues([objective_value(payload, name) for name in metric], payload.get("status"))
+    metrics = (payload.get("metrics") or {}) if payload.get("status") == "ok" else {}
+    values = [metrics.get(metric)] if metric in metrics else [metrics.get(f"{metric}_{axis}") for axis in (1, 2)]
+    ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
+    return ObjectiveValue(math.fsum(values) / len(values) if ok else math.inf, payload.get("status"))
 
 
 class _LineAfterWrite:

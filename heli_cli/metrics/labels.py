@@ -89,7 +89,7 @@ SUMMARY_RUN = ("W_norm_peak", "W_norm_final", "Dhat_peak", "Dhat_final", "t_end"
 
 #: The metrics a sweep may minimise (``objective=NAME``, a key of metrics.json's ``metrics``): the per-axis ones
 #: for which lower is better, with their axis suffix (``rmse_z1_1``: pitch, ``rmse_z1_2``: yaw).
-OBJECTIVES = tuple(f"{name}_{axis}" for name in ("rmse_z1", "iae_z1", "itae_z1", "max_abs_z1", "max_abs_z1_late",
-                                                 "settling_time", "time_outside", "violations", "max_abs_u0", "max_abs_u",
-                                                 "saturated_fraction", "control_energy", "total_variation_u")
-                   for axis in (1, 2))
+#: Each name also without its axis suffix (``rmse_z1``): the mean of its two axes.
+_OBJECTIVE_NAMES = ("rmse_z1", "iae_z1", "itae_z1", "max_abs_z1", "max_abs_z1_late", "settling_time", "time_outside",
+                    "violations", "max_abs_u0", "max_abs_u", "saturated_fraction", "control_energy", "total_variation_u")
+OBJECTIVES = (*(f"{name}_{axis}" for name in _OBJECTIVE_NAMES for axis in (1, 2)), *_OBJECTIVE_NAMES)

@@ -23,6 +23,7 @@ STEPS: dict[str, str] = {
     "baselines": "heli_cli.studies.baselines:baselines",
     "rig": "heli_cli.studies.rig:rig",
     "rig_gains": "heli_cli.studies.rig_gains:rig_gains",
+    "tune": "heli_cli.studies.tune:tune",
 }
 
 
