@@ -18,7 +18,7 @@ from heli_cli.config.experiment import Experiment
 from heli_cli.config.identity import KEYS as LABEL_KEYS, labels_of
 from heli_cli.config.plant import build_plant
 from heli_cli.config.reference import build_reference
-from heli_cli.config.values import choice, pair, positive
+from heli_cli.config.values import choice, pair, positive, whole_recorded_steps
 from heli_cli.config.plain import PlainNode
 from heli_cli.errors import ConfigError
 from heli_cli.sim.closed_loop import ClosedLoop, Saturation
@@ -82,6 +82,7 @@ def build_solver(cfg) -> SolverSettings:
         raise ConfigError("sim.dt", f"dt * log_every ({settings.output_dt}) must not exceed sim.T ({settings.horizon})")
     if not math.isfinite(settings.horizon) or settings.horizon / settings.dt > 1e9:
         raise ConfigError("sim.T", f"T/dt must be at most 1e9 steps, got {settings.horizon / settings.dt:.3g}")
+    whole_recorded_steps(settings.horizon, settings.dt, settings.log_every)
     return settings
 
 

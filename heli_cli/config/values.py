@@ -50,3 +50,16 @@ def choice(value, key: str, allowed) -> str:
     if value not in allowed:
         raise ConfigError(key, f"must be one of {', '.join(allowed)}, got {value!r}")
     return value
+
+
+def whole_recorded_steps(horizon: float, dt: float, log_every: int) -> None:
+    """``sim.T`` must be a whole number of recorded steps (``sim.dt * sim.log_every`` s), or the run would stop at
+    the last whole one before T (``SolverSettings.grid``); else ConfigError naming the nearest allowed T values."""
+    step = dt * log_every
+    steps = math.floor(horizon / step + 1e-9)  # the grid's own rounding
+    if horizon / step - steps <= 1e-9:
+        return
+    below, above = (f"{n * step:.12g}" for n in (steps, steps + 1))
+    raise ConfigError("sim.T", f"{horizon:g} s is not a whole number of recorded steps of sim.dt * sim.log_every = "
+                               f"{step:.12g} s (the run would end at {below} s); nearest allowed: sim.T={below} or "
+                               f"sim.T={above}, or change sim.dt")

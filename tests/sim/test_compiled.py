@@ -38,7 +38,7 @@ def test_barrier_crossing_stops_at_the_same_step_with_a_discontinuous_disturbanc
     # a 400 rad/s^2 pulse from t = 0.2 s (a grid time, where stage times round differently) pushes
     # Case 3 (barrier, no saturation handling) out of its envelope
     e = experiment_for('case="3"', "disturbance=pulse", "disturbance.amplitude=[400,400]",
-                       "disturbance.t_on=0.2", "sim.T=0.5", "sim.log_every=7")
+                       "disturbance.t_on=0.2", "sim.T=0.497", "sim.log_every=7")
     a = simulate_compiled(e.loop, e.initial_state, e.solver)
     b = simulate_rk4(e.loop, e.initial_state, e.solver)
     assert a.status == "barrier_crossed"

@@ -67,7 +67,7 @@ def test_reducer_by_hand_crossings_saturation_and_chunks():
 
 
 def test_barrier_crossing_is_located_named_and_marked(experiment_for):
-    over = ('case="3"', "disturbance=pulse", "disturbance.amplitude=[400,400]", "disturbance.t_on=0.2", "sim.T=0.5")
+    over = ('case="3"', "disturbance=pulse", "disturbance.amplitude=[400,400]", "disturbance.t_on=0.2", "sim.T=0.497")
     found = {}
     for dt in (1e-3, 1e-4):
         e = experiment_for(*over, f"sim.dt={dt}", "sim.log_every=7")
@@ -82,7 +82,7 @@ def test_barrier_crossing_is_located_named_and_marked(experiment_for):
 
 def test_compiled_and_numpy_step_metrics_agree(experiment_for):
     e = experiment_for('case="2"', "envelope=tube", "envelope.lower_width=[0.3,0.3]", "envelope.upper_width=[0.3,0.3]",
-                       "sim.T=1", "sim.log_every=7")
+                       "sim.T=0.994", "sim.log_every=7")
     a, b = compute_metrics(simulate_compiled(e.loop, e.initial_state, e.solver)), compute_metrics(simulate_rk4(e.loop, e.initial_state, e.solver))
     assert a["violations_1"] >= 1 and 0 < a["time_outside_2"] < 1 and 0 < a["saturated_fraction_1"] < 1
     assert_same_metrics(a, b, 1e-9)
@@ -188,8 +188,8 @@ RUNS = {
     "case 2": ('case="2"', "sim.T=1"),
     "case 3": ('case="3"', "sim.T=1"),
     "barrier crossing": ('case="3"', "disturbance=pulse", "disturbance.amplitude=[400,400]", "disturbance.t_on=0.2",
-                         "sim.T=0.5", "sim.log_every=7"),
-    "crossings between steps": TUBE + ("sim.T=1", "sim.log_every=7"),
+                         "sim.T=0.497", "sim.log_every=7"),
+    "crossings between steps": TUBE + ("sim.T=0.994", "sim.log_every=7"),
 }
 
 
