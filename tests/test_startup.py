@@ -12,7 +12,7 @@ import pytest
 from typer.testing import CliRunner
 
 #: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
-#: imports) are needed only to compile, and a cached kernel loads without them (sim/kernel_cache.py).
+#: imports) are needed only to compile, and a cached kernel loads without them (sim/numba_private.py).
 #: pydantic: typer 0.29 imports it to parse a command's parameters, which ``heli run`` skips (cli/app.py: main).
 WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath", "pydantic")
 
@@ -129,23 +129,6 @@ def test_numba_compiles_new_code_after_a_kernel_loaded_without_registries(tmp_pa
                          timeout=300)
     assert out.returncode == 0, out.stderr
     assert "REGISTRIES False" in out.stdout and "FRESH True" in out.stdout, out.stdout + out.stderr
-
-
-def test_only_an_njit_disk_cache_is_switched_to_the_load_only_cache():
-    from numba import njit
-
-    from heli_cli.sim import compiled
-    from heli_cli.sim.kernel_cache import LoadOnlyCache, load_without_registries
-
-    assert type(compiled.rk4_chunk._cache) is LoadOnlyCache
-    assert {type(d._cache) for d in compiled._kernel_dispatchers()} == {LoadOnlyCache}
-
-    @njit  # no cache=True: numba's NullCache stays
-    def uncached(x):
-        return x + 1
-
-    assert load_without_registries(uncached) is False and type(uncached._cache) is not LoadOnlyCache
-    assert uncached(np.float64(1.0)) == 2.0
 
 
 def test_a_single_run_pauses_the_collector_and_a_sweep_keeps_it(monkeypatch):

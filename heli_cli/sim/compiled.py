@@ -50,16 +50,16 @@ rounding (tests/sim/test_compiled.py checks every recorded signal to 1e-9):
   its rate into the next state directly (no stored stage rates); the stop
   test is one branch-free pass.
 
-numba is imported only here (and in ``kernel_cache``, which loads the cached
+numba is imported only here (and in ``numba_private``, which loads the cached
 kernel without numba's compiler registries), and this module only when the
 compiled path runs, so ``heli --help`` does not pay for it. The first call in a fresh install
 compiles the kernel (a few seconds, once per install; benchmarks/RESULTS.md
-has the figures) and caches it in ``__pycache__``; later
-processes load it from disk. A cache that cannot be loaded (garbage or truncated
-``.nbi``/``.nbc`` files) is detected by the failing load: heli removes its own
-kernel's cache files, recompiles, says so on stderr and keeps the note for the
-run's ``warnings`` (``cache_warnings``); if the files cannot be removed it
-compiles without the disk cache.
+has the figures) and caches it in numba's cache folder (``__pycache__``, or
+``NUMBA_CACHE_DIR``); later processes load it from disk. A cache that cannot be
+loaded (garbage or truncated ``.nbi``/``.nbc`` files) is detected by the failing
+load: heli removes its own kernel's cache files, recompiles, says so on stderr
+and keeps the note for the run's ``warnings`` (``cache_warnings``); if the
+files cannot be removed it compiles without the disk cache.
 """
 
 from __future__ import annotations
@@ -72,9 +72,9 @@ import threading
 import numpy as np
 from llvmlite import ir as llvm_ir
 from numba import njit, types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, is_jitted
 
-from heli_cli.sim.kernel_cache import load_without_registries
+from heli_cli.sim.numba_private import load_without_registries, stop_disk_cache
 from heli_cli.sim.step_metrics import RUNNING_OFFSETS, STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
 from heli_cli.sim.solver import SolverSettings, record, stop_reason
@@ -540,15 +540,28 @@ def _tables(loop: ClosedLoop, dt: float, k0: int, k1: int):
     return path_table(loop, times), disturbance_table(loop, times), index
 
 
-def kernel_is_cached() -> bool | None:
-    """Whether numba's on-disk cache holds the kernel (None if numba's layout is unknown).
+def kernel_is_cached() -> bool:
+    """Whether numba's on-disk cache holds the kernel's index file.
 
     False means the next call compiles it (a few seconds, once per install).
     """
-    try:
-        return os.path.exists(rk4_chunk._cache._cache_file._index_path)
-    except AttributeError:  # numba internals moved; then we cannot tell
-        return None
+    index, _ = cache_file_names(rk4_chunk)
+    return os.path.exists(os.path.join(rk4_chunk.stats.cache_path, index))
+
+
+def cache_file_names(dispatcher) -> tuple[str, re.Pattern]:
+    """The name of numba's index file for ``dispatcher`` and the pattern of its data files' names.
+
+    numba's documented layout (``numba.core.caching.Cache``): one index
+    ``<module>.<qualname>-<first line>.py<major><minor><abiflags>.nbi`` per
+    function, one ``<same>.<k>.nbc`` per compiled signature, in the folder that
+    ``dispatcher.stats.cache_path`` names.
+    """
+    code = dispatcher.py_func.__code__
+    module = os.path.splitext(os.path.basename(code.co_filename))[0]
+    qualname = dispatcher.py_func.__qualname__.replace("<", "").replace(">", "")
+    base = f"{module}.{qualname}-{code.co_firstlineno}.py{sys.version_info[0]}{sys.version_info[1]}{sys.abiflags}"
+    return f"{base}.nbi", re.compile(re.escape(base) + r"\.\d+\.nbc")
 
 
 _recovery_lock = threading.Lock()
@@ -571,25 +584,25 @@ def _is_cache_failure(exc: BaseException) -> bool:
 
 
 def _kernel_dispatchers() -> list:
-    """This module's cached numba functions."""
-    return [f for f in globals().values() if getattr(getattr(f, "_cache", None), "_cache_file", None) is not None]
+    """This module's numba functions cached on disk (those whose statistics name a cache folder)."""
+    return [f for f in globals().values() if is_jitted(f) and f.stats.cache_path is not None]
 
 
-for _dispatcher in _kernel_dispatchers():  # a cached kernel loads without numba's compiler registries (kernel_cache)
+for _dispatcher in _kernel_dispatchers():  # a cached kernel loads without numba's compiler registries (numba_private)
     load_without_registries(_dispatcher)
+del _dispatcher
 
 
 def _remove_cache_files() -> int:
     """Remove the index and data files numba wrote for this module's functions; the number removed.
 
-    Only files named after these functions (``compiled.<name>-<line>.pyXY.nbi`` and
-    ``....<k>.nbc``) in numba's cache folder for this module are touched.
+    Only files named after these functions (``cache_file_names``) in numba's
+    cache folder for this module are touched.
     """
     removed = 0
     for dispatcher in _kernel_dispatchers():
-        cache_file = dispatcher._cache._cache_file
-        folder, index = cache_file._cache_path, cache_file._index_name
-        data = re.compile(re.escape(index[:-len(".nbi")]) + r"\.\d+\.nbc")
+        folder = dispatcher.stats.cache_path
+        index, data = cache_file_names(dispatcher)
         for name in os.listdir(folder):
             if name == index or data.fullmatch(name):
                 os.unlink(os.path.join(folder, name))
@@ -608,11 +621,11 @@ def _recover(exc: BaseException, attempt: int) -> None:
             try:
                 _remove_cache_files()
                 action = "removed its files and compiled it again"
-            except (OSError, AttributeError):  # read-only folder, or numba internals moved
+            except OSError:  # a read-only folder, or files of another user
                 attempt = 1
         if attempt >= 1:
             for dispatcher in _kernel_dispatchers():
-                dispatcher._cache.disable()
+                stop_disk_cache(dispatcher)
         note = f"compiled-kernel cache could not be loaded ({reason}); {action}"
         _cache_notes.append(note)
         print(f"heli: warning: {note}", file=sys.stderr, flush=True)
