@@ -18,6 +18,7 @@ from pathlib import Path
 import heli_cli
 from heli_cli.config.plan import RunPlan, build_plan, config_hash
 from heli_cli.environment import git_env
+from heli_cli.sinks import live_status
 from heli_cli.sinks.run_folder import (METRICS, MC_METRICS, MC_WORST_TIMESERIES, SNAPSHOT, read_metrics, write_metrics,
                                        write_timeseries)
 
@@ -182,6 +183,7 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
     into ``error`` in metrics.json.
     """
     started = time.perf_counter()
+    live_status.begin(run_dir)
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     notes_before = len(_cache_warnings())
     deferred = False
@@ -224,6 +226,8 @@ def _close(payload: dict, run_dir: Path, started: float) -> None:
         from heli_cli.tables.index import record_finished
 
         record_finished(run_dir, payload)
+    finally:
+        live_status.end(run_dir)
 
 
 def _finish(plan: RunPlan, run_dir: Path, overrides: list[str], payload: dict, result: tuple, started: float) -> dict:

@@ -7,7 +7,9 @@ one entry with its headline metrics and, when it has them, its name and tags
 (``config/identity.py``: the ``name`` column, ``baseline [paper,case2]``). A damaged
 ``metrics.json`` is ``corrupt``; so is a sweep whose ``multirun.yaml`` cannot be read or
 defines more jobs than heli reads (``tables.expected``): ``corrupt (<why>); 2 ok``, its
-jobs counted from the folders found.
+jobs counted from the folders found. A job folder without ``metrics.json`` whose
+``status.json`` says it runs is ``running``, or ``stale`` once its heartbeat stopped
+(``heli_cli.sinks.live_status``): ``4 ok, 2 running``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.metrics.labels import HEADLINE as HEADLINE_METRICS
 from heli_cli.metrics.labels import LABELS
 from heli_cli.overrides import key_of, label
+from heli_cli.sinks import live_status
 from heli_cli.sinks.run_folder import (CORRUPT, MISSING, is_job, is_sweep, job_number, read_metrics, read_overrides,
                                        sweep_task_overrides, usable)
 
@@ -43,6 +46,7 @@ class Entry:
     metrics: dict = field(default_factory=dict)
     name: str | None = None
     tags: tuple[str, ...] = ()
+    notes: str | None = None
 
     @property
     def labelled(self) -> bool:
@@ -53,8 +57,9 @@ class Entry:
         tags = f"[{','.join(self.tags)}]" if self.tags else ""
         return " ".join(p for p in (self.name or "", tags) if p)
 
-    def cells(self, labels: bool = False) -> list[str]:
-        """The row of ``headers(labels)``; ``labels``: with the ``name`` column (and without those overrides)."""
+    def cells(self, labels: bool = False, notes: bool = False) -> list[str]:
+        """The row of ``headers(labels, notes)``; ``labels``: with the ``name`` column (and without those
+        overrides); ``notes``: with the ``notes`` column."""
         pairs = []
         for key, _, fmt in HEADLINE:
             values = [self.metrics.get(f"{key}_{i}") for i in (1, 2)]
@@ -63,12 +68,15 @@ class Entry:
         overrides = [o for o in self.overrides if not (labels and self.kind == "run" and key_of(o) in LABEL_KEYS)]
         shown = label(overrides) if overrides else ""
         front = [self.time.strftime("%Y-%m-%d %H:%M:%S"), self.kind, self.status]
-        return [*front, *([self.label_cell()] if labels else []), shown, *pairs, str(self.path)]
+        return [*front, *([self.label_cell()] if labels else []), shown, *pairs,
+                *([self.notes or ""] if notes else []), str(self.path)]
 
 
-def headers(labels: bool = False) -> tuple[str, ...]:
-    """The listing's column headers; ``labels``: with the ``name`` column (some entry has a name or tags)."""
-    return (*HEADERS[:3], "name", *HEADERS[3:]) if labels else HEADERS
+def headers(labels: bool = False, notes: bool = False) -> tuple[str, ...]:
+    """The listing's column headers; ``labels``: with the ``name`` column (some entry has a name or tags);
+    ``notes``: with the ``notes`` column before ``path`` (some entry has notes)."""
+    front = (*HEADERS[:3], "name", *HEADERS[3:-1]) if labels else HEADERS[:-1]
+    return (*front, *(("notes",) if notes else ()), "path")
 
 
 def folder_time(folder: Path) -> datetime:
@@ -93,14 +101,26 @@ def _shown(value, fmt: str) -> str:
     return fmt.format(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else str(value)
 
 
+def job_status(folder: Path, payload: dict | None = None) -> str:
+    """A job folder's status: its metrics.json's, else ``running`` or ``stale`` from its status.json, else
+    ``missing``."""
+    payload = read_metrics(folder) if payload is None else payload
+    if payload["status"] == MISSING:
+        live = live_status.read_status(folder)
+        if live is not None:
+            return live_status.state(live)
+    return payload["status"]
+
+
 def _run_entry(folder: Path) -> Entry:
     payload = read_metrics(folder)
     if not usable(payload):
-        return Entry("run", folder, folder_time(folder), payload["status"], read_overrides(folder, None))
+        return Entry("run", folder, folder_time(folder), job_status(folder, payload), read_overrides(folder, None))
     name = payload.get("name") if isinstance(payload.get("name"), str) else None
     tags = payload.get("tags") if isinstance(payload.get("tags"), list) else []
+    notes = payload.get("notes") if isinstance(payload.get("notes"), str) and payload.get("notes") else None
     return Entry("run", folder, folder_time(folder), payload["status"], list(payload.get("overrides") or []),
-                 dict(payload.get("metrics") or {}), name, tuple(str(t) for t in tags))
+                 dict(payload.get("metrics") or {}), name, tuple(str(t) for t in tags), notes)
 
 
 def status_counts(counts: dict[str, int]) -> str:
@@ -116,7 +136,7 @@ def _sweep_entry(folder: Path) -> Entry:
     numbers = set()
     for child in sorted(folder.iterdir(), key=lambda p: (job_number(p) or 0, p.name)):
         if child.is_dir() and not child.name.startswith(".") and is_job(child):
-            status = read_metrics(child)["status"]
+            status = job_status(child)
             counts[status] = counts.get(status, 0) + 1
             numbers.add(job_number(child))
     definition = read_definition(folder)

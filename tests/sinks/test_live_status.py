@@ -1,0 +1,55 @@
+"""A running job's ``status.json`` (``heli_cli/sinks/live_status.py``): written at its start, kept fresh, removed at
+its end; a job that stopped without ending reads as ``stale``."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+from heli_cli.sinks import live_status
+from heli_cli.sinks.run_folder import STATUS
+
+
+def _wait_for(check, seconds=10.0):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        if check():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def test_a_job_says_it_runs_keeps_its_heartbeat_fresh_and_leaves_nothing_at_its_end(tmp_path, monkeypatch):
+    monkeypatch.setattr(live_status, "HEARTBEAT_S", 0.05)
+    monkeypatch.setattr(live_status, "_beater", None)  # a beater of its own, at this rate
+    live_status.begin(tmp_path)
+    first = live_status.read_status(tmp_path)
+    assert first["status"] == "running" and first["pid"] == os.getpid() and first["host"] == live_status.host()
+    assert live_status.state(first) == "running"
+    assert _wait_for(lambda: (live_status.read_status(tmp_path) or first)["heartbeat"] > first["heartbeat"])
+    assert live_status.read_status(tmp_path)["started"] == first["started"]
+    live_status.end(tmp_path)
+    assert not (tmp_path / STATUS).exists()
+    assert not _wait_for(lambda: (tmp_path / STATUS).exists(), 0.2)  # four beats later it stays gone
+
+
+def test_a_stopped_heartbeat_or_a_gone_process_is_stale(tmp_path):
+    now = time.time()
+    alive = {"status": "running", "pid": os.getpid(), "host": live_status.host(), "started": now, "heartbeat": now}
+    assert live_status.state(alive, now) == "running"
+    assert live_status.state(alive, now + live_status.STALE_AFTER_S + 1) == "stale"
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait(10)
+    assert live_status.state({**alive, "pid": gone.pid}, now) == "stale"
+    elsewhere = {**alive, "pid": gone.pid, "host": "another-host"}
+    assert live_status.state(elsewhere, now) == "running"  # another host's pid cannot be checked here: its heartbeat counts
+
+
+def test_a_damaged_status_file_is_no_status(tmp_path):
+    (tmp_path / STATUS).write_text("{not json")
+    assert live_status.read_status(tmp_path) is None
+    (tmp_path / STATUS).write_text(json.dumps({"status": "running", "pid": "1", "host": "h", "started": 0, "heartbeat": 0}))
+    assert live_status.read_status(tmp_path) is None
