@@ -1,53 +1,219 @@
-"""``heli runs``: the runs and sweeps under ``outputs/``, newest first."""
+"""``heli runs``: the runs and sweeps under ``outputs/``, newest first; with ``--where``/``--sort`` their jobs,
+from the run index (``heli_cli.tables.index``)."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
+from typing import List, Optional
 
 import typer
+
+
+def _joined(values: Optional[List[str]]) -> list[str]:
+    from heli_cli.tables.query import split_list
+
+    return [item for v in values or [] for item in split_list(v)]
 
 
 def runs(
     root: Path = typer.Argument(Path("outputs"), help="Folder to look in."),
     limit: int = typer.Option(20, "--limit", "-n", help="Show at most this many entries (0: all)."),
     plain: Optional[bool] = typer.Option(None, "--plain/--rich", help="Plain text columns [default: plain unless stdout is a terminal]."),
+    where: Optional[List[str]] = typer.Option(None, "--where", "-w", help="Jobs (of every sweep and run) meeting KEY=V, "
+                                              "KEY!=V, KEY<V, KEY<=V, KEY>V, KEY>=V; repeat for AND. Uses the run index."),
+    sort: Optional[List[str]] = typer.Option(None, "--sort", "-s", help="Jobs sorted by these columns, comma-separated "
+                                             "(ascending; missing last). Uses the run index."),
+    desc: bool = typer.Option(False, "--desc", help="With --sort: descending."),
+    columns: Optional[List[str]] = typer.Option(None, "--columns", "-c", help="Show these columns of each job (index keys: "
+                                                "status, name, notes, host, metrics, config keys), comma-separated."),
+    group_by: Optional[List[str]] = typer.Option(None, "--group-by", "-g", help="Pool the jobs by these keys "
+                                                 "(mean, std of each metric in --columns, or of the headline metrics)."),
+    reindex: bool = typer.Option(False, "--reindex", help="Rebuild the run index of ROOT from its folders first."),
 ) -> None:
-    """List runs and sweeps, newest first: time, status, name and tags, overrides, headline metrics (pitch/yaw)."""
+    """List runs and sweeps, newest first: time, status (running and stale jobs too), name and tags, overrides,
+    headline metrics (pitch/yaw), notes.
+
+    With --where, --sort, --columns, --group-by or --reindex: one row per job across sweeps, from the run index
+    ROOT/.heli-index.sqlite (created here; from then on every job finishing under ROOT adds its row).
+    """
     import sys
 
     from heli_cli.cli.common import fail
-    from heli_cli.tables.listing import headers, list_entries
 
     if not root.is_dir():
         fail(f"ROOT: no such folder: {root}")
     if limit < 0:
         fail(f"--limit: must be >= 0, got {limit}")
+    if desc and not sort:
+        fail("--desc: needs --sort KEY")
+    if plain is None:
+        plain = not sys.stdout.isatty()
+    if where or sort or columns or group_by or reindex:
+        _indexed(root, limit, plain, list(where or []), _joined(sort), desc, _joined(columns), _joined(group_by), reindex)
+        return
+    from heli_cli.tables.listing import headers, list_entries
+
     entries = list_entries(root)
     if not entries:
         typer.echo(f"no runs or sweeps under {root}", err=True)
         return
     shown = entries[:limit] if limit else entries
     labels = any(e.labelled for e in shown)
-    rows = [e.cells(labels) for e in shown]
-    header_row = headers(labels)
-    if plain is None:
-        plain = not sys.stdout.isatty()
+    notes = any(e.notes for e in shown)
+    _print([e.cells(labels, notes) for e in shown], headers(labels, notes), plain,
+           f"runs and sweeps under {root}", f"{len(shown)} of {len(entries)}")
+    if limit and len(entries) > limit:
+        typer.echo(f"({len(entries) - limit} older not shown; --limit 0 shows all)", err=True)
+
+
+def _indexed(root: Path, limit: int, plain: bool, where: list[str], sort: list[str], desc: bool, columns: list[str],
+             group_by: list[str], reindex: bool) -> None:
+    """The jobs under ``root`` from its run index: filtered, sorted, as listing rows or the ``columns`` asked for."""
+    from heli_cli.cli.common import fail
+    from heli_cli.tables import index
+    from heli_cli.tables.query import QueryError
+
+    try:
+        db = index.open_synced(root, reindex)
+    except index.IndexError_ as exc:
+        fail(f"run index: {exc}")
+    if reindex and not (where or sort or columns or group_by):
+        count = db.execute("SELECT count(*) FROM runs").fetchone()[0]
+        file = index.index_file(root)
+        typer.echo(f"run index rebuilt: {count} job(s) -> {file if file is not None else '(in memory)'}", err=True)
+        return
+    try:
+        if group_by:
+            _grouped(db, root, plain, where, sort, desc, columns, group_by)
+            return
+        if columns:
+            found = index.query(db, where, sort, desc, ["path", *[c for c in columns if c != "path"]], limit, root)
+            rows = [[_cell(v) for v in row[1:]] + [_display(row[0])] for row in found.rows]
+            headers = [*found.columns[1:], "path"]
+        else:
+            rows, headers, found = _listing_rows(db, root, where, sort, desc, limit)
+    except QueryError as exc:
+        fail(str(exc))
+    if not found.total:
+        typer.echo(f"no job under {root} meets {' and '.join(where) or 'the query'}", err=True)
+        return
+    _print(rows, headers, plain, f"jobs under {root}", f"{len(rows)} of {found.total}")
+    if limit and found.total > limit:
+        typer.echo(f"({found.total - limit} more not shown; --limit 0 shows all)", err=True)
+
+
+def _listing_rows(db, root: Path, where, sort, desc, limit):
+    """Index rows as the listing's entries (a job of a sweep is its own entry)."""
+    import json
+
+    from heli_cli.tables import index
+    from heli_cli.tables.listing import HEADLINE, Entry, folder_time, headers
+
+    metrics = index.present(db, [f"{key}_{i}" for key, _, _ in HEADLINE for i in (1, 2)])
+    wanted = ["path", "status", "host", "pid", "heartbeat", "name", "tags", "notes", "overrides", "sweep", *metrics]
+    found = index.query(db, where, sort, desc, wanted, limit, root)
+    entries = []
+    for row in found.rows:
+        cell = dict(zip(wanted, row))
+        path = Path(cell["path"])
+        status = index.live_state(cell["status"], cell["host"], cell["pid"], cell["heartbeat"])
+        entries.append(Entry("job" if cell["sweep"] else "run", Path(_display(cell["path"])), folder_time(path), status,
+                             json.loads(cell["overrides"] or "[]"), {k: cell[k] for k in metrics}, cell["name"],
+                             tuple(t for t in (cell["tags"] or "").split(",") if t), cell["notes"]))
+    labels = any(e.labelled for e in entries)
+    notes = any(e.notes for e in entries)
+    return [e.cells(labels, notes) for e in entries], headers(labels, notes), found
+
+
+def _grouped(db, root: Path, plain: bool, where, sort, desc, columns, group_by) -> None:
+    """``--group-by``: the jobs pooled by ``tables.query.group`` (mean and std over the jobs with a result)."""
+    import pandas as pd
+
+    from heli_cli.tables import index
+    from heli_cli.tables.listing import HEADLINE
+    from heli_cli.tables.query import group, order
+
+    metrics = columns or index.present(db, [f"{key}_{i}" for key, _, _ in HEADLINE for i in (1, 2)])
+    wanted = list(dict.fromkeys([*group_by, "status", *metrics]))
+    found = index.query(db, where, (), False, wanted, 0, root)
+    table = pd.DataFrame(found.rows, columns=wanted)
+    for key in metrics:
+        table[key] = pd.to_numeric(table[key], errors="coerce")
+    result = order(group(table, group_by, ["mean", "std"], [m for m in metrics if m not in group_by]), sort, desc)
+    rows = [[_cell(v) for v in row] for row in result.itertuples(index=False)]
+    _print(rows, [str(c) for c in result.columns], plain, f"jobs under {root} by {', '.join(group_by)}",
+           f"{len(rows)} group(s) of {found.total} job(s)")
+
+
+def _cell(value) -> str:
+    import math
+
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _display(path: str) -> str:
+    import os
+
+    here = os.path.realpath(os.getcwd())
+    return os.path.relpath(path, here) if path.startswith(here + os.sep) else path
+
+
+def _print(rows: list[list[str]], header_row, plain: bool, title: str, caption: str) -> None:
+    """The table: plain columns off a terminal; on one, rich, where a number is never split (its column keeps
+    its width) and text columns are cut with an ellipsis instead."""
     if plain:
         from tabulate import tabulate
 
-        typer.echo(tabulate(rows, headers=header_row, tablefmt="plain", disable_numparse=True))
-    else:
-        from rich.console import Console
-        from rich.markup import escape
-        from rich.table import Table
+        typer.echo(tabulate(rows, headers=list(header_row), tablefmt="plain", disable_numparse=True))
+        return
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
 
-        table = Table(title=f"runs and sweeps under {escape(str(root))}", caption=f"{len(shown)} of {len(entries)}")
-        for header in header_row:
-            table.add_column(header, justify="right" if header.startswith(("rmse", "max", "time out", "sat")) else "left",
-                             overflow="fold")
-        for row in rows:
-            table.add_row(*(escape(c) for c in row))
-        Console().print(table)
-    if limit and len(entries) > limit:
-        typer.echo(f"({len(entries) - limit} older not shown; --limit 0 shows all)", err=True)
+    console = Console()
+    widths, width = column_widths(rows, list(header_row), console.width)
+    if width > console.width:  # the numbers alone are wider than the terminal: lines wrap, numbers stay whole
+        console = Console(width=width)
+    table = Table(title=escape(title), caption=caption)
+    for i, header in enumerate(header_row):
+        numeric = _numeric([row[i] for row in rows])
+        table.add_column(escape(header), justify="right" if numeric else "left", no_wrap=True, overflow="ellipsis",
+                         width=widths[i])
+    for row in rows:
+        table.add_row(*(escape(c) for c in row))
+    console.print(table)
+
+
+#: The narrowest a text column is cut to (with its ellipsis).
+MIN_TEXT = 8
+#: Columns never cut: numbers, and these.
+WHOLE = ("time", "kind")
+
+
+def column_widths(rows: list[list[str]], header_row: list[str], total: int) -> tuple[list[int], int]:
+    """(each column's width, the table's width) for a rich table of ``total`` columns: a number column (and
+    ``WHOLE``) as wide as its widest cell; text columns share what is left, the narrow ones whole first,
+    each at least ``MIN_TEXT``."""
+    natural = [max([len(h), *(len(row[i]) for row in rows)]) for i, h in enumerate(header_row)]
+    fixed = [i for i, h in enumerate(header_row) if h in WHOLE or _numeric([row[i] for row in rows])]
+    text = sorted((i for i in range(len(header_row)) if i not in fixed), key=lambda i: natural[i])
+    widths = list(natural)
+    left = total - (3 * len(header_row) + 1) - sum(natural[i] for i in fixed)
+    for k, i in enumerate(text):
+        share = max(MIN_TEXT, left // (len(text) - k)) if len(text) > k else 0
+        widths[i] = min(natural[i], max(share, min(natural[i], MIN_TEXT)))
+        left -= widths[i]
+    return widths, sum(widths) + 3 * len(header_row) + 1
+
+
+def _numeric(cells: list[str]) -> bool:
+    """A column of numbers (``0.14``, ``0.14/0.15``, ``-``, or empty): one that must never be split."""
+    import re
+
+    number = re.compile(r"^(-|[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|nan|inf)$")
+    parts = [p for c in cells if c for p in c.split("/")]
+    return bool(parts) and all(number.match(p) for p in parts)

@@ -47,8 +47,9 @@ BUSY_MS = 2000
 #: Columns of ``runs`` a query may name, each its SQL column (a whitelist: nothing else is spliced in).
 FIXED = {"path": "path", "sweep": "sweep", "job": "job", "status": "status", "error": "error", "message": "message",
          "name": "name", "tags": "tags", "notes": "notes", "host": "host", "pid": "pid", "started": "started",
-         "heartbeat": "heartbeat", "finished": "finished", "wall_time_s": "wall_time_s", "config_hash": "config_hash"}
-_TEXT_FIXED = {"path", "sweep", "status", "error", "message", "name", "tags", "notes", "host", "config_hash"}
+         "heartbeat": "heartbeat", "finished": "finished", "wall_time_s": "wall_time_s", "config_hash": "config_hash",
+         "overrides": "overrides"}
+_TEXT_FIXED = {"path", "sweep", "status", "error", "message", "name", "tags", "notes", "host", "config_hash", "overrides"}
 #: Filesystems whose locks SQLite cannot trust (``/proc/mounts`` types).
 NETWORK_FS = ("nfs", "nfs4", "cifs", "smb3", "smbfs", "lustre", "gpfs", "beegfs", "ceph", "fuse.sshfs", "9p")
 _KEY = re.compile(r"^[A-Za-z0-9_.+/@-]+$")
@@ -376,6 +377,11 @@ def keys(db: sqlite3.Connection) -> list[str]:
     return [*FIXED, *(k for k in found if k not in FIXED)]
 
 
+def present(db: sqlite3.Connection, wanted) -> list[str]:
+    """The keys of ``wanted`` a query may name in this index (fixed columns, keys some row has)."""
+    return [k for k in wanted if k in FIXED or db.execute("SELECT 1 FROM vals WHERE key = ? LIMIT 1", (k,)).fetchone()]
+
+
 def _check_key(db: sqlite3.Connection, key: str, option: str) -> None:
     from heli_cli.tables.query import QueryError
 
@@ -452,7 +458,10 @@ class Result:
 def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = False, columns=(), limit: int = 0,
           root: Path | None = None) -> Result:
     """Rows of the index (under ``root``) meeting every condition, sorted (missing values last), the
-    ``columns`` asked for (fixed columns or keys), at most ``limit`` rows (0: all)."""
+    ``columns`` asked for (fixed columns or keys), at most ``limit`` rows (0: all).
+
+    ``status`` is shown live: a ``running`` row whose heartbeat stopped reads ``stale`` (``status=running``
+    finds both)."""
     from heli_cli.tables.query import Condition, parse_condition
 
     where, params = [], []
@@ -503,6 +512,7 @@ def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = Fal
     rows = []
     for r in found:
         fixed = dict(zip(names, r[1:]))
+        fixed["status"] = live_state(fixed["status"], fixed["host"], fixed["pid"], fixed["heartbeat"])
         rows.append([fixed[k] if k in FIXED else values.get((r[0], k)) for k in wanted])
     return Result(wanted, rows, total)
 

@@ -1,0 +1,122 @@
+"""``heli runs``: --where / --sort / --columns / --group-by over the run index, notes, running and stale jobs, and a
+rich table that never splits a number."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+from in_process import heli_main
+
+from tests.tables.test_table import m, make_job
+
+
+@pytest.fixture
+def outputs(tmp_path):
+    out = tmp_path / "outputs"
+    sw = out / "sweeps" / "2026-01-02" / "08-00-00-000000"
+    sw.mkdir(parents=True)
+    (sw / "multirun.yaml").write_text(yaml.safe_dump({"hydra": {"overrides": {"task": ["case=1,2,3"]}}}))
+    for num, (case, rmse) in enumerate([("1", 0.30), ("2", 0.10), ("3", 0.20)]):
+        make_job(sw / f"{num}_case={case}", [f"case={case}"], m(rmse, 0.5), choices={"case": case})
+    headline = {"max_abs_z1_1": 0.512345, "max_abs_z1_2": 0.61, "time_outside_1": 12.25, "time_outside_2": 0.0,
+                "max_abs_u0_1": 139.87654, "max_abs_u0_2": 72.5, "saturated_fraction_1": 0.0123, "saturated_fraction_2": 0.5}
+    run = make_job(out / "runs" / "2026-01-03" / "09-00-00-000001", ["case=2", "disturbance.scale=0.5"],
+                   {**m(0.05, 0.123456789), **headline}, choices={"case": "2"})
+    payload = json.loads((run / "metrics.json").read_text())
+    payload.update(name="baseline", tags=["paper"], notes="the run of Table 2, with the long horizon")
+    (run / "metrics.json").write_text(json.dumps(payload))
+    return out
+
+
+def test_where_and_sort_list_the_jobs_of_every_sweep_and_run(outputs):
+    done = heli_main("runs", "--where", "case!=3", "--sort", "rmse_z1_1", "--desc", cwd=outputs.parent)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()[1:]
+    assert [re.search(r"(0\.\d+)/0\.5", line).group(1) for line in lines[:2]] == ["0.3", "0.1"]
+    assert "job" in lines[0] and "case=1" in lines[0] and len(lines) == 3
+    assert "the run of Table 2" in lines[2] and "baseline [paper]" in lines[2]
+    assert (outputs / ".heli-index.sqlite").is_file()
+
+
+def test_columns_group_by_and_a_bad_key_in_one_line(outputs):
+    done = heli_main("runs", "--where", "tags!=paper", "--columns", "case,rmse_z1_1", "--sort", "case", cwd=outputs.parent)
+    assert done.returncode == 0, done.stderr
+    rows = [line.split()[:2] for line in done.stdout.splitlines()[1:]]
+    assert rows == [["1", "0.3"], ["2", "0.1"], ["3", "0.2"]]
+    grouped = heli_main("runs", "--group-by", "case", "--columns", "rmse_z1_1", cwd=outputs.parent)
+    assert grouped.returncode == 0, grouped.stderr
+    assert re.search(r"^2\s+2\s+0\s+0\.075\b", grouped.stdout, re.M), grouped.stdout
+    bad = heli_main("runs", "--where", "nope<1", cwd=outputs.parent)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.count("\n") == 1 and "--where: unknown column 'nope'" in bad.stderr
+
+
+def test_the_listing_shows_notes(outputs):
+    done = heli_main("runs", cwd=outputs.parent)
+    assert done.returncode == 0, done.stderr
+    assert "notes" in done.stdout.splitlines()[0]
+    assert "the run of Table 2, with the long horizon" in done.stdout
+
+
+def test_a_narrow_rich_table_cuts_text_never_a_number(outputs, monkeypatch):
+    plain = heli_main("runs", "--plain", cwd=outputs.parent).stdout
+    numbers = set(re.findall(r"(?<!\S)\d+\.?\d*/\d+\.?\d*(?!\S)", plain))
+    assert len(numbers) >= 5, plain
+    monkeypatch.setenv("COLUMNS", "90")
+    done = heli_main("runs", "--rich", cwd=outputs.parent)
+    assert done.returncode == 0, done.stderr
+    cells = {cell.strip() for line in done.stdout.splitlines() for cell in line.split("│")}
+    assert numbers <= cells, (numbers - cells, done.stdout)  # every pitch/yaw pair whole, in a cell of its own
+    assert "…" in done.stdout  # the overrides, notes or path were cut instead
+    for line in done.stdout.splitlines():
+        for cell in line.split("│")[1:-1]:
+            text = cell.strip()
+            if re.fullmatch(r"[\d./-]+", text or "x"):
+                assert re.fullmatch(r"(-|\d+(\.\d+)?)(/(-|\d+(\.\d+)?))?", text), text
+
+
+def _heli(*args, cwd):
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "heli_cli", *args], cwd=cwd, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def _wait_for(check, seconds):
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        value = check()
+        if value:
+            return value
+        time.sleep(0.05)
+    return None
+
+
+def test_a_running_job_shows_running_and_once_killed_stale(tmp_path):
+    proc = _heli("run", "case=1", "sim.T=4000", "rerun.enabled=false", "output.timeseries=false",
+                 "hydra.run.dir=outputs/runs/live", cwd=tmp_path)
+    try:
+        status = tmp_path / "outputs" / "runs" / "live" / "status.json"
+        assert _wait_for(status.is_file, 60), "the job never said it runs"
+        listed = heli_main("runs", cwd=tmp_path)
+        assert listed.returncode == 0, listed.stderr
+        assert re.search(r"\brun\s+running\b", listed.stdout), listed.stdout
+        indexed = heli_main("runs", "--where", "status=running", "--columns", "status,host,pid", cwd=tmp_path)
+        assert [line.split()[:3] for line in indexed.stdout.splitlines()[1:]] == [
+            ["running", socket.gethostname(), str(proc.pid)]], indexed.stdout
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(30)
+    assert status.is_file()  # killed outright: nothing removed it
+    listed = heli_main("runs", cwd=tmp_path)
+    assert re.search(r"\brun\s+stale\b", listed.stdout), listed.stdout
+    indexed = heli_main("runs", "--where", "status=running", "--columns", "status", cwd=tmp_path)
+    assert [line.split()[0] for line in indexed.stdout.splitlines()[1:]] == ["stale"], indexed.stdout
