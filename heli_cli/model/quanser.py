@@ -16,6 +16,22 @@ K_opy = K_py, K_oyp = K_yp, K_oyy = K_yy, g_o = g. The input u is the motor
 voltage [V] (heli's reading: with it the level hover needs 12.5 V of the 24 V
 amplifier; see docs/rig.md for the other reading of the script's cable gains).
 
+Caveats of the manufacturer's model, inherited as it is (docs/rig.md, "Caveats"):
+
+- ``l_cm`` adds the moments of the two motor assemblies although they sit on
+  opposite sides of the pivot; signed, their moment is 0.0407 kg m (0.029 m at
+  m_heli) against m_heli l_cm = 0.258 kg m, so the gravity torque may be about
+  6 times too large.
+- ``J_eq_p``, ``J_eq_y`` already hold the assemblies' m r^2, and (1)-(2) add
+  m_heli l_cm^2 (built from the same distances) on top: counted twice.
+- The cable gains 5 and 3 are in ``K_f_p``, ``K_f_y`` (so in K_pp, K_yy) but not
+  in K_py = K_t,y / R_m,y, K_yp = K_t,p / R_m,p.
+- The 12.5 V hover needs about 13 N from one 8-inch propeller, about 166 W of
+  ideal induced power against at most 47 W the pitch motor delivers at 12.5 V.
+- In heli's rig runs the controller's model equals this plant (Delta N = 0), and
+  up to 10 ms the barrier does not change the margins (``no_blf`` has the same
+  to 1e-4 rad).
+
 Pure numbers and functions; ``conf/plant/quanser.yaml`` holds the same values
 (tests/model/test_rig_plant.py checks one against the other).
 """
