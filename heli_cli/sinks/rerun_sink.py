@@ -195,11 +195,13 @@ def encode_stream(application_id: str, rec_id: str, default_blueprint, send) -> 
     """
     import rerun as rr
 
+    from heli_cli.sinks.rerun_private import send_default_blueprint
+
     rec = rr.RecordingStream(application_id, recording_id=rec_id, make_default=False, make_thread_default=False)
     stream = None
     try:
         stream = rec.binary_stream()
-        _send_default_blueprint(rec, default_blueprint)
+        send_default_blueprint(rec, default_blueprint)
         send(rec)
         data = stream.read(flush=True, flush_timeout_sec=FLUSH_TIMEOUT_S)
     finally:
@@ -209,28 +211,6 @@ def encode_stream(application_id: str, rec_id: str, default_blueprint, send) -> 
     if not data:
         raise RuntimeError("rerun encoded no data (is rerun disabled by RERUN=off?)")
     return data
-
-
-def _send_default_blueprint(rec, blueprint) -> None:
-    """``rec.send_blueprint(blueprint, make_active=False, make_default=True)``, without its leak.
-
-    Rerun 0.41's ``create_in_memory_blueprint`` logs the blueprint into a stream
-    whose memory sink refers back to the stream and never disconnects it: each
-    call keeps two threads and ~1.6 MB alive for the life of the process. This is
-    the same code, with the blueprint stream disconnected once it is sent.
-    """
-    import rerun as rr
-    from rerun import bindings
-
-    blueprint_stream = rr.RecordingStream._from_native(bindings.new_blueprint(
-        application_id=rec.get_application_id(), make_default=False, make_thread_default=False, default_enabled=True))
-    try:
-        blueprint_stream.set_time("blueprint", sequence=0)
-        blueprint.to_blueprint()._log_to_stream(blueprint_stream)
-        storage = blueprint_stream.memory_recording().storage
-        bindings.send_blueprint(storage, make_active=False, make_default=True, recording=rec.to_native())
-    finally:
-        blueprint_stream.disconnect()
 
 
 class _NoPandas:
