@@ -24,6 +24,7 @@ from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.view import view
+from heli_cli.cli.watch import watch
 from heli_cli.overrides import MAX_JOBS
 
 app = typer.Typer(
@@ -159,6 +160,7 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
+app.command("watch")(watch)
 app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
