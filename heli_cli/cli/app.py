@@ -14,6 +14,7 @@ from typing import List, Optional
 import typer
 
 from heli_cli.cli.clean import clean
+from heli_cli.cli.completion import answer_run_completion, shell_completion
 from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_sweep, signals_interrupt
 from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
@@ -24,7 +25,6 @@ from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.view import view
-from heli_cli.cli.watch import watch
 from heli_cli.overrides import MAX_JOBS
 
 app = typer.Typer(
@@ -43,15 +43,17 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                        help="Print heli's version and exit.")) -> None:
+                                        help="Print heli's version and exit."),
+           shell: Optional[str] = typer.Option(None, "-sc", "--shell-completion", callback=shell_completion,
+                                               is_eager=True, hidden=True)) -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
 
 
 def _complete_overrides(ctx: typer.Context, incomplete: str) -> List[str]:
-    """Shell completion of ``heli run``: groups, options and keys after the words typed so far, by Hydra's completion."""
-    from heli_cli.config.options import complete
+    """Shell completion of ``heli run``: groups, options and keys after the words typed so far, nothing composed."""
+    from heli_cli.config.completion import complete_words, shell_word
 
-    return complete([*(ctx.params.get("overrides") or []), *ctx.args], incomplete)
+    return complete_words([*(ctx.params.get("overrides") or []), *ctx.args], shell_word(incomplete, os.environ))
 
 
 def _run_help() -> str:
@@ -160,7 +162,6 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
-app.command("watch")(watch)
 app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
@@ -197,6 +198,8 @@ ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")
 
 def main() -> None:
     os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
+    if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
+        return
     args = plain_run_arguments(sys.argv[1:], os.environ)
     if args is None:
         app()
