@@ -4,7 +4,8 @@ Hydra applies a job's ``hydra.job.env_set`` to ``os.environ`` while the job
 runs. A config is data: it must not choose the dynamic loader, the path, git's
 config or the shell of a program heli starts. So every program heli starts (git,
 the Rerun viewer) gets ``program_env()``: this process's environment as it was
-when heli's modules were first imported, before any job ran, never a job's. And
+when heli's modules were first imported, before any job ran, never a job's, with
+Rerun's usage analytics off (``RERUN_ANALYTICS_OFF``). And
 a job may set only the variables of ``JOB_ENV_RULE`` (``config.guard`` checks
 them wherever ``env_set`` can come from).
 """
@@ -42,9 +43,19 @@ def is_count(value) -> bool:
     return _COUNTS.fullmatch(str(value)) is not None
 
 
+#: Rerun's usage analytics are off in a program heli starts (the viewer), as heli turns MLflow's telemetry
+#: off: rerun-sdk 0.41's viewer records none where ``CI`` is set, whatever its value, unless
+#: ``FORCE_RERUN_ANALYTICS`` asks for them. Otherwise its first start in a home prints the analytics banner
+#: and writes ``~/.config/rerun/analytics.json`` (tests/cli/test_rerun_analytics.py).
+RERUN_ANALYTICS_OFF = ("CI", "1")
+RERUN_ANALYTICS_FORCED = "FORCE_RERUN_ANALYTICS"
+
+
 def program_env() -> dict[str, str]:
-    """The environment of a program heli starts (a copy): this process's at its start."""
-    return dict(_AT_START)
+    """The environment of a program heli starts (a copy): this process's at its start, Rerun's analytics off."""
+    env = {k: v for k, v in _AT_START.items() if k != RERUN_ANALYTICS_FORCED}
+    env.setdefault(*RERUN_ANALYTICS_OFF)
+    return env
 
 
 def git_env() -> dict[str, str]:
