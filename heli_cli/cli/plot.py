@@ -45,6 +45,15 @@ def _labels(run_dirs: list[Path]) -> tuple[list[str], str]:
     return [next(named) if o is not None else d.name for o, d in zip(found, run_dirs)], shared
 
 
+def _swept(run_dirs: list[Path]) -> tuple[str, list[float]] | None:
+    """The one numeric key the runs differ in, with each run's value (``style.swept_value``); None if a run's
+    overrides are unreadable or the runs differ otherwise."""
+    from heli_cli.plots.style import swept_value
+
+    found = [_overrides(d) for d in run_dirs]
+    return None if any(o is None for o in found) else swept_value(found)
+
+
 def _trajectory(run_dir: Path):
     """The run's recorded Trajectory, or the reason it cannot be read (a truncated or edited file)."""
     from heli_cli.sim.trajectory import Trajectory
@@ -65,8 +74,9 @@ def plot(
                               help="Print width: double (7 in, the text width of a two-column paper) or single (3.5 in, one column)."),
     dpi: int = typer.Option(200, "--dpi", help="Resolution of the PNG in dots per inch, 50-1200 (PDF and SVG are vector)."),
 ) -> None:
-    """Write the paper's Figure 2 layout: (a) x1 and envelope, (b) z1 and bounds, (c) u0, (d) u,
-    at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ."""
+    """Write the paper's Figure 2 layout: x1 and envelope, z1 and bounds, u0, u ((a)-(d) pitch, (e)-(h) yaw),
+    at print size (fonts >= 8 pt); a sweep's runs overlaid, the legend showing only the overrides that differ
+    (more than 8 runs: coloured by the swept value on a colour bar)."""
     from heli_cli.cli.common import fail
     from heli_cli.plots.style import WIDTHS
 
@@ -120,7 +130,8 @@ def plot(
     from heli_cli.sinks.run_folder import saturation_limits
 
     labels, shared = _labels(readable)
-    fig = figure2(list(zip(labels, trajectories)), limits=saturation_limits(readable[0]), title=shared or None, width=width)
+    fig = figure2(list(zip(labels, trajectories)), limits=saturation_limits(readable[0]), title=shared or None, width=width,
+                  swept=_swept(readable))
     try:
         written = save_figure(fig, target, chosen, dpi=dpi)
     except KeyedError as exc:

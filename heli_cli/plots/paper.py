@@ -22,8 +22,8 @@ CASE3_ROWS = (("x1", "tracking"), ("z1", "tracking error"), ("u", "control input
 
 
 def case_figure(case: str, traj, limits, width: str = "double"):
-    """The paper's figure for ``case``: Figures 2 and 3 have panels (a) x1, (b) z1, (c) u0, (d) u;
-    Figure 4 (Case 3, no saturation, so u = u0) has (a) x1, (b) z1, (c) u."""
+    """The paper's figure for ``case``: Figures 2 and 3 have rows x1, z1, u0, u (panels (a)-(d) pitch, (e)-(h) yaw);
+    Figure 4 (Case 3, no saturation, so u = u0) has rows x1, z1, u ((a)-(c) pitch, (d)-(f) yaw)."""
     stem, title = CASE_FIGURES[case]
     return figure2([(f"Case {case}", traj)], limits=limits, title=title, width=width,
                    rows=CASE3_ROWS if case == "3" else ROWS,

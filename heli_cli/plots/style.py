@@ -8,8 +8,9 @@ least ``MIN_FONT_PT``.
 Runs get the colours of ``RUN_COLOURS`` (Okabe & Ito's colour-blind-safe set without
 black and yellow, completed with two of Paul Tol's, so 8 colours) *and* the dash
 patterns of ``RUN_DASHES``, so 8 runs differ in colour and line style both (and still
-in print without colour, and where one run lies on top of another). The reference is
-black dashed, never a run colour; envelopes and bounds are grey.
+in print without colour, and where one run lies on top of another). More runs than a
+legend can name share ``RUN_CMAP``, coloured by their swept value with a colour bar. The
+reference is black dashed, never a run colour; envelopes and bounds are grey.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ RUN_COLOURS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9",
 #: Line styles of runs 1..8: solid first, then dash patterns a solid line shows through.
 RUN_DASHES = ("-", (0, (5, 2)), (0, (1, 1.2)), (0, (6, 1.5, 1, 1.5)), (0, (3, 1.5)),
               (0, (6, 1.5, 1, 1.5, 1, 1.5)), (0, (2, 2.5)), (0, (8, 2)))
+#: The colour map of many runs coloured by their swept value (perceptually uniform, colour-blind safe).
+RUN_CMAP = "viridis"
 #: The reference x_d: black dashed (drawn above the runs).
 REFERENCE = dict(color="black", lw=0.9, ls=(0, (4, 2)), zorder=4)
 #: A time-varying bound (envelope edge, -ka, kb): a thin grey line over a light grey band.
@@ -104,6 +107,20 @@ def differing_overrides(overrides: list[list[str]]) -> tuple[list[str], str]:
     differ = [k for k in keys if k not in shared]
     labels = [" ".join(f"{k}={run.get(k, '(default)')}" for k in differ) or "defaults" for run in parsed]
     return labels, " ".join(f"{k}={parsed[0][k]}" for k in shared)
+
+
+def swept_value(overrides: list[list[str]]) -> tuple[str, list[float]] | None:
+    """(key, one number per run) when exactly one key differs between the runs and each run gives it a number
+    (``controller.sample_time=0.01``, ...), else None: what a colour bar of many runs can show."""
+    parsed = [dict(_split(o) for o in run if not _output_only(o)) for run in overrides]
+    keys = list(dict.fromkeys(k for run in parsed for k in run))
+    differ = [k for k in keys if len({run.get(k) for run in parsed}) > 1]
+    if len(differ) != 1:
+        return None
+    try:
+        return differ[0], [float(run[differ[0]]) for run in parsed]
+    except (KeyError, ValueError):
+        return None
 
 
 def _split(override: str) -> tuple[str, str]:

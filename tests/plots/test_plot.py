@@ -16,8 +16,9 @@ def test_figure_has_the_four_panels_per_axis(experiment_for):
     fig = figure2([("case=1", traj)], limits=([-24, -24], [24, 24]))
     titles = panel_titles(fig)
     assert len(titles) == 8
-    for row in ("(a) tracking", "(b) tracking error", "(c) controller output", "(d) applied input"):
-        assert sum(t.startswith(row + ":") for t in titles) == 2
+    for pitch, yaw, row in (("a", "e", "tracking"), ("b", "f", "tracking error"), ("c", "g", "controller output"),
+                            ("d", "h", "applied input")):
+        assert f"({pitch}) {row}: pitch" in titles and f"({yaw}) {row}: yaw" in titles
     applied = fig.axes[6]
     plotted = [line for line in applied.get_lines() if line.get_label() == "case=1"]
     np.testing.assert_array_equal(plotted[0].get_ydata(), traj["u"][:, 0])

@@ -11,15 +11,15 @@ from heli_cli.plots.paper import case_figure
 from heli_cli.sim.simulate import simulate
 
 
-@pytest.mark.parametrize("case, rows", [("1", ["(a)", "(b)", "(c) controller output", "(d) applied input"]),
-                                        ("3", ["(a)", "(b)", "(c) control input"])])
+@pytest.mark.parametrize("case, rows", [("1", ["tracking", "tracking error", "controller output", "applied input"]),
+                                        ("3", ["tracking", "tracking error", "control input"])])
 def test_case_figures_have_the_papers_panels(experiment_for, case, rows):
     exp = experiment_for(f'case="{case}"', "sim.T=0.3")
     fig = case_figure(case, simulate(exp.loop, exp.initial_state, exp.solver), ([-24, -24], [24, 24]))
     titles = panel_titles(fig)
     assert len(titles) == 2 * len(rows)
-    for row in rows:
-        assert sum(t.startswith(row) for t in titles) == 2, titles
+    for r, row in enumerate(rows):  # each panel its own letter: the pitch column first, then yaw
+        assert f"({'abcdefgh'[r]}) {row}: pitch" in titles and f"({'abcdefgh'[len(rows) + r]}) {row}: yaw" in titles, titles
     assert not any("controller output" in t for t in titles) or case != "3"
     # every remaining panel sits on its own row of the grid
     assert len({a.get_subplotspec().rowspan.start for a in fig.axes}) == len(rows)
