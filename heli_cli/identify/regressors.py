@@ -80,7 +80,8 @@ def equation_error(record: Record, start: PlantParams, free: tuple[str, ...]) ->
     """``start`` with its free inertias, dampings and torque gains replaced by their least-squares values.
 
     Mass, centre-of-mass distance and g stay at ``start`` here (free or not: ``output_error`` frees them).
-    An axis with no fixed number on either side (nothing sets its scale) keeps ``start``'s values.
+    The yaw row has no known torque but its m l^2 terms, so with ``J_oyy`` free it is held at ``start`` here
+    too (its scale); an axis whose right-hand side is zero keeps ``start``'s values.
     """
     s = smooth(record)
     edge = window_samples(record.dt, len(record)) // 2  # the filter's ends fit a polynomial one-sided
@@ -89,9 +90,9 @@ def equation_error(record: Record, start: PlantParams, free: tuple[str, ...]) ->
     for axis, unknowns in (("pitch", PITCH_UNKNOWNS), ("yaw", YAW_UNKNOWNS)):
         columns, rhs = regressors(s, start)[axis]
         columns, rhs = columns[keep], rhs[keep].copy()
-        solve = [i for i, name in enumerate(unknowns) if name in free]
+        solve = [i for i, name in enumerate(unknowns) if name in free and name != "J_oyy"]
         for i, name in enumerate(unknowns):
-            if name not in free:
+            if i not in solve:
                 rhs -= columns[:, i] * getattr(start, name)
         if not solve or not np.any(rhs):
             continue

@@ -34,15 +34,20 @@ def test_writes_plant_report_and_figure(identified):
     assert [k for k in plant if k != "defaults"] == list(PlantParams.names())
     report = json.loads((out / "identify.json").read_text())
     assert report["fixed"] == {"M_o": 1.075, "l_o": 0.002, "g_o": 9.8}
-    assert "J_oyy" in report["not_identifiable"] and report["parameters"]["J_oyy"]["identifiable"] is False
-    assert report["parameters"]["K_opp"]["identifiable"] is True
+    # the yaw row's scale is free: none of its parameters is identifiable, their ratios are
+    assert report["not_identifiable"] == ["J_oyy", "D_oyy", "K_oyp", "K_oyy"]
+    assert report["parameters"]["J_oyy"]["identifiable"] is False
+    assert all(report["parameters"][n]["identifiable"] for n in ("J_opp", "D_opp", "K_opp", "K_opy"))
+    for ratio in ("D_oyy/J_yaw", "K_oyp/J_yaw"):
+        assert report["combinations"][ratio]["standard_error"] < 0.05 * abs(report["combinations"][ratio]["value"])
+    assert report["fit_percent"]["equation_error_start"]["yaw"] > 50
     lo, hi = report["parameters"]["K_opp"]["ci95"]
     assert lo < plant["K_opp"] < hi
     assert report["fit_percent"]["validation"]["file"] == "b.parquet"
     assert min(report["fit_percent"]["validation"]["pitch"], report["fit_percent"]["validation"]["yaw"]) > 95
     assert (out / "identify.png").read_bytes()[:4] == b"\x89PNG"
     assert f"plant: {out}/plant/identified.yaml" in done.stdout
-    assert "not identifiable from this record: J_oyy" in done.stdout
+    assert "not identifiable from this record: J_oyy, D_oyy, K_oyp, K_oyy" in done.stdout
 
 
 def test_identified_plant_runs(identified, tmp_path):
