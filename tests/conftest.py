@@ -8,16 +8,6 @@ from heli_cli.config.build import build_experiment
 from heli_cli.config.compose import compose_config
 
 
-@pytest.fixture(scope="session", autouse=True)
-def hydra_reads_each_packaged_config_once():
-    """Hydra's in-process compositions share their first loads of the package's configs (tests/hydra_loads.py:
-    the same composition at ~60 % of the CPU time; checked against Hydra in test_config_defaults.py)."""
-    from hydra_loads import loads_once
-
-    with loads_once():
-        yield
-
-
 @pytest.fixture
 def compose_cfg():
     return compose_config

@@ -32,32 +32,6 @@ def composer():
     GlobalHydra.instance().clear()
 
 
-def test_loads_once_composes_what_hydra_composes():
-    """``hydra_loads.loads_once`` (on for the whole test session, tests/conftest.py) gives Hydra's own
-    composition key for key, ``hydra`` node included, a second time as the first, and leaves no state behind."""
-    from hydra_loads import hydras_own, loads_once
-
-    lists = [['case="3"', "controller/nominal=paper"], ["envelope=tube", "sim.T=${sim.dt}", "+controller.nominal.M_o=1.1"],
-             ["disturbance=paper_gusts", "hydra/launcher=basic"]]
-
-    def composed(overrides):
-        cfg = OmegaConf.to_container(compose(config_name="config", overrides=overrides, return_hydra_config=True))
-        cfg["hydra"]["runtime"].pop("output_dir", None)
-        return cfg
-
-    register()
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"), hydras_own():
-            hydras = [composed(o) for o in lists]
-            with loads_once():
-                onces = [composed(o) for o in lists + lists]
-            assert composed(lists[0]) == hydras[0]
-    finally:
-        GlobalHydra.instance().clear()
-    assert onces == hydras + hydras
-
-
 def test_snapshot_covers_every_option():
     conf = ROOT / "conf"
     options = {f'{"/".join(p.relative_to(conf).parts[:-1])}="{p.stem}"' for p in conf.rglob("*.yaml")

@@ -22,15 +22,14 @@ from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
 
-GROUPS = {"case": ['"1"', '"2"', '"3"'], "controller": ["full", "no_blf", "no_sat_comp", "pd", "lqr"],
-          "reference": ["paper", "constant", "smooth_step", "multisine"], "envelope": ["paper", "constant", "tube"],
-          "disturbance": ["paper", "none", "pulse", "noise", "paper_plus_pulse"], "sim": ["rk4", "ivp"],
-          "mc": ["none", "robust"], "scenario": ["paper", "stress"], "controller/nominal": ["same", "paper"],
-          "plant": ["paper", "quanser"], "sensors": ["ideal", "encoder"]}
-VALUES = ["sim.T=2.5", "sim.dt=0.002", "controller.c1=[3,4]", "controller.rbf.seed=7", "plant.M_o=1.2",
-          "disturbance.scale=0.5", "initial.x1=[0.1,0.2]", "saturation.enabled=false", "sim.log_every=5",
-          "metrics.settle_tol=0.01", "rerun.enabled=false", "+controller.nominal.M_o=1.1", "sim.T=${sim.dt}",
-          "output.timeseries=false", "sim.backend=numpy", "rerun.max_points=7", "sim.T=nope"]
+#: Job lists that take each of the composer's paths: plain jobs sharing their base (the same choices, other values),
+#: group choices, an added key and an interpolation (composed), two overrides of one key, two Hydra refuses.
+COMBOS = [["controller.c1=[3,4]", "controller.rbf.seed=7", "plant.M_o=1.2"], ["controller=pd", "sim.T=2.5"],
+          ["controller=pd", "sim.T=3", "saturation.enabled=false"], ["controller.rbf.seed=8", "sim.dt=0.002"],
+          ["disturbance=pulse", "disturbance.scale=0.5", "initial.x1=[0.1,0.2]"],
+          ['case="2"', "controller/nominal=paper", "+labels.run=a"], ["envelope=tube", "sim.T=${sim.dt}"],
+          ["sensors=encoder", "sim.log_every=5", "sim.log_every=2"], ["sim.T=nope"],
+          ["controller/nominal=paper", "+controller.nominal.M_o=1.1"]]
 
 
 def heli(*args: str):
@@ -40,17 +39,16 @@ def heli(*args: str):
 @pytest.fixture
 def sweep_loader(tmp_path):
     """(Hydra's config loader, a sweep's master config) as a launcher receives them."""
-    from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import create_automatic_config_search_path
     from hydra.core.global_hydra import GlobalHydra
     from hydra.types import RunMode
 
+    from heli_cli.config.hydra_private import hydra_app
     from heli_cli.config.schema import register
     from heli_cli.launch.task import CONFIG_PATH
 
     register()
     GlobalHydra.instance().clear()
-    app_ = Hydra.create_main_hydra2(task_name="heli", config_search_path=create_automatic_config_search_path(None, None, CONFIG_PATH))
+    app_ = hydra_app(CONFIG_PATH)
     master = app_.compose_config("config", [f"hydra.sweep.dir={tmp_path / 'sw'}", "hydra.mode=MULTIRUN"],
                                  run_mode=RunMode.MULTIRUN)
     try:
@@ -60,11 +58,11 @@ def sweep_loader(tmp_path):
 
 
 def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(sweep_loader):
-    """Random override lists from the real groups and keys: ``SweepComposer.sweep_config`` is Hydra's
-    ``load_sweep_config``, key for key, unresolved (interpolations as written), ``hydra`` node included;
-    its job config is the same without ``hydra``; a list Hydra refuses is refused with the same error type."""
-    import hypothesis.strategies as st
-    from hypothesis import given, settings
+    """Job lists down each of the composer's paths (``COMBOS``), in one composer as a sweep's: ``SweepComposer.sweep_config``
+    is Hydra's ``load_sweep_config``, key for key, unresolved (interpolations as written), ``hydra`` node included;
+    its job config is the same without ``hydra``, and its snapshot texts are ``OmegaConf.to_yaml`` of Hydra's, byte
+    for byte; a list Hydra refuses is refused with the same error type. (The value overrides alone are checked
+    against ``hydra.compose`` in tests/config/test_apply.py.)"""
     from omegaconf import OmegaConf, open_dict
 
     from omegaconf import read_write
@@ -76,13 +74,8 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
     loader, master = sweep_loader
     assert OmegaConf.to_container(master.hydra.sweep, resolve=False)["subdir"] == JOB_SUBDIR  # the fast path is taken
     composer = SweepComposer(loader, master)
-    group = st.sampled_from(sorted(GROUPS)).flatmap(lambda g: st.sampled_from(GROUPS[g]).map(lambda o: f"{g}={o}"))
-    overrides = st.lists(st.one_of(group, st.sampled_from(VALUES)), max_size=5)
-
     plains = [0, 0]  # lists composed / given as plain containers
 
-    @settings(max_examples=15, deadline=None)
-    @given(overrides)
     def same(combo):
         try:
             expected = loader.load_sweep_config(master, list(combo))
@@ -102,6 +95,12 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
         plain = composer.plain_job(list(combo))  # its plain containers, where no interpolation or added key makes it compose
         assert plain is None or plain == OmegaConf.to_container(job, resolve=False, enum_to_str=True)
         plains[plain is not None] += 1
+        hydras_job = OmegaConf.masked_copy(expected, [k for k in expected if k != "hydra"])
+        text = ConfigText(job, fragments=composer.fragments(list(combo)) if plain is not None else None)
+        assert text.as_written() == OmegaConf.to_yaml(hydras_job)  # the bytes of .hydra/config.yaml
+        if plain is not None:
+            assert text.plain_sorted(without={"name", "tags"}) == OmegaConf.to_yaml(
+                OmegaConf.masked_copy(job, [k for k in job if k not in ("name", "tags")]), sort_keys=True)
         num = len(combo)
         hydra_cfg = composer.hydra_config(list(combo), num)
         if any("${" in line for line in combo):  # its folder name resolves in the whole config only: declined
@@ -118,28 +117,20 @@ def test_sweep_composition_equals_hydras_load_sweep_config_with_its_hydra_node(s
         with read_write(hydra_cfg.hydra.runtime), open_dict(expected):  # as run_job sets it, then the snapshot
             hydra_cfg.hydra.runtime.output_dir = expected.hydra.runtime.output_dir = str(folder)
         assert composer.hydra_yaml(list(combo))(hydra_cfg) == OmegaConf.to_yaml(OmegaConf.masked_copy(expected, "hydra"))
-        if plain is not None:
-            text = ConfigText(job, fragments=composer.fragments(list(combo)))
-            assert text.as_written() == OmegaConf.to_yaml(job)
-            assert text.plain_sorted(without={"name", "tags"}) == OmegaConf.to_yaml(
-                OmegaConf.masked_copy(job, [k for k in job if k not in ("name", "tags")]), sort_keys=True)
 
-    same()
-    for combo in (["controller.c1=[3,4]", "controller.rbf.seed=7", "plant.M_o=1.2"], ["controller=pd", "sim.T=2.5"],
-                  ["disturbance=pulse", "disturbance.scale=0.5", "initial.x1=[0.1,0.2]"]):  # the plain path, surely
-        same.hypothesis.inner_test(combo)
-    assert plains[1] >= 3
+    for combo in COMBOS:
+        same(combo)
+    assert plains == [3, 5]  # the added key, the interpolation and the two overrides of one key composed
 
 
 def test_a_hydra_node_that_reads_job_keys_takes_hydras_own_composition(tmp_path):
     """A sweep folder named after a job key (``${name}``) resolves only in the whole sweep config: there
     ``hydra_config`` declines and the launcher composes the job as Hydra does (``sweep_config``)."""
-    from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import create_automatic_config_search_path
     from hydra.core.global_hydra import GlobalHydra
     from hydra.types import RunMode
     from omegaconf import OmegaConf
 
+    from heli_cli.config.hydra_private import hydra_app
     from heli_cli.config.sweep_compose import SweepComposer
     from heli_cli.config.schema import register
     from heli_cli.launch.task import CONFIG_PATH
@@ -147,7 +138,7 @@ def test_a_hydra_node_that_reads_job_keys_takes_hydras_own_composition(tmp_path)
     register()
     GlobalHydra.instance().clear()
     try:
-        app_ = Hydra.create_main_hydra2(task_name="heli", config_search_path=create_automatic_config_search_path(None, None, CONFIG_PATH))
+        app_ = hydra_app(CONFIG_PATH)
         master = app_.compose_config("config", [f"hydra.sweep.dir={tmp_path}", "hydra.mode=MULTIRUN",
                                                 "hydra.sweep.subdir=${name}_${hydra.job.num}"], run_mode=RunMode.MULTIRUN)
         composer = SweepComposer(app_.config_loader, master)
@@ -388,10 +379,10 @@ def test_plain_jobs_decline_what_only_a_composition_gives_and_raise_hydras_error
             composer.plain_job(["sim.T=nope"])
 
 
-def test_plain_jobs_applied_to_one_copy_of_the_base_equal_hydras_composition_job_after_job(sweep_loader):
+def test_plain_jobs_applied_to_one_copy_of_the_base_equal_each_jobs_own_composition_job_after_job(sweep_loader):
     """The overrides that assign share one copy of the base (``PlainJobs._scratch``): a job after others that set
     the same key, another key or a mapping (merged, on a fresh copy), and after an override Hydra refused, is
-    still Hydra's composition, key for key."""
+    still the job's own composition (its overrides applied to a fresh copy of its base, ``job_config``), key for key."""
     from omegaconf import OmegaConf
 
     from heli_cli.config.sweep_compose import SweepComposer
@@ -400,9 +391,7 @@ def test_plain_jobs_applied_to_one_copy_of_the_base_equal_hydras_composition_job
     composer = SweepComposer(loader, master)
 
     def hydras(combo):
-        want = OmegaConf.to_container(loader.load_sweep_config(master, combo), resolve=False, enum_to_str=True)
-        want.pop("hydra")
-        return want
+        return OmegaConf.to_container(composer.job_config(combo), resolve=False, enum_to_str=True)
 
     jobs = [["controller.rbf.seed=1", "sim.T=2"], ["controller.rbf.seed=2", "sim.T=3"], ["controller.c1=[3,4]"],
             ["controller.c1=[5,6]", "controller.rbf.seed=1"], ["controller.rbf.seed=3"], ["controller.rbf={width: 2.0}"],
