@@ -2,33 +2,28 @@
 
 from __future__ import annotations
 
-import gc
 import subprocess
 import sys
 
 import numpy as np
 import pandas as pd
 import pytest
-from typer.testing import CliRunner
 
 #: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
 #: imports) are needed only to compile, and a cached kernel loads without them (sim/numba_private.py).
-#: pydantic: typer 0.29 imports it to parse a command's parameters, which ``heli run`` skips (cli/app.py: main).
-WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath", "pydantic")
+WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath")
 
 PROBE = """
 import atexit, sys
 atexit.register(lambda: print("LOADED", *sorted(m for m in {watched!r} if m in sys.modules)))
 sys.argv = ["heli", *{args}]
-from heli_cli.sinks import helper_process
-helper_process.spare_core = lambda: {spare}  # whether a core is idle for the recording's helper process
 from heli_cli.cli.app import main
 main()
 """
 
 
-def loaded(tmp_path, *args: str, spare_core: bool = True) -> set[str]:
-    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]), spare=spare_core)
+def loaded(tmp_path, *args: str) -> set[str]:
+    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]))
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     line = next((line for line in out.stdout.splitlines() if line.startswith("LOADED")), None)
     assert line is not None, out.stderr
@@ -53,48 +48,8 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-@pytest.mark.parametrize("spare_core, brought", [(True, set()), (False, {"rerun"})])
-def test_a_recording_brings_rerun_only_where_no_helper_imports_it_and_never_pandas_solver_or_plotting(
-        tmp_path, warm_kernel, spare_core, brought):
-    # a spare core: the helper process forked at the start imports rerun and encodes (sinks/helper_process.py);
-    # none: this process does, still without pandas (rerun_sink.without_pandas)
-    assert loaded(tmp_path, "case=1", "sim.T=0.1", spare_core=spare_core) == brought
-
-
-WITHOUT_PANDAS = """
-import sys, threading
-import numpy as np
-import pyarrow as pa
-from heli_cli.sinks.rerun_sink import without_pandas
-
-with without_pandas():
-    pa.scalar("a name"), pa.array([1, 2, 3], type=pa.uint8()), pa.array(np.arange(3.0))
-    try:
-        import pandas
-        print("BLOCKED False")
-    except ImportError:
-        print("BLOCKED True")
-print("IMPORTED", "pandas" in sys.modules)
-frame = pa.table({"a": np.arange(3.0)}).to_pandas()  # an API that needs pandas imports it afterwards
-import pandas as pd
-print("FRAME", type(frame) is pd.DataFrame)
-print("CATEGORICAL", pa.array(pd.Series(pd.Categorical(["a", "b", "a"]))).type)
-del sys.modules["pandas"]  # (only to see that a running thread turns the block off)
-worker = threading.Thread(target=threading.Event().wait, args=(30,), daemon=True)
-worker.start()
-with without_pandas():
-    import pandas
-    print("WITH A THREAD", "pandas" in sys.modules)
-"""
-
-
-def test_a_recording_is_written_without_pandas_and_pandas_works_afterwards():
-    out = subprocess.run([sys.executable, "-c", WITHOUT_PANDAS], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    lines = dict(line.split(" ", 1) for line in out.stdout.splitlines() if not line.startswith("WITH"))
-    assert lines == {"BLOCKED": "True", "IMPORTED": "False", "FRAME": "True",
-                     "CATEGORICAL": "dictionary<values=large_string, indices=int8, ordered=0>"}
-    assert "WITH A THREAD True" in out.stdout
+def test_a_recording_brings_rerun_and_never_the_solver_or_plotting(tmp_path, warm_kernel):
+    assert loaded(tmp_path, "case=1", "sim.T=0.1") - {"pandas"} == {"rerun"}
 
 
 def test_the_arrow_table_is_the_pandas_frame(tmp_path):
@@ -131,66 +86,7 @@ def test_numba_compiles_new_code_after_a_kernel_loaded_without_registries(tmp_pa
     assert "REGISTRIES False" in out.stdout and "FRESH True" in out.stdout, out.stdout + out.stderr
 
 
-def test_a_single_run_pauses_the_collector_and_a_sweep_keeps_it(monkeypatch):
-    from heli_cli.cli.app import app
-    from heli_cli.launch import run as launch_run
-    from heli_cli.launch import sweep
-    from heli_cli.launch.run import RunOutcome
-
-    seen = {}
-
-    def single(args):
-        seen["single"] = gc.isenabled()
-        return RunOutcome(None, {"status": "ok", "error": None, "run_dir": "x"})
-
-    def many(args, ahead=None):
-        seen["sweep"] = gc.isenabled()
-        return None
-
-    monkeypatch.setattr(launch_run, "run_single", single)
-    monkeypatch.setattr(sweep, "run_sweep", many)
-    monkeypatch.setattr(sweep, "report", lambda outcome: None)
-    assert gc.isenabled()
-    runner = CliRunner()
-    assert runner.invoke(app, ["run", "case=1"]).exit_code == 0
-    assert seen.pop("single") is False and gc.isenabled()
-    assert runner.invoke(app, ["run", "-m", "case=1,2"]).exit_code == 0
-    assert seen.pop("sweep") is True and gc.isenabled()
-
-
-@pytest.mark.parametrize("args", [
-    ["case=1"], [], ["-m", "case=1,2", "--cfg", "job", "x=1"], ["--multirun", "a=1", "-cd", "/tmp", "b=2"],
-    ["-sc", "query=bash"], ["--hydra-help"], ["a", "-", "--info", "all"], ["--cfg=job", "a=1"], ["-mcase=1"],
-    ["controller.c1=[10,15]", "+x='-h'"],
-])
-def test_heli_run_hands_over_what_typer_would(monkeypatch, args):
-    from heli_cli.cli import app as cli
-
-    seen = []
-    monkeypatch.setattr(cli, "run_arguments", lambda arguments, resume=None, max_jobs=cli.MAX_JOBS:
-                        seen.append((arguments, resume, max_jobs)))
-    assert CliRunner().invoke(cli.app, ["run", *args]).exit_code == 0
-    assert cli.plain_run_arguments(["run", *args], {}) == seen[0][0] == args and seen[0][1:] == (None, cli.MAX_JOBS)
-
-
-@pytest.mark.parametrize("args", [["-h"], ["case=1", "--help"], ["-mh"], ["--resume", "x"], ["--resume=x", "-m"],
-                                  ["a=1", "--", "b=2"], ["-m", "a=1,2", "--max-jobs", "5"]])
-def test_typer_parses_heli_run_when_its_own_options_are_there(args):
-    from heli_cli.cli.app import plain_run_arguments
-
-    assert plain_run_arguments(["run", *args], {}) is None
-
-
-def test_typer_parses_other_commands_and_shell_completion():
-    from heli_cli.cli.app import plain_run_arguments
-
-    assert plain_run_arguments(["table", "outputs"], {}) is None
-    assert plain_run_arguments(["--version"], {}) is None
-    assert plain_run_arguments(["run", "case=1"], {"_HELI_COMPLETE": "complete_bash"}) is None
-    assert plain_run_arguments(["run", "case=1"], {"HOME": "/root"}) == ["case=1"]
-
-
-def test_heli_run_outside_typer_fails_in_one_line_with_exit_2(tmp_path):
+def test_heli_run_fails_in_one_line_with_exit_2(tmp_path):
     out = subprocess.run([sys.executable, "-m", "heli_cli", "run", "case=7"], cwd=tmp_path, capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 2 and out.stderr == "heli: error: case=7: unknown option; allowed: 1, 2, 3\n"
@@ -232,16 +128,18 @@ def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
 def test_a_composition_builds_no_schema_a_previous_one_built():
     """Hydra deep-copies the whole ConfigStore for every composition and ``register`` stores fresh entries: a
     config kept in the entry was built again each time (~13 % of a composition)."""
+    from hydra_loads import hydras_own
     from omegaconf import OmegaConf
 
     from heli_cli.config.compose import compose_config
 
     built = []
     original = OmegaConf.structured
-    compose_config('case="2"')
-    try:
-        OmegaConf.structured = lambda *a, **k: built.append(a) or original(*a, **k)
-        cfg = compose_config('case="2"', "sim.T=5")
-    finally:
-        OmegaConf.structured = original
+    with hydras_own():  # Hydra's loading as a user's process has it, not the test session's shared loads
+        compose_config('case="2"')
+        try:
+            OmegaConf.structured = lambda *a, **k: built.append(a) or original(*a, **k)
+            cfg = compose_config('case="2"', "sim.T=5")
+        finally:
+            OmegaConf.structured = original
     assert built == [] and cfg.sim.T == 5

@@ -7,58 +7,11 @@ only prints what comes back and picks the exit code.
 
 from __future__ import annotations
 
-import gc
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.overrides import MAX_JOBS
-
-
-@contextmanager
-def collector_paused(pause: bool = True):
-    """Python's cyclic garbage collector off inside (if ``pause``), back as it was after.
-
-    For one run's process (``heli run`` without ``-m``): its start-up builds some
-    million objects (numba, Hydra, the composed config), and the collector's full
-    passes over them are a noticeable share of the run. One job leaves a few MB
-    of cyclic garbage (the same for short and long runs),
-    freed at exit. A sweep keeps the collector: its garbage grows with its jobs.
-    """
-    was = gc.isenabled()
-    if pause:
-        gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
-
-
-#: What the helper process of one run imports ahead (``sinks/helper_process.py``): the recording's modules.
-RECORDING_IMPORTS = ("rerun", "heli_cli.sinks.rerun_sink")
-
-
-def ahead_imports(args: list[str]) -> tuple[str, ...]:
-    """The modules a helper process should import ahead for one run of ``heli run ARGS``: the recording's when it
-    may record (``may_record``), else none (no helper)."""
-    return RECORDING_IMPORTS if may_record(args) else ()
-
-
-def may_record(args: list[str]) -> bool:
-    """Whether one run of ``heli run ARGS`` may write a recording: not when its command line switches it off
-    (``rerun.enabled=false``) or only prints (``--cfg``, ``--help``, ...).
-
-    Read off the text before anything is composed, to fork the process that
-    imports rerun ahead (``sinks/helper_process.py``); the composed config
-    decides, and a child forked for a run that records nothing is killed at its end.
-    """
-    from heli_cli.overrides import key_of, split_args, unquote, value_of
-
-    overrides, _, prints = split_args(args)
-    off = {"false", "off", "no", "n", "0"}  # what OmegaConf reads as False for a bool
-    return not prints and not any(key_of(o) == "rerun.enabled" and unquote(value_of(o) or "").lower() in off
-                                  for o in overrides)
 
 
 @contextmanager
@@ -76,8 +29,8 @@ def sweep_ahead(args: list[str], resume: Path | None, single: bool):
     from heli_cli.overrides import search_sweeper, split_args
     from heli_cli.launch.workers import SimWorkers, usable_cores
 
-    # forked first, before counting the jobs imports Hydra: the children import the kernel meanwhile
-    workers = SimWorkers.fork(usable_cores()) if may_batch(args) else None
+    # started first, before counting the jobs imports Hydra: the workers import the kernel meanwhile
+    workers = SimWorkers.start(usable_cores()) if may_batch(args) else None
     jobs = None if resume is not None else expected_jobs(args)  # a resume's jobs are read later, from its folder
     if workers is not None and jobs is not None and jobs < 2:  # one simulation: no core to share
         workers.close()

@@ -1,20 +1,19 @@
 """A worker process that ends with the process that started it, on Linux: no worker outlives its sweep.
 
-A sweep's workers (the processes ``sinks.helper_process`` forks at ``heli run``'s
+A sweep's workers (the process pool ``launch.workers`` starts at ``heli run -m``'s
 start, and the loky workers of Hydra's joblib launcher) simulate and write job
-folders for the ``heli`` process that started them. heli's own ask at the fork;
-a loky worker as it starts (heli's sweeper makes ``die_with_pool_parent`` the
-pool's initializer) and again as its task begins (``launch.task.run_job``: also
-under another sweeper). When that process is killed
-with SIGKILL it cannot stop them: they would go on writing folders that no one
-holds any more, after the sweep's table and lock are gone. On Linux a process
-can ask the kernel to kill it when its parent ends (``prctl(PR_SET_PDEATHSIG)``).
-The parent may have ended before the request was made, so its pid is checked
-right after. Elsewhere nothing is asked: heli's own workers still end when the
-pipe from their parent closes.
+folders for the ``heli`` process that started them. Each asks as it starts (the
+pool's initializer: ``die_with_pool_parent``; heli's sweeper makes it loky's too)
+and a loky worker again as its task begins (``launch.task.run_job``: also under
+another sweeper). When that process is killed with SIGKILL it cannot stop them:
+they would go on writing folders that no one holds any more, after the sweep's
+table and lock are gone. On Linux a process can ask the kernel to kill it when
+its parent ends (``prctl(PR_SET_PDEATHSIG)``). The parent may have ended before
+the request was made, so its pid is checked right after. Elsewhere nothing is
+asked.
 
-The kernel's "parent" is the thread that started the process: heli forks its
-workers from its main thread, and loky starts its workers from the thread that
+The kernel's "parent" is the thread that started the process: heli starts its
+pool's workers from its main thread, and loky starts its workers from the thread that
 submits to its pool, or from the pool's manager thread, which lives as long as
 the pool's workers do.
 """

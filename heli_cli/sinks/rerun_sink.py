@@ -18,9 +18,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import sys
-import threading
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -117,19 +114,11 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
 
     ``limits`` = (low, high) per channel [V] draws the saturation limits of
     eq. (9) and fixes the y range of the applied-input panel; None when the
-    plant input is not saturated. The bytes come from ``encode_recording``, in
-    the helper process forked at ``heli run``'s start when there is one
-    (``helper_process``: it has imported rerun meanwhile), else here; heli
-    writes them itself, atomically.
+    plant input is not saturated. The bytes come from ``encode_recording``;
+    heli writes them itself, atomically.
     """
-    from heli_cli.sinks import helper_process
-
-    recording = dict(traj=traj, overrides=list(overrides), config_yaml=config_yaml, metrics=metrics, limits=limits,
-                     bands=bands)
-    try:
-        data = helper_process.call_ahead(encode_recording, recording)
-    except helper_process.NoHelper:
-        data = encode_recording(**recording)
+    data = encode_recording(traj, overrides=list(overrides), config_yaml=config_yaml, metrics=metrics, limits=limits,
+                            bands=bands)
     return _write_bytes(Path(target), data)
 
 
@@ -143,9 +132,8 @@ def encode_recording(traj, *, overrides: list[str], config_yaml: str = "", metri
         if bands is not None:
             send_bands(rec, bands)
 
-    with without_pandas():
-        return encode_stream(layout.APPLICATION_ID, recording_id(overrides),
-                             default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
+    return encode_stream(layout.APPLICATION_ID, recording_id(overrides),
+                         default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
 
 
 #: The default blueprints built in this process, by (limits, bands, measured); a few at most.
@@ -211,40 +199,6 @@ def encode_stream(application_id: str, rec_id: str, default_blueprint, send) -> 
     if not data:
         raise RuntimeError("rerun encoded no data (is rerun disabled by RERUN=off?)")
     return data
-
-
-class _NoPandas:
-    """A meta-path finder under which ``import pandas`` fails (``without_pandas``)."""
-
-    @staticmethod
-    def find_spec(name, path=None, target=None):
-        if name == "pandas" or name.startswith("pandas."):
-            raise ImportError("heli writes this recording without pandas")
-        return None
-
-
-@contextmanager
-def without_pandas():
-    """``import pandas`` fails inside, if this process has not imported pandas and runs no other thread.
-
-    pyarrow imports pandas (a slow import) when it first converts Python
-    objects (every rerun blueprint component, the metadata values), only to see
-    whether they are pandas ones or pandas' missing values: a recording hands it
-    lists, strings and numpy arrays only, so the bytes are the same without it.
-    pyarrow takes a failed import as "no pandas" where pandas is optional and
-    tries again where it needs it (``to_pandas``, ``from_pandas``), so later
-    pandas work in the process is unchanged. With another Python thread running
-    (a sweep's writer or simulations) nothing is blocked: that thread might be
-    importing pandas itself.
-    """
-    block = "pandas" not in sys.modules and threading.active_count() == 1
-    if block:
-        sys.meta_path.insert(0, _NoPandas)
-    try:
-        yield
-    finally:
-        if block:
-            sys.meta_path.remove(_NoPandas)
 
 
 def release() -> None:

@@ -60,8 +60,8 @@ def test_version():
 
 @pytest.mark.parametrize("command", [[], ["run"], ["table"], ["runs"], ["plot"], ["view"], ["verify"], ["experiment"]])
 def test_dash_h_is_dash_dash_help(command):
-    """As the shell runs heli for the top level and ``run`` (its own argument path, ``plain_run_arguments``);
-    the other commands through the same ``main`` in this process (tests/in_process.py)."""
+    """As the shell runs heli for the top level and ``run``; the other commands through the same ``main`` in this
+    process (tests/in_process.py)."""
     if command in ([], ["run"]):
         short = subprocess.run([*HELI, *command, "-h"], capture_output=True, text=True, timeout=60)
         long = subprocess.run([*HELI, *command, "--help"], capture_output=True, text=True, timeout=60)

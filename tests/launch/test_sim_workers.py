@@ -1,14 +1,15 @@
-"""A sweep's simulations in worker processes forked at ``heli run -m``'s start (``launch/workers.py``), and what
-its check hands the launch (``launch/ahead.py``): issue 15, item 1.
+"""A sweep's simulations in a process pool started at ``heli run -m``'s start (``launch/workers.py``), and what
+its check hands the launch (``launch/ahead.py``).
 
-The children are forked only where no other thread runs, which a test process that
+The workers are forked only where no other thread runs, which a test process that
 imported numpy never is: each worker check runs in a fresh Python process that
-forks before it imports numpy (``in_fresh_python``).
+starts them before it imports numpy (``in_fresh_python``).
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 import textwrap
 from concurrent.futures import Future
@@ -21,17 +22,32 @@ from heli_cli.launch.run import may_batch
 
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers are forked on Linux only")
 
+TESTS = Path(__file__).parents[1]
+
 #: Three jobs of a small sweep, as override lists (the fresh interpreters build their plans).
 JOBS = [["controller.c1=[10,15]", "controller.rbf.seed=0", "sim.T=2"],
         ["controller.c1=[8,12]", "controller.rbf.seed=1", "sim.T=2"],
         ["controller=no_blf", "controller.rbf.seed=2", "sim.T=2"]]
 
+#: Defined in every fresh interpreter: whether a child of it is still there (not reaped).
+CHILDREN_LEFT = """
+def children_left():
+    try:
+        os.waitpid(-1, os.WNOHANG)
+        return True
+    except ChildProcessError:
+        return False
+"""
 
-def in_fresh_python(tmp_path: Path, body: str) -> dict:
-    """``test_helper_process.in_fresh_python`` with ``JOBS`` defined."""
-    from tests.sinks.test_helper_process import in_fresh_python as fresh
 
-    return fresh(tmp_path, f"JOBS = {JOBS!r}\n{textwrap.dedent(body)}")
+def in_fresh_python(tmp_path: Path, body: str, timeout: float = 240) -> dict:
+    """Run ``body`` (which sets ``out``, a dict) in a new interpreter in ``tmp_path`` with ``JOBS`` defined; return
+    ``out``. ``children_left()`` tells whether a child of it was left unreaped."""
+    script = (f"import json, os, sys\nsys.path.insert(0, {str(TESTS)!r})\nout = {{}}\n{CHILDREN_LEFT}"
+              f"JOBS = {JOBS!r}\n{textwrap.dedent(body)}\nprint(json.dumps(out))\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 #: The fresh interpreter's check that a worker's result is this process's, bit for bit.
@@ -53,7 +69,7 @@ def plans():
 def test_workers_simulate_what_this_process_would_bit_for_bit(tmp_path):
     out = in_fresh_python(tmp_path, """
         from heli_cli.launch.workers import SimWorkers
-        with SimWorkers.fork(2) as workers:  # before numpy is imported, as in heli run -m
+        with SimWorkers.start(2) as workers:  # before numpy is imported, as in heli run -m
             out["forked"] = workers is not None and len(workers.processes)
             """ + textwrap.indent(SAME_RESULT, " " * 12) + """
             experiments = [p.experiment for p in plans()]
@@ -69,13 +85,13 @@ def test_workers_simulate_what_this_process_would_bit_for_bit(tmp_path):
 @linux_only
 def test_an_error_in_a_worker_is_raised_here_as_it_would_be_in_this_process(tmp_path):
     out = in_fresh_python(tmp_path, """
-        class Broken:  # defined before the fork: the child unpickles it by name
+        class Broken:  # defined before the fork: the worker unpickles it by name
             def run(self):
                 raise ValueError("planned failure (test)")
 
         from heli_cli.launch.workers import SimWorkers
-        with SimWorkers.fork(1) as workers:
-            for where, call in (("child", lambda: workers.submit(Broken()).result(timeout=60)), ("here", Broken().run)):
+        with SimWorkers.start(1) as workers:
+            for where, call in (("worker", lambda: workers.submit(Broken()).result(timeout=60)), ("here", Broken().run)):
                 try:
                     call()
                 except Exception as exc:
@@ -83,26 +99,81 @@ def test_an_error_in_a_worker_is_raised_here_as_it_would_be_in_this_process(tmp_
             out["still_serving"] = workers.submit(Broken.__new__(Broken)).exception(timeout=60) is not None
             out["children"] = len(workers.processes)
     """)
-    assert out == {"child": "ValueError: planned failure (test)", "here": "ValueError: planned failure (test)",
+    assert out == {"worker": "ValueError: planned failure (test)", "here": "ValueError: planned failure (test)",
                    "still_serving": True, "children": 1}
 
 
 @linux_only
-def test_a_killed_worker_leaves_its_simulations_to_this_process(tmp_path):
+def test_the_workers_are_a_standard_library_process_pool_forked_at_once(tmp_path):
+    out = in_fresh_python(tmp_path, """
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        from heli_cli.launch.workers import SimWorkers
+        with SimWorkers.start(2) as workers:  # every worker forked here, before numpy or any thread of the pool
+            out["pool"] = isinstance(workers.pool, ProcessPoolExecutor)
+            out["workers"] = sorted(p.pid for p in workers.processes) == sorted(
+                p.pid for p in multiprocessing.active_children()) and len(workers.processes)
+        out["children_left"] = children_left()
+    """)
+    assert out == {"pool": True, "workers": 2, "children_left": False}
+
+
+@linux_only
+def test_a_killed_worker_breaks_the_pool_and_no_later_job_is_sent_to_it(tmp_path):
     out = in_fresh_python(tmp_path, """
         import signal
         from heli_cli.launch.workers import SimWorkers
-        with SimWorkers.fork(1) as workers:
+        with SimWorkers.start(1) as workers:
             """ + textwrap.indent(SAME_RESULT, " " * 12) + """
             experiments = [p.experiment for p in plans()]
-            workers.submit(experiments[0]).result(timeout=120)  # the child is up and has loaded the kernel
+            workers.submit(experiments[0]).result(timeout=120)  # the worker is up and has loaded the kernel
             os.kill(workers.processes[0].pid, signal.SIGKILL)
-            results = [workers.submit(e).result(timeout=120) for e in experiments]
-            out["same"] = [same(r, e.run()) for r, e in zip(results, experiments)]
-            out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules
+            out["after"] = type(workers.submit(experiments[1]).exception(timeout=60)).__name__
+            try:
+                workers.submit(experiments[2])
+                out["later"] = "accepted"
+            except RuntimeError as exc:
+                out["later"] = type(exc).__name__
         out["children_left"] = children_left()
     """)
-    assert out == {"same": [True, True, True], "kernel_imported_here": True, "children_left": False}
+    assert out == {"after": "BrokenProcessPool", "later": "BrokenProcessPool", "children_left": False}
+
+
+@linux_only
+def test_a_sweep_whose_workers_die_simulates_its_jobs_here_with_the_same_numbers(tmp_path, in_tmp):
+    from in_process import heli_main
+
+    sweep = ["-m", "controller.c1=[10,15],[8,12]", "controller.rbf.seed=0,1,2", "sim.T=1", "output.summary=false",
+             "rerun.enabled=false"]
+    out = in_fresh_python(tmp_path, f"""
+        from heli_cli.launch import workers
+        real = workers.simulate_packed
+
+        def dies_at_its_second_job(experiment, calls=[]):  # each worker has its own list (forked)
+            calls.append(experiment)
+            if len(calls) == 2:
+                os._exit(1)
+            return real(experiment)
+
+        workers.simulate_packed = dies_at_its_second_job
+        from heli_cli.cli.app import main
+        sys.argv = ["heli", "run", *{sweep!r}, "hydra.sweep.dir=sweep"]
+        try:
+            main()
+        except SystemExit as exc:
+            out["code"] = exc.code
+        out["kernel_imported_here"] = "heli_cli.sim.compiled" in sys.modules  # the jobs after the crash ran here
+        out["children_left"] = children_left()
+    """)
+    assert out == {"code": 0, "kernel_imported_here": True, "children_left": False}
+    here = heli_main("run", *sweep, "hydra.sweep.dir=threads", cwd=in_tmp)  # this process has threads: no workers
+    assert here.returncode == 0, here.stderr
+    folders = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
+    assert len(folders) == 6 and folders == sorted(p.name for p in (in_tmp / "threads").iterdir() if p.is_dir())
+    for name in folders:
+        a = json.loads((tmp_path / "sweep" / name / "metrics.json").read_text())
+        b = json.loads((in_tmp / "threads" / name / "metrics.json").read_text())
+        assert a["status"] == "ok" and a["metrics"] == b["metrics"], name
 
 
 @linux_only
@@ -110,7 +181,7 @@ def test_closing_the_workers_ends_a_simulation_in_progress_at_once_and_reaps_the
     out = in_fresh_python(tmp_path, """
         import time
         from heli_cli.launch.workers import SimWorkers
-        workers = SimWorkers.fork(1)  # before numpy is imported (compose_config imports it)
+        workers = SimWorkers.start(1)  # before numpy is imported (compose_config imports it)
         from heli_cli.config.compose import compose_config
         from heli_cli.config.plan import build_plan
         warm = build_plan(compose_config("sim.T=0.1")).experiment
@@ -137,7 +208,7 @@ def test_closing_the_workers_ends_a_simulation_in_progress_at_once_and_reaps_the
             out["later"] = "refused"
         out["children_left"] = children_left()
     """)
-    assert out["simulating"] and out["error"] == "_Closed" and out["waited_s"] < 2.0 and not out["children_left"]
+    assert out["simulating"] and out["error"] == "BrokenProcessPool" and out["waited_s"] < 2.0 and not out["children_left"]
     assert out["later"] == "refused"
 
 
