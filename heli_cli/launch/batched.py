@@ -112,6 +112,7 @@ class _Batcher:
 
         self.workers = workers  #: ``launch.workers.SimWorkers``: simulate there instead (threads=None only)
         self.sent: list = []  #: the futures given to the workers, cancelled at ``close`` if not begun
+        self.workers_lost = False  #: the workers' pool broke: jobs are simulated by the task
         self.pool = None if workers is not None else ThreadPoolExecutor(
             max_workers=default_threads() if threads is None else max(1, int(threads)), thread_name_prefix="heli-batched")
 
@@ -119,7 +120,13 @@ class _Batcher:
         from heli_cli.launch import job as job_module
 
         if self.workers is not None:
-            job.future = self.workers.submit(job.plan.experiment)
+            try:
+                job.future = self.workers.submit(job.plan.experiment)
+            except Exception as exc:  # noqa: BLE001  a worker died (BrokenProcessPool): the task simulates it here
+                if not self.workers_lost:
+                    log.warning("a simulation worker process ended (%s); the sweep's jobs run in this process", exc)
+                self.workers_lost = True
+                return
             self.sent = [f for f in self.sent if not f.done()] + [job.future]
         else:
             job.future = self.pool.submit(job_module.simulate_plan, job.plan)
