@@ -5,10 +5,10 @@
 # minimised: the tracking RMSE rmse_z1 [rad] and the control energy control_energy [V^2 s] (each the
 # mean of the two axes). The envelope is a constraint: a trial that is not ok (its barrier crossed)
 # returns +inf for both, and the front holds the feasible trials only.
-# 40 trials of 10 s on the paper's plant (Case 1) in generations of 8, then the 9 grid points;
-# about 1 min on 2 cores. Longer: heli experiment tune_gains sim.T=40 hydra.sweeper.n_trials=80
+# 128 trials of 10 s on the paper's plant (Case 1) in generations of 16, then the 9 grid points;
+# about 1 min on 2 cores. Longer runs: heli experiment tune_gains sim.T=40 hydra.sweeper.n_trials=256
 # Post step tune (heli_cli/studies/tune.py): the front, the chosen point (the knee), the grid.
-description: Tune c1, c2 on Case 1 with Optuna NSGA-II - RMSE vs control energy, envelope kept; 40 trials of 10 s + 9 grid runs, about 1 min
+description: Tune c1, c2 on Case 1 with Optuna NSGA-II - RMSE vs control energy, envelope kept; 128 trials of 10 s + 9 grid runs, about 1 min
 overrides:
   - case=1
   - sim.T=10
@@ -17,9 +17,9 @@ overrides:
   - hydra/sweeper=optuna
   - hydra/sweeper/sampler=nsgaii
   - hydra.sweeper.sampler.seed=0
-  - hydra.sweeper.sampler.population_size=8
-  - hydra.sweeper.n_trials=40
-  - hydra.sweeper.n_jobs=8
+  - hydra.sweeper.sampler.population_size=16
+  - hydra.sweeper.n_trials=128
+  - hydra.sweeper.n_jobs=16
   - hydra.sweeper.direction=[minimize,minimize]
   - objective=[rmse_z1,control_energy]
   - controller.c1.0=tag(log,interval(5.0,20.0))

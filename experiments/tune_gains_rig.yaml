@@ -3,8 +3,8 @@
 # printed gains keep the envelope, with the smallest margin: experiments/rig.yaml), sim.dt = 0.5 ms.
 # Same search box (0.5x-2x the paper's c1 and c2 on a log scale), NSGA-II seeded, RMSE vs control energy,
 # the envelope a constraint (+inf for a trial that is not ok), then the 9 grid points of rig_gains_adaptive.
-# 24 trials of 10 s in generations of 8 on the numpy digital loop; about 3 min on 2 cores.
-description: Tune c1, c2 on the rig (full, T_s = 20 ms) with Optuna NSGA-II - RMSE vs control energy; 24 trials of 10 s + 9 grid runs, about 3 min
+# 96 trials of 10 s in generations of 16 on the numpy digital loop, then the 9 grid points; about 4 min on 2 cores.
+description: Tune c1, c2 on the rig (full, T_s = 20 ms) with Optuna NSGA-II - RMSE vs control energy; 96 trials of 10 s + 9 grid runs, about 4 min
 overrides:
   - rig=quanser
   - sim.dt=0.0005
@@ -17,9 +17,9 @@ overrides:
   - hydra/sweeper=optuna
   - hydra/sweeper/sampler=nsgaii
   - hydra.sweeper.sampler.seed=0
-  - hydra.sweeper.sampler.population_size=8
-  - hydra.sweeper.n_trials=24
-  - hydra.sweeper.n_jobs=8
+  - hydra.sweeper.sampler.population_size=16
+  - hydra.sweeper.n_trials=96
+  - hydra.sweeper.n_jobs=16
   - hydra.sweeper.direction=[minimize,minimize]
   - objective=[rmse_z1,control_energy]
   - controller.c1.0=tag(log,interval(5.0,20.0))

@@ -223,12 +223,15 @@ def _recordings_left(outcome: SweepOutcome) -> bool:
 
 
 def search_best(sweep_dir: Path) -> str | None:
-    """A search's line (``hydra/sweeper=optuna``): its best values and objective, from the file the sweeper wrote
-    at its end (``run_folder.SEARCH_RESULT``); None for a sweep without it."""
+    """A search's line (``hydra/sweeper=optuna``): its best values and objective (a multi-objective search: how many
+    trials are Pareto-optimal), from the file the sweeper wrote at its end (``run_folder.SEARCH_RESULT``); None for
+    a sweep without it."""
     from heli_cli.sinks.run_folder import SEARCH_RESULT, load_yaml
 
     path = sweep_dir / SEARCH_RESULT
     result = load_yaml(path)
+    if isinstance(result, dict) and isinstance(result.get("solutions"), list):  # a multi-objective search
+        return f"search: {len(result['solutions'])} Pareto-optimal trial(s); {shown(path)}"
     if not isinstance(result, dict) or not isinstance(result.get("best_params"), dict):
         return None
     params = " ".join(f"{k}={v}" for k, v in result["best_params"].items())

@@ -62,6 +62,16 @@ def test_a_job_with_two_objectives_returns_both_and_inf_for_both_when_not_ok():
     assert list(crossed) == [math.inf, math.inf] and crossed.status == "barrier_crossed"
 
 
+def test_a_multi_objective_search_names_its_pareto_trials_in_one_line(tmp_path):
+    from heli_cli.launch.sweep import search_best
+
+    (tmp_path / "optimization_results.yaml").write_text(
+        "name: optuna\nsolutions:\n- params: {controller.c1.0: 5.0}\n  values: [0.1, 2.0]\n"
+        "- params: {controller.c1.0: 9.0}\n  values: [0.05, 3.0]\n")
+    line = search_best(tmp_path)
+    assert line.startswith("search: 2 Pareto-optimal trial(s); ") and line.endswith("optimization_results.yaml")
+
+
 SEARCH = ("hydra/sweeper=optuna", "hydra/sweeper/sampler=nsgaii", "hydra.sweeper.sampler.seed=0",
           "hydra.sweeper.n_trials=2", "controller.c1.0=interval(5,20)", "sim.T=0.2", "rerun.enabled=false",
           "hydra.sweep.dir=sw")
@@ -90,6 +100,7 @@ SMALL = ("sim.T=0.2", "hydra.sweeper.n_trials=4", "hydra.sweeper.n_jobs=2", "hyd
 def test_a_small_tuning_study_writes_a_non_dominated_front_and_chooses_its_knee(in_tmp):
     result = heli("experiment", "tune_gains", *SMALL)
     assert result.exit_code == 0, result.output
+    assert "Pareto-optimal trial(s); " in result.output
     (sweep,) = (in_tmp / "outputs" / "experiments" / "tune_gains").glob("*/*")
     tables = sweep / "tables"
     for name in ("pareto.csv", "pareto.md", "trials.csv", "grid.csv", "grid.md", "claims.md"):
