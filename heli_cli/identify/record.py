@@ -25,6 +25,8 @@ RATE_COLUMNS = ("pitch_rate", "yaw_rate")
 RECORD_BYTES = 1 << 30
 #: The fewest samples a record may have: enough for the derivative filter and a few windows.
 MIN_SAMPLES = 100
+#: The most samples a record may have: the fit holds a Jacobian of about 20 numbers per sample and axis.
+MAX_SAMPLES = 200_000
 #: How far one sample step may differ from the median step, relative to it.
 STEP_TOLERANCE = 1e-3
 
@@ -76,7 +78,7 @@ def read_record(path: str | os.PathLike, key: str = "RECORD") -> Record:
 
 def check_record(frame, name: str, key: str = "RECORD") -> Record:
     """A ``Record`` from a DataFrame; ``KeyedError`` for a missing column, a non-number, NaN/inf,
-    a time that does not increase, an uneven sample time or too few samples."""
+    a time that does not increase, an uneven sample time, too few or too many samples."""
     def bad(message: str) -> KeyedError:
         return KeyedError(key, f"{name}: {message}")
 
@@ -100,6 +102,8 @@ def check_record(frame, name: str, key: str = "RECORD") -> Record:
     n = len(values["t"])
     if n < MIN_SAMPLES:
         raise bad(f"{n} samples; at least {MIN_SAMPLES} are needed")
+    if n > MAX_SAMPLES:
+        raise bad(f"{n} samples, more than the {MAX_SAMPLES} heli identify fits; cut the record or decimate it")
     step = np.diff(values["t"])
     back = np.flatnonzero(step <= 0)
     if back.size:

@@ -143,9 +143,6 @@ def _fit(fit: dict) -> dict:
 
 def figure(ident: Identification, record_name: str, validation=None):
     """Measured against simulated angles per axis (each window's simulation a segment); a column per record."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from heli_cli.plots.style import RUN_COLOURS, paper_style, width_inches

@@ -38,6 +38,15 @@ def _few(f):
     return f.head(50)
 
 
+def _many(f):
+    import pandas as pd
+
+    from heli_cli.identify.record import MAX_SAMPLES
+
+    n = MAX_SAMPLES + 1
+    return pd.DataFrame({"t": np.arange(n) * 0.001, **{c: np.zeros(n) for c in ("pitch", "yaw", "u_pitch", "u_yaw")}})
+
+
 def _text(f):
     f["yaw"] = f["yaw"].astype(object)
     f.loc[3, "yaw"] = "x"
@@ -50,6 +59,7 @@ BAD = {
     "backwards": (_backwards, "time column t does not increase at row 8"),
     "uneven": (_uneven, "uneven sample time: the step before row 8 is 0.013 s"),
     "few": (_few, "50 samples; at least 100 are needed"),
+    "many": (_many, "200001 samples, more than the 200000 heli identify fits"),
     "text": (_text, "column yaw holds values that are not numbers"),
 }
 
