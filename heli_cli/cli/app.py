@@ -7,6 +7,7 @@ imports happen inside the commands, so ``heli --help`` stays fast.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import List, Optional
 
@@ -17,32 +18,32 @@ from heli_cli.cli.completion import answer_run_completion, shell_completion
 from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_sweep, signals_interrupt
 from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
+from heli_cli.cli.help_format import HeliGroup
 from heli_cli.cli.export import export_app
 from heli_cli.cli.identify import identify
 from heli_cli.cli.plot import plot
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
+from heli_cli.cli.version import version, version_line
 from heli_cli.cli.view import view
 from heli_cli.overrides import MAX_JOBS
 
 app = typer.Typer(
-    help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
+    cls=HeliGroup, help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
     no_args_is_help=True, pretty_exceptions_enable=False, context_settings={"help_option_names": ["-h", "--help"]},
 )
 
 
 def _version(value: bool) -> None:
     if value:
-        import heli_cli
-
-        typer.echo(f"heli {heli_cli.__version__}")
+        typer.echo(version_line())
         raise typer.Exit()
 
 
 @app.callback()
 def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                        help="Print heli's version and exit."),
+                                        help="Print heli's version and commit, and exit."),
            shell: Optional[str] = typer.Option(None, "-sc", "--shell-completion", callback=shell_completion,
                                                is_eager=True, hidden=True)) -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
@@ -102,8 +103,11 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
+    from heli_cli.sinks.helper_process import helper_ahead
+
     single = resume is None and not sweep.is_multirun(arguments)
-    with launch_run.sweep_ahead(arguments, resume, single) as ahead:
+    with helper_ahead(launch_run.ahead_imports(arguments) if single else ()), launch_run.collector_paused(single), \
+            launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
             args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
             if launch_run.is_print_request(args):  # --cfg, --help, ...: Hydra prints and runs nothing
@@ -111,8 +115,6 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
                 return
         except (KeyedError, ResumeError) as exc:
             fail(str(exc).removeprefix("override: "))
-        except KeyboardInterrupt:  # Ctrl-C during the check: no folder is made before it passes
-            fail("interrupted before the run folder was made; nothing was written", code=130)
         if sweep.is_multirun(args):
             _run_sweep(args, ahead)
         else:
@@ -164,7 +166,28 @@ app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
 app.command("identify")(identify)
+app.command("version")(version)
 app.add_typer(export_app, name="export")
+
+
+def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
+    """``ARGS`` of ``heli run ARGS`` when typer would hand them to ``run`` unchanged; None otherwise.
+
+    typer hands every argument of ``heli run`` through as it is (``HYDRA_ARGS``)
+    except its own: ``-h``/``--help`` (also within short flags such as ``-mh``),
+    ``--resume``, ``--max-jobs``, the first ``--`` and shell completion (an
+    ``..._COMPLETE`` variable). Without those, ``main`` calls ``run_arguments`` directly: parsing
+    with typer 0.29 builds a pydantic adapter per parameter, and importing
+    pydantic for that is start-up time a run does not need.
+    """
+    if argv[:1] != ["run"] or any(name.endswith("_COMPLETE") for name in environ):
+        return None
+    args = argv[1:]
+    for arg in args:
+        if arg in ("--", "--help") or arg.startswith(("--resume", "--max-jobs")) or (
+                arg.startswith("-") and not arg.startswith("--") and "h" in arg):
+            return None
+    return args
 
 
 #: The allocator of pyarrow's default memory pool in a heli process (a user's own setting wins). Its default,
@@ -178,7 +201,23 @@ def main() -> None:
     os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
     if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
         return
-    app()
+    args = plain_run_arguments(sys.argv[1:], os.environ)
+    if args is None:
+        app()
+        return
+    try:  # what typer's standalone mode does with the command's outcome
+        run_arguments(args)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        sys.exit(130)
+    except EOFError:
+        typer.echo("", err=True)
+        typer.echo("Aborted!", err=True)
+        sys.exit(1)
+    except BrokenPipeError:  # the reader of our output went away
+        sys.exit(1)
+    sys.exit(0)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,9 @@ from typing import List
 
 import typer
 
-export_app = typer.Typer(help="Export runs and sweeps to other tools.", no_args_is_help=True, add_completion=False,
+from heli_cli.cli.help_format import HeliGroup
+
+export_app = typer.Typer(cls=HeliGroup, help="Export runs and sweeps to other tools.", no_args_is_help=True, add_completion=False,
                          pretty_exceptions_enable=False)
 
 

@@ -55,7 +55,7 @@ def test_hydras_own_query_works_through_heli_run():
 
 def test_version():
     out = subprocess.run([*HELI, "--version"], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and out.stdout.strip() == f"heli {heli_cli.__version__}"
+    assert out.returncode == 0 and out.stdout.startswith(f"heli {heli_cli.__version__} (")
 
 
 @pytest.mark.parametrize("command", [[], ["run"], ["table"], ["runs"], ["plot"], ["view"], ["verify"], ["experiment"]])

@@ -38,3 +38,51 @@ def test_an_unknown_key_or_option_names_the_nearest(tmp_path, override, nearest)
 def test_a_word_near_nothing_gets_no_guess(tmp_path):
     line = _error_line(heli_main("run", "zzzzqqq=1", cwd=tmp_path))
     assert "did you mean" not in line and "allowed keys" in line
+
+
+VERSION_LINE = r"heli \S+ \((commit [0-9a-f]{12}(, uncommitted changes)?|no git checkout)\)"
+
+
+def test_version_names_the_commit():
+    import re
+
+    done = heli_main("--version")
+    assert done.returncode == 0 and re.fullmatch(VERSION_LINE, done.stdout.strip())
+
+
+def test_heli_version_lists_the_commit_and_the_libraries():
+    import re
+    from importlib.metadata import version
+
+    done = heli_main("version")
+    lines = done.stdout.splitlines()
+    assert done.returncode == 0 and re.fullmatch(VERSION_LINE, lines[0])
+    assert f"  hydra-core {version('hydra-core')}" in lines and f"  rerun-sdk {version('rerun-sdk')}" in lines
+
+
+def _help_pages():
+    import typer.main
+
+    from heli_cli.cli.app import app
+
+    group = typer.main.get_command(app)
+    pages = [()]
+    for name, command in group.commands.items():
+        pages.append((name,))
+        pages += [(name, sub) for sub in getattr(command, "commands", {})]
+    return pages
+
+
+@pytest.mark.parametrize("command", _help_pages(), ids=lambda c: " ".join(c) or "heli")
+def test_help_shows_no_bool_type_and_keeps_its_brackets(command):
+    import re
+
+    done = heli_main(*command, "--help")
+    assert done.returncode == 0
+    assert "<bool>" not in done.stdout
+    assert not re.search(r"[a-z] \.(\s|$)", done.stdout), done.stdout  # "[default: ...]" eaten as a Rich tag
+
+
+def test_a_default_in_brackets_is_shown():
+    text = " ".join(heli_main("table", "--help").stdout.replace("│", " ").split())
+    assert "json [default: from --out, else md]." in text
