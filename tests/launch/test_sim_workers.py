@@ -395,3 +395,20 @@ def test_every_column_of_a_packed_trajectorys_time_series_is_contiguous_and_equa
     assert all(column.flags.c_contiguous for column in back.columns().values())
     assert not all(column.flags.c_contiguous for column in traj.columns().values())
     assert back.to_arrow().equals(traj.to_arrow())
+
+
+#: Hand-made process plumbing the standard library's pools replace: forks, pipes, import blockers, the collector off.
+PLUMBING = {("os", "fork"), ("os", "forkpty"), ("os", "pipe"), ("sys", "meta_path"), ("gc", "disable"), ("gc", "freeze")}
+
+
+def test_heli_starts_its_processes_through_the_standard_library_only():
+    import ast
+
+    package = Path(__file__).parents[2] / "heli_cli"
+    found = []
+    for path in sorted(package.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
+                    and (node.value.id, node.attr) in PLUMBING):
+                found.append(f"{path.relative_to(package)}:{node.lineno}: {node.value.id}.{node.attr}")
+    assert found == []

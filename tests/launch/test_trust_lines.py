@@ -333,3 +333,17 @@ def test_a_killed_sweep_leaves_no_worker_behind(tmp_path, launcher):
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+def test_a_stop_during_the_check_is_one_line_and_exit_130(in_tmp, monkeypatch):
+    """Ctrl-C while ``heli run`` checks its arguments (a sweep's check can take seconds): no folder exists yet."""
+    from heli_cli.launch import run as launch_run
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(launch_run, "prepare", stopped)
+    done = heli_main("run", "-m", "case=1,2", *SHORT, "hydra.sweep.dir=sw")
+    assert done.returncode == 130, done.stderr
+    assert done.stderr == "heli: error: interrupted before the run folder was made; nothing was written\n"
+    assert not (in_tmp / "sw").exists()
