@@ -7,7 +7,6 @@ imports happen inside the commands, so ``heli --help`` stays fast.
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 from typing import List, Optional
 
@@ -27,6 +26,7 @@ from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
 from heli_cli.cli.version import version, version_line
 from heli_cli.cli.view import view
+from heli_cli.cli.watch import watch
 from heli_cli.overrides import MAX_JOBS
 
 app = typer.Typer(
@@ -103,11 +103,8 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
-    from heli_cli.sinks.helper_process import helper_ahead
-
     single = resume is None and not sweep.is_multirun(arguments)
-    with helper_ahead(launch_run.ahead_imports(arguments) if single else ()), launch_run.collector_paused(single), \
-            launch_run.sweep_ahead(arguments, resume, single) as ahead:
+    with launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
             args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
             if launch_run.is_print_request(args):  # --cfg, --help, ...: Hydra prints and runs nothing
@@ -115,6 +112,8 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
                 return
         except (KeyedError, ResumeError) as exc:
             fail(str(exc).removeprefix("override: "))
+        except KeyboardInterrupt:  # Ctrl-C during the check: no folder is made before it passes
+            fail("interrupted before the run folder was made; nothing was written", code=130)
         if sweep.is_multirun(args):
             _run_sweep(args, ahead)
         else:
@@ -162,32 +161,13 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
+app.command("watch")(watch)
 app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
 app.command("identify")(identify)
 app.command("version")(version)
 app.add_typer(export_app, name="export")
-
-
-def plain_run_arguments(argv: list[str], environ) -> list[str] | None:
-    """``ARGS`` of ``heli run ARGS`` when typer would hand them to ``run`` unchanged; None otherwise.
-
-    typer hands every argument of ``heli run`` through as it is (``HYDRA_ARGS``)
-    except its own: ``-h``/``--help`` (also within short flags such as ``-mh``),
-    ``--resume``, ``--max-jobs``, the first ``--`` and shell completion (an
-    ``..._COMPLETE`` variable). Without those, ``main`` calls ``run_arguments`` directly: parsing
-    with typer 0.29 builds a pydantic adapter per parameter, and importing
-    pydantic for that is start-up time a run does not need.
-    """
-    if argv[:1] != ["run"] or any(name.endswith("_COMPLETE") for name in environ):
-        return None
-    args = argv[1:]
-    for arg in args:
-        if arg in ("--", "--help") or arg.startswith(("--resume", "--max-jobs")) or (
-                arg.startswith("-") and not arg.startswith("--") and "h" in arg):
-            return None
-    return args
 
 
 #: The allocator of pyarrow's default memory pool in a heli process (a user's own setting wins). Its default,
@@ -201,23 +181,7 @@ def main() -> None:
     os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
     if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
         return
-    args = plain_run_arguments(sys.argv[1:], os.environ)
-    if args is None:
-        app()
-        return
-    try:  # what typer's standalone mode does with the command's outcome
-        run_arguments(args)
-    except typer.Exit as exc:
-        sys.exit(exc.exit_code)
-    except KeyboardInterrupt:
-        sys.exit(130)
-    except EOFError:
-        typer.echo("", err=True)
-        typer.echo("Aborted!", err=True)
-        sys.exit(1)
-    except BrokenPipeError:  # the reader of our output went away
-        sys.exit(1)
-    sys.exit(0)
+    app()
 
 
 if __name__ == "__main__":
