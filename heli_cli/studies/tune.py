@@ -95,7 +95,8 @@ def objective_names(overrides) -> list[str]:
 
 def trial_rows(table, names, search_keys):
     """One row per trial in the order the sampler asked for them: ``trial`` (from 1), the searched gains, the
-    two objectives, ``status``, ``feasible`` and ``front``."""
+    two objectives, ``status``, ``feasible``, ``repeats`` (the earlier trial with the same gains, 0 if none: NSGA-II's
+    crossover can ask for a point again) and ``front`` (a repeat is not on it again)."""
     import pandas as pd
 
     rows = []
@@ -110,11 +111,39 @@ def trial_rows(table, names, search_keys):
                      **{k: row.get(k) for k in search_keys}, **dict(zip(names, values)),
                      "status": str(row.get("status")), "feasible": ok})
     trials = pd.DataFrame(rows).sort_values("trial").reset_index(drop=True)
+    first_of = {}
+    trials["repeats"] = [first_of.setdefault(tuple(r[k] for k in search_keys), int(r["trial"])) for _, r in
+                         trials.iterrows()]
+    trials["repeats"] = trials["repeats"].where(trials["repeats"] != trials["trial"], 0)
     trials["front"] = False
-    good = trials.index[trials["feasible"]]
+    good = trials.index[trials["feasible"] & (trials["repeats"] == 0)]
     if len(good):
         trials.loc[good, "front"] = ~dominated(trials.loc[good, names].to_numpy())
     return trials
+
+
+def search_box(overrides) -> dict[str, tuple[float, float]]:
+    """The searched keys' bounds from the study's ``KEY=interval(low,high)`` lines (also inside ``tag(log,...)``)."""
+    from heli_cli.overrides import key_of, value_of
+
+    box = {}
+    for line in overrides:
+        match = re.search(r"interval\(\s*([^,()]+)\s*,\s*([^,()]+)\s*\)", value_of(line) or "")
+        if match:
+            box[key_of(line)] = (float(match.group(1)), float(match.group(2)))
+    return box
+
+
+def corner_gains(grid_row, box) -> list[str]:
+    """The searched keys at which a grid point (``controller.c1=[a,b]`` values) sits on an end of the box."""
+    ends = []
+    for key in GRID_KEYS:
+        values = [float(v) for v in str(grid_row.get(key, "")).strip("[]").split(",") if v.strip()]
+        for i, v in enumerate(values):
+            low_high = box.get(f"{key}.{i}")
+            if low_high is not None and any(math.isclose(v, end) for end in low_high):
+                ends.append(f"{key}.{i}")
+    return ends
 
 
 def grid_overrides(first_job_overrides, search_keys) -> list[str]:
@@ -190,7 +219,7 @@ def _num(value) -> str:
         return str(value)
 
 
-def claims_text(trials, chosen, grid, grid_pick, reached, names, units, settings) -> str:
+def claims_text(trials, chosen, grid, grid_pick, reached, names, units, settings, corner=()) -> str:
     """``claims.md``: the search's settings, the chosen point and rule, the front, the grid comparison."""
     from heli_cli.sinks.markup import md_table
 
@@ -199,7 +228,8 @@ def claims_text(trials, chosen, grid, grid_pick, reached, names, units, settings
     lines = ["# Tuning study: Pareto front of the adaptive controller's gains", "",
              f"Settings: {settings}", "",
              f"{n} trials, {n_ok} feasible (status ok, inside the envelope), {n_front} on the front. A trial that is "
-             "not ok returned +inf for both objectives to the sampler; infeasible trials are not on the front.", "",
+             "not ok returned +inf for both objectives to the sampler; infeasible trials are not on the front. "
+             f"{int((trials['repeats'] > 0).sum())} trial(s) repeat an earlier trial's gains (counted once).", "",
              f"Objectives (minimised): {', '.join(f'{a} [{u}]' for a, u in zip(names, units))}, each the mean of the "
              "two axes.", ""]
     if chosen is None:
@@ -221,6 +251,10 @@ def claims_text(trials, chosen, grid, grid_pick, reached, names, units, settings
             if reached is None:
                 lines.append(f"**Not reached**: none of the tuner's {n} trials is feasible and no worse than the "
                              "grid's choice in both objectives.")
+                if corner and len(corner) == len(search_keys):
+                    lines.append("The grid's choice has every searched gain at an end of the search box (a corner, "
+                                 "which the grid evaluates by construction and a sampler drawing inside the box "
+                                 "almost never reaches).")
             else:
                 lines.append(f"The tuner reached a feasible point no worse than the grid's choice in both objectives "
                              f"at trial {reached} of {n} (the grid needed all {len(grid)} evaluations to find its "
@@ -280,7 +314,7 @@ def tune(context) -> None:
     written = []
     pareto = front.sort_values(names[0]).assign(chosen=lambda f: f["trial"] == chosen_trial)
     for fmt in ("csv", "md"):
-        written.append(export.write(pareto.drop(columns=["front", "feasible"]), out / f"pareto.{fmt}", fmt, 4))
+        written.append(export.write(pareto.drop(columns=["front", "feasible", "repeats"]), out / f"pareto.{fmt}", fmt, 4))
     written.append(export.write(trials, out / "trials.csv", "csv", 4))
     if grid is not None:
         for fmt in ("csv", "md"):
@@ -289,7 +323,8 @@ def tune(context) -> None:
     first_dir = Path(str(table.sort_values("path")["path"].iloc[0]))
     settings = (f"`{' '.join(o for o in first.get('overrides', []) if o.split('=', 1)[0] not in search_keys)}`; "
                 f"{search_settings(first_dir)}")
-    write_text(out / "claims.md", claims_text(trials, chosen, grid, grid_pick, reached, names, units, settings))
+    corner = corner_gains(grid_pick, search_box(context.study.overrides)) if grid_pick is not None else []
+    write_text(out / "claims.md", claims_text(trials, chosen, grid, grid_pick, reached, names, units, settings, corner))
     written.append(out / "claims.md")
     feasible_pts = trials.loc[trials["feasible"], names].to_numpy()
     fig = pareto_front_figure(feasible_pts, front[names].to_numpy(),

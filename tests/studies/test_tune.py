@@ -12,7 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.studies.tune import dominated, evaluations_to_reach, feasible, knee, objective, objective_names
+from heli_cli.studies.tune import (corner_gains, dominated, evaluations_to_reach, feasible, knee, objective,
+                                   objective_names, search_box, trial_rows)
 
 pytest.importorskip("hydra_plugins.hydra_optuna_sweeper")
 
@@ -48,6 +49,26 @@ def test_evaluations_to_reach_counts_the_first_feasible_trial_no_worse_in_both()
                            "control_energy": [1.0, 5.0, 4.0, 3.0], "feasible": [False, True, True, True]})
     assert evaluations_to_reach(trials, NAMES, [0.2, 4.0]) == 3
     assert evaluations_to_reach(trials, NAMES, [0.1, 1.0]) is None
+
+
+def test_a_repeated_trial_is_on_the_front_once_and_an_infeasible_one_never():
+    table = pd.DataFrame({"path": [f"sw/{k}_x" for k in range(4)], "controller.c1.0": [5.0, 9.0, 5.0, 20.0],
+                          "status": ["ok", "ok", "ok", "barrier_crossed"], "rmse_z1_1": [0.2, 0.1, 0.2, 0.01],
+                          "rmse_z1_2": [0.2, 0.1, 0.2, 0.01], "control_energy_1": [1.0, 2.0, 1.0, 0.1],
+                          "control_energy_2": [1.0, 2.0, 1.0, 0.1], "time_outside_1": 0.0, "time_outside_2": 0.0})
+    trials = trial_rows(table, NAMES, ["controller.c1.0"])
+    assert trials["repeats"].tolist() == [0, 0, 1, 0]
+    assert trials["front"].tolist() == [True, True, False, False] and trials["feasible"].tolist() == [True] * 3 + [False]
+
+
+def test_the_grid_choice_at_a_corner_of_the_search_box():
+    box = search_box(["controller.c1.0=tag(log,interval(5.0,20.0))", "controller.c1.1=interval(7.5, 30)",
+                      "controller.c2.0=tag(log,interval(7.5,30.0))", "controller.c2.1=tag(log,interval(7.5,30.0))",
+                      "sim.T=10"])
+    assert box == {"controller.c1.0": (5.0, 20.0), "controller.c1.1": (7.5, 30.0), "controller.c2.0": (7.5, 30.0),
+                   "controller.c2.1": (7.5, 30.0)}
+    assert len(corner_gains({"controller.c1": "[5.0,7.5]", "controller.c2": "[30.0,30.0]"}, box)) == 4
+    assert corner_gains({"controller.c1": "[10.0,15.0]", "controller.c2": "[15.0,30.0]"}, box) == ["controller.c2.1"]
 
 
 def test_a_job_with_two_objectives_returns_both_and_inf_for_both_when_not_ok():
