@@ -10,7 +10,7 @@ import typer
 
 
 def _joined(values: Optional[List[str]]) -> list[str]:
-    from heli_cli.tables.query import split_list
+    from heli_cli.tables.conditions import split_list
 
     return [item for v in values or [] for item in split_list(v)]
 
@@ -71,7 +71,7 @@ def _indexed(root: Path, limit: int, plain: bool, where: list[str], sort: list[s
     """The jobs under ``root`` from its run index: filtered, sorted, as listing rows or the ``columns`` asked for."""
     from heli_cli.cli.common import fail
     from heli_cli.tables import index
-    from heli_cli.tables.query import QueryError
+    from heli_cli.tables.conditions import QueryError
 
     try:
         db = index.open_synced(root, reindex)

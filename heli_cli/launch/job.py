@@ -223,7 +223,7 @@ def _close(payload: dict, run_dir: Path, started: float) -> None:
     except Exception as exc:  # e.g. a full disk: the run has no record, so it did not succeed
         payload.update(status="error", error=f"{METRICS} not written: {type(exc).__name__}: {exc}")
     else:
-        from heli_cli.tables.index import record_finished
+        from heli_cli.tables.index_hook import record_finished
 
         record_finished(run_dir, payload)
     finally:

@@ -6,10 +6,12 @@ results folder a reader is given (``outputs``), only inside the working director
 safe there) one file per host, ``.heli-index-<host>.sqlite``, that only readers on that
 host write. Why SQLite and how many writers share it: ``docs/run-index.md``.
 
-Tables: ``runs`` (one row per job folder: ``FIXED`` columns, the folder's ``metrics.json``
-or ``status.json`` size and mtime that tell a changed folder), ``vals`` (one row per
-(run, key): every metric, every overridden config key, scalar provenance, a key's
-effective value looked up from the snapshot when a query needs it), ``meta``.
+Tables: ``runs``, one row per job folder: the ``FIXED`` columns, the folder's ``metrics.json``
+or ``status.json`` size and mtime (they tell a changed folder), and two columns per key
+(every metric, every overridden config key, scalar provenance; a key's effective value,
+looked up from the snapshot when a query needs it): ``k<N>_n`` its number (or NULL) and
+``k<N>_t`` its text as written; ``keys`` maps each key to its ``k<N>`` (a name heli
+makes, never the key's own text); ``meta`` holds the schema version.
 
 Feeding: ``record_finished`` (the hook at the end of ``launch/job.py``'s writer) adds a job
 whose ``metrics.json`` was just written, only to an index that already exists on a local
@@ -18,8 +20,8 @@ only the folders whose marker file changed; ``rebuild`` starts it afresh.
 
 Querying: ``query`` takes ``tables.query`` conditions (``KEY=V``, ``KEY<V``, ...), sort keys
 and columns; every value is a bound parameter and every column name is either one of
-``FIXED`` (a whitelisted SQL column) or a key matched as a parameter in ``vals``: no text
-of the user's becomes SQL.
+``FIXED`` (a whitelisted SQL column) or a key found in ``keys``, whose column name heli
+made: no text of the user's (nor of a folder's) becomes SQL.
 """
 
 from __future__ import annotations
@@ -39,9 +41,9 @@ from heli_cli.config.identity import joined
 from heli_cli.overrides import split_override
 from heli_cli.sinks import live_status
 from heli_cli.sinks.run_folder import METRICS, STATUS, job_number, read_payload, usable
+from heli_cli.tables.index_hook import INDEX_NAME, results_root  # noqa: F401  (results_root: part of this API)
 
-INDEX_NAME = ".heli-index.sqlite"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 3
 #: Milliseconds a writer waits for another's lock before giving up (the index is a cache: it is synced later).
 BUSY_MS = 2000
 #: Columns of ``runs`` a query may name, each its SQL column (a whitelist: nothing else is spliced in).
@@ -62,13 +64,9 @@ CREATE TABLE IF NOT EXISTS runs (
     status TEXT, error TEXT, message TEXT, name TEXT, tags TEXT, notes TEXT,
     host TEXT, pid INTEGER, started REAL, heartbeat REAL, finished REAL, wall_time_s REAL, config_hash TEXT,
     overrides TEXT, marker TEXT, mtime_ns INTEGER, size INTEGER);
-CREATE TABLE IF NOT EXISTS vals (
-    run INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE, key TEXT NOT NULL, kind TEXT NOT NULL,
-    num REAL, text TEXT, PRIMARY KEY (run, key)) WITHOUT ROWID;
-CREATE INDEX IF NOT EXISTS vals_key_num ON vals (key, num);
-CREATE INDEX IF NOT EXISTS vals_key_text ON vals (key, text);
+CREATE TABLE IF NOT EXISTS keys (key TEXT PRIMARY KEY, col TEXT UNIQUE NOT NULL, kind TEXT NOT NULL,
+    filled INTEGER NOT NULL DEFAULT 0);
 CREATE INDEX IF NOT EXISTS runs_sweep ON runs (sweep, job);
-CREATE INDEX IF NOT EXISTS runs_status ON runs (status);
 """
 
 
@@ -109,15 +107,6 @@ def index_file(root: Path) -> Path | None:
     return real / INDEX_NAME
 
 
-def results_root(run_dir: Path) -> Path | None:
-    """The results folder a job folder belongs to: its first folder below the working directory
-    (``outputs`` for ``outputs/sweeps/<date>/<time>/0_case=1``), None outside the working directory."""
-    real, here = Path(os.path.realpath(run_dir)), Path(os.path.realpath(os.getcwd()))
-    if here not in real.parents:
-        return None
-    return here / real.relative_to(here).parts[0]
-
-
 # --- opening ----------------------------------------------------------------------------------------
 
 def connect(file: Path | None) -> sqlite3.Connection:
@@ -132,7 +121,8 @@ def connect(file: Path | None) -> sqlite3.Connection:
             mode = "delete" if on_network_fs(file.parent) else "wal"
             db.execute(f"PRAGMA journal_mode = {mode}")
             db.execute("PRAGMA synchronous = NORMAL")
-        db.execute("PRAGMA foreign_keys = ON")
+            db.execute("PRAGMA mmap_size = 268435456")  # a scan of a long index reads its pages mapped
+        db.execute("PRAGMA cache_size = -65536")  # KiB: a 100 000-row index's pages stay in memory between scans
         db.executescript(_SCHEMA)
         version = db.execute("SELECT value FROM meta WHERE key='schema'").fetchone()
         if version is None:
@@ -255,14 +245,49 @@ def _snapshot_overrides(folder: Path) -> list[str]:
 
 _COLUMNS = ("path", "sweep", "job", "status", "error", "message", "name", "tags", "notes", "host", "pid", "started",
             "heartbeat", "finished", "wall_time_s", "config_hash", "overrides", "marker", "mtime_ns", "size")
-_UPSERT = (f"INSERT INTO runs ({', '.join(_COLUMNS)}) VALUES ({', '.join('?' * len(_COLUMNS))}) "
-           f"ON CONFLICT(path) DO UPDATE SET {', '.join(f'{c}=excluded.{c}' for c in _COLUMNS[1:])} RETURNING id")
 
 
-def _store(db: sqlite3.Connection, row: dict, vals: list) -> None:
-    run = db.execute(_UPSERT, [row[c] for c in _COLUMNS]).fetchone()[0]
-    db.execute("DELETE FROM vals WHERE run = ?", (run,))
-    db.executemany("INSERT INTO vals VALUES (?, ?, ?, ?, ?)", [(run, *v) for v in vals])
+class _Keys:
+    """The index's key -> column map, read at the start of a write and grown as new keys come (a new pair of
+    columns each: ``ALTER TABLE``, inside the writer's transaction)."""
+
+    def __init__(self, db: sqlite3.Connection):
+        self.db = db
+        self.cols = {key: (col, kind) for key, col, kind in db.execute("SELECT key, col, kind FROM keys")}
+        self.filled = {key for (key,) in db.execute("SELECT key FROM keys WHERE filled = 1")}
+
+    def lacking(self, present) -> None:
+        """A row without these overridden keys came: their effective values are to be looked up again."""
+        for key in [k for k in self.filled if k not in present]:
+            self.db.execute("UPDATE keys SET filled = 0 WHERE key = ?", (key,))
+            self.filled.discard(key)
+
+    def col(self, key: str, kind: str) -> str:
+        found = self.cols.get(key)
+        if found is None:
+            col = f"k{len(self.cols)}"
+            self.db.execute("INSERT INTO keys (key, col, kind) VALUES (?, ?, ?)", (key, col, kind))
+            self.db.execute(f"ALTER TABLE runs ADD COLUMN {col}_n REAL")
+            self.db.execute(f"ALTER TABLE runs ADD COLUMN {col}_t TEXT")
+            found = self.cols[key] = (col, kind)
+        elif kind == "override" and found[1] != "override":  # a key some job overrides: its others get effective values
+            self.db.execute("UPDATE keys SET kind = 'override', filled = 0 WHERE key = ?", (key,))
+            found = self.cols[key] = (found[0], "override")
+            self.filled.discard(key)
+        return found[0]
+
+
+def _store(db: sqlite3.Connection, row: dict, vals: list, keys: _Keys | None = None) -> None:
+    """The row of one job folder, replacing the one it had (inside the caller's transaction)."""
+    keys = _Keys(db) if keys is None else keys
+    names, values = list(_COLUMNS), [row[c] for c in _COLUMNS]
+    for key, kind, num, text in vals:
+        col = keys.col(key, kind)
+        names += [f"{col}_n", f"{col}_t"]
+        values += [num, None if kind == "metric" and num is not None else text]  # a metric's number is its text
+    keys.lacking({v[0] for v in vals})
+    db.execute("DELETE FROM runs WHERE path = ?", (row["path"],))
+    db.execute(f"INSERT INTO runs ({', '.join(names)}) VALUES ({', '.join('?' * len(names))})", values)
 
 
 # --- feeding ----------------------------------------------------------------------------------------
@@ -271,17 +296,17 @@ _connections: dict[tuple[str, int], sqlite3.Connection] = {}
 _reported = False
 
 
-def record_finished(run_dir: Path, payload: dict) -> None:
-    """Add the job whose metrics.json (``payload``) was just written to its results root's index, if that
-    index exists on a local disk. Never raises: a failure is one line on stderr, once a process (the index
-    is a cache; the next reader syncs it from the folders)."""
+def record_finished(run_dir: Path, payload: dict, file: Path | None = None) -> None:
+    """Add the job whose metrics.json (``payload``) was just written to its results root's index ``file``
+    (default: ``index_hook``'s), if that index exists; on a network filesystem only readers write an index.
+    Never raises: a failure is one line on stderr, once a process (the index is a cache; the next reader
+    syncs it from the folders)."""
     global _reported
     try:
-        root = results_root(run_dir)
-        if root is None:
-            return
-        file = root / INDEX_NAME
-        if not file.is_file() or file.is_symlink():  # no index here (or on NFS: a per-host file only readers write)
+        if file is None:
+            root = results_root(run_dir)
+            file = None if root is None else root / INDEX_NAME
+        if file is None or not file.is_file() or file.is_symlink() or on_network_fs(file.parent):
             return
         key = (str(file), os.getpid())
         db = _connections.get(key)
@@ -327,6 +352,7 @@ def sync(db: sqlite3.Connection, root: Path) -> SyncReport:
     added = changed = 0
     db.execute("BEGIN IMMEDIATE")
     try:
+        keys = _Keys(db)
         seen = set()
         for folder in job_folders(root):
             path = str(folder)
@@ -335,7 +361,7 @@ def sync(db: sqlite3.Connection, root: Path) -> SyncReport:
             before = known.get(path)
             if before == (mark.name, mark.mtime_ns, mark.size):  # a heartbeat changes status.json's mtime too
                 continue
-            _store(db, *folder_row(folder, mark=mark))
+            _store(db, *folder_row(folder, mark=mark), keys)
             added, changed = (added + 1, changed) if before is None else (added, changed + 1)
         gone = [p for p in known if p not in seen]
         db.executemany("DELETE FROM runs WHERE path = ?", [(p,) for p in gone])
@@ -372,40 +398,49 @@ def open_synced(root: Path, reindex: bool = False) -> sqlite3.Connection:
 # --- querying ---------------------------------------------------------------------------------------
 
 def keys(db: sqlite3.Connection) -> list[str]:
-    """Every column a query may name: the fixed ones, then every key of ``vals``."""
-    found = [k for (k,) in db.execute("SELECT DISTINCT key FROM vals ORDER BY key")]
+    """Every column a query may name: the fixed ones, then every key of the index."""
+    found = [k for (k,) in db.execute("SELECT key FROM keys ORDER BY key")]
     return [*FIXED, *(k for k in found if k not in FIXED)]
 
 
 def present(db: sqlite3.Connection, wanted) -> list[str]:
     """The keys of ``wanted`` a query may name in this index (fixed columns, keys some row has)."""
-    return [k for k in wanted if k in FIXED or db.execute("SELECT 1 FROM vals WHERE key = ? LIMIT 1", (k,)).fetchone()]
+    cols = _Keys(db).cols
+    return [k for k in wanted if k in FIXED or k in cols]
 
 
-def _check_key(db: sqlite3.Connection, key: str, option: str) -> None:
-    from heli_cli.tables.query import QueryError
+def _column(db: sqlite3.Connection, key: str, option: str) -> tuple[str, str] | None:
+    """(the SQL column prefix heli made for ``key``, its kind); None for a fixed column; QueryError for a key
+    the index does not have."""
+    from heli_cli.tables.conditions import QueryError
 
     if key in FIXED:
-        return
-    if not _KEY.match(key) or db.execute("SELECT 1 FROM vals WHERE key = ? LIMIT 1", (key,)).fetchone() is None:
+        return None
+    found = db.execute("SELECT col, kind FROM keys WHERE key = ?", (key,)).fetchone()
+    if found is None:
         raise QueryError(option, f"unknown column {key!r}; columns: {', '.join(keys(db))}")
+    return found
 
 
 def _fill_effective(db: sqlite3.Connection, key: str) -> None:
-    """For a key some job overrides: the value every other job used (its snapshot), stored once per job."""
-    if db.execute("SELECT 1 FROM vals WHERE key = ? AND kind = 'override' LIMIT 1", (key,)).fetchone() is None:
+    """For a key some job overrides: the value every other job used (its snapshot), stored in its row."""
+    found = db.execute("SELECT col, kind, filled FROM keys WHERE key = ?", (key,)).fetchone()
+    if found is None or found[1] != "override" or found[2]:
         return
-    lacking = db.execute("SELECT id, path FROM runs WHERE id NOT IN (SELECT run FROM vals WHERE key = ?)",
-                         (key,)).fetchall()
-    if not lacking:
-        return
+    col = found[0]
     from heli_cli.tables.collect import effective_value
 
     cache: dict = {}
-    rows = [(run, key, "effective", *_cell(effective_value(Path(path), key, cache))) for run, path in lacking]
     db.execute("BEGIN IMMEDIATE")
-    db.executemany("INSERT OR REPLACE INTO vals VALUES (?, ?, ?, ?, ?)", rows)
-    db.execute("COMMIT")
+    try:
+        lacking = db.execute(f"SELECT id, path FROM runs WHERE {col}_t IS NULL").fetchall()
+        rows = [(*_cell(effective_value(Path(path), key, cache)), run) for run, path in lacking]
+        db.executemany(f"UPDATE runs SET {col}_n = ?, {col}_t = ? WHERE id = ?", rows)
+        db.execute("UPDATE keys SET filled = 1 WHERE key = ?", (key,))
+        db.execute("COMMIT")
+    except BaseException:
+        db.execute("ROLLBACK")
+        raise
 
 
 def _number(cond) -> float | None:
@@ -417,35 +452,34 @@ def _number(cond) -> float | None:
 
 
 def _condition_sql(db: sqlite3.Connection, cond) -> tuple[str, list]:
-    """The SQL of one ``tables.query.Condition`` and its parameters (the column whitelisted, every value bound)."""
-    from heli_cli.tables.query import QueryError
+    """The SQL of one ``tables.query.Condition`` and its parameters (the column heli's, every value bound)."""
+    from heli_cli.tables.conditions import QueryError
 
-    _check_key(db, cond.column, "--where")
+    found = _column(db, cond.column, "--where")
     op = _SQL_OPS[cond.op]
     number = _number(cond)
-    if cond.op not in ("=", "!=") and (number is None or math.isnan(number)):
+    numeric = number is not None and not math.isnan(number)
+    if cond.op not in ("=", "!=") and not numeric:
         raise QueryError("--where", f"{cond}: {cond.op} compares numbers, {cond.value!r} is not a number")
     if cond.column == "tags":
         if cond.op not in ("=", "!="):
             raise QueryError("--where", f"{cond}: tags is a list; only = (one of them) and != (none of them) apply")
         sql = "instr(',' || coalesce(tags, '') || ',', ?) > 0"
         return (sql if cond.op == "=" else f"NOT ({sql})"), [f",{cond.value},"]
-    if cond.column in FIXED:
+    if found is None:
         column = FIXED[cond.column]
         if cond.column in _TEXT_FIXED:
             if cond.op not in ("=", "!="):
                 raise QueryError("--where", f"{cond}: {cond.column} is text; only = and != apply")
-            return (f"{column} = ?" if op == "=" else f"({column} IS NULL OR {column} != ?)"), [cond.value]
-        if op == "!=":
-            return f"({column} IS NULL OR {column} != ?)", [number]
-        return f"{column} {op} ?", [number]
-    _fill_effective(db, cond.column)
-    if number is not None and not math.isnan(number):
-        inner, params = f"key = ? AND num {'=' if op == '!=' else op} ?", [cond.column, number]
+            value = cond.value
+        else:
+            value = number
     else:
-        inner, params = "key = ? AND text = ?", [cond.column, cond.value]
-    sql = f"id IN (SELECT run FROM vals WHERE {inner})"
-    return (f"NOT ({sql})" if op == "!=" else sql), params
+        _fill_effective(db, cond.column)
+        column, value = (f"{found[0]}_n", number) if numeric else (f"{found[0]}_t", cond.value)
+    if op == "!=":
+        return f"({column} IS NULL OR {column} != ?)", [value]
+    return f"{column} {op} ?", [value]
 
 
 @dataclass(frozen=True)
@@ -462,7 +496,7 @@ def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = Fal
 
     ``status`` is shown live: a ``running`` row whose heartbeat stopped reads ``stale`` (``status=running``
     finds both)."""
-    from heli_cli.tables.query import Condition, parse_condition
+    from heli_cli.tables.conditions import Condition, parse_condition
 
     where, params = [], []
     if root is not None:
@@ -474,46 +508,37 @@ def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = Fal
         sql, more = _condition_sql(db, cond)
         where.append(sql)
         params += more
-    joins, order = [], []
-    for i, key in enumerate(sort):
-        _check_key(db, key, "--sort")
-        direction = "DESC" if descending else "ASC"
-        if key in FIXED:
+    order = []
+    direction = "DESC" if descending else "ASC"
+    for key in sort:
+        found = _column(db, key, "--sort")
+        if found is None:
             order += [f"{FIXED[key]} IS NULL", f"{FIXED[key]} {direction}"]
         else:
             _fill_effective(db, key)
-            joins.append(f"LEFT JOIN vals s{i} ON s{i}.run = runs.id AND s{i}.key = ?")
-            order += [f"(s{i}.num IS NULL AND s{i}.text IS NULL)", f"s{i}.num {direction}", f"s{i}.text {direction}"]
-    order.append("runs.id ASC")
-    join_params = [k for k in sort if k not in FIXED]
-    body = f"FROM runs {' '.join(joins)} {'WHERE ' + ' AND '.join(where) if where else ''}"
-    total = db.execute(f"SELECT count(*) FROM runs {'WHERE ' + ' AND '.join(where) if where else ''}", params).fetchone()[0]
-    sql = f"SELECT runs.id, {', '.join('runs.' + c for c in FIXED.values())} {body} ORDER BY {', '.join(order)}"
-    if limit:
-        sql += " LIMIT ?"
-    found = db.execute(sql, [*join_params, *params, *([limit] if limit else [])]).fetchall()
+            col = found[0]
+            order += [f"({col}_n IS NULL AND {col}_t IS NULL)", f"{col}_n {direction}", f"{col}_t {direction}"]
+    order.append("id ASC")
     wanted = list(columns) or ["status", "name", "path"]
+    selected = []
     for key in wanted:
-        _check_key(db, key, "--columns")
-        if key not in FIXED:
+        found = _column(db, key, "--columns")
+        if found is None:
+            selected.append(FIXED[key])
+        else:
             _fill_effective(db, key)
-    value_keys = [k for k in wanted if k not in FIXED]
-    values: dict[tuple[int, str], object] = {}
-    ids = [r[0] for r in found]
-    for start in range(0, len(ids), 500):
-        chunk = ids[start:start + 500]
-        if not value_keys or not chunk:
-            continue
-        for run, key, kind, num, text in db.execute(
-                f"SELECT run, key, kind, num, text FROM vals WHERE run IN ({','.join('?' * len(chunk))}) "
-                f"AND key IN ({','.join('?' * len(value_keys))})", [*chunk, *value_keys]):
-            values[(run, key)] = num if kind == "metric" and num is not None else text  # a config value as written
-    names = list(FIXED)
-    rows = []
-    for r in found:
-        fixed = dict(zip(names, r[1:]))
-        fixed["status"] = live_state(fixed["status"], fixed["host"], fixed["pid"], fixed["heartbeat"])
-        rows.append([fixed[k] if k in FIXED else values.get((r[0], k)) for k in wanted])
+            col, kind = found
+            # a metric as its number (text when it has none); a config value as it was written
+            selected.append(f"coalesce({col}_n, {col}_t)" if kind == "metric" else f"{col}_t")
+    clause = f"WHERE {' AND '.join(where)}" if where else ""
+    live = ["status", "host", "pid", "heartbeat"]
+    sql = (f"SELECT count(*) OVER (), {', '.join(live)}, {', '.join(selected)} FROM runs {clause} "
+           f"ORDER BY {', '.join(order)}" + (" LIMIT ?" if limit else ""))
+    rows, total = [], 0
+    for found in db.execute(sql, [*params, *([limit] if limit else [])]):
+        total = found[0]
+        state = live_state(*found[1:5])
+        rows.append([state if key == "status" else value for key, value in zip(wanted, found[5:])])
     return Result(wanted, rows, total)
 
 

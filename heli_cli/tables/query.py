@@ -17,42 +17,14 @@ from __future__ import annotations
 
 import fnmatch
 import math
-import re
-from dataclasses import dataclass
 
 import pandas as pd
 
 from heli_cli.config.identity import KEYS as LABEL_KEYS
-from heli_cli.errors import KeyedError
-from heli_cli.overrides import unquote
 from heli_cli.tables.collect import FAILED, LIST_COLUMNS, metric_columns
+from heli_cli.tables.conditions import OPERATORS, Condition, QueryError, parse_condition, split_list  # noqa: F401
 
-OPERATORS = ("!=", "<=", ">=", "=", "<", ">")
 AGGREGATES = ("mean", "std", "min", "max", "median", "count")
-_CONDITION = re.compile(r"^\s*([^!<>=\s]+)\s*(!=|<=|>=|==|=|<|>)\s*(.*?)\s*$")
-
-
-class QueryError(KeyedError):
-    """A bad --where / --columns / --group-by / --agg; ``key`` names the option."""
-
-
-@dataclass(frozen=True)
-class Condition:
-    column: str
-    op: str
-    value: str
-
-    def __str__(self) -> str:
-        return f"{self.column}{self.op}{self.value}"
-
-
-def parse_condition(text: str) -> Condition:
-    m = _CONDITION.match(text)
-    if not m:
-        raise QueryError("--where", f"cannot read {text!r}; write KEY=VALUE, KEY!=VALUE, KEY<VALUE, KEY<=VALUE, KEY>VALUE or KEY>=VALUE")
-    column, op, value = m.groups()
-    op = "=" if op == "==" else op
-    return Condition(column, op, unquote(value))
 
 
 def _number(text: str, cond: Condition) -> float:
@@ -103,11 +75,6 @@ def where(table: pd.DataFrame, conditions) -> pd.DataFrame:
         cond = cond if isinstance(cond, Condition) else parse_condition(cond)
         mask &= _mask(table, cond)
     return table[mask].reset_index(drop=True)
-
-
-def split_list(text: str | None) -> list[str]:
-    """``"a, b,c"`` -> ``["a", "b", "c"]``; repeated options are joined by the caller."""
-    return [p.strip() for p in (text or "").split(",") if p.strip()]
 
 
 def select(table: pd.DataFrame, patterns, option: str = "--columns") -> list[str]:

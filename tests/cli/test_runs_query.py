@@ -120,3 +120,17 @@ def test_a_running_job_shows_running_and_once_killed_stale(tmp_path):
     assert re.search(r"\brun\s+stale\b", listed.stdout), listed.stdout
     indexed = heli_main("runs", "--where", "status=running", "--columns", "status", cwd=tmp_path)
     assert [line.split()[0] for line in indexed.stdout.splitlines()[1:]] == ["stale"], indexed.stdout
+
+
+def test_a_finished_run_adds_its_row_to_the_index_its_results_folder_has(tmp_path):
+    assert heli_main("run", "case=1", "sim.T=0.2", "rerun.enabled=false", cwd=tmp_path).returncode == 0
+    assert not (tmp_path / "outputs" / ".heli-index.sqlite").exists()  # no index: none is made by a run
+    made = heli_main("runs", "--reindex", cwd=tmp_path)
+    assert made.returncode == 0 and "run index rebuilt: 1 job(s)" in made.stderr
+    assert heli_main("run", "case=2", "sim.T=0.2", "rerun.enabled=false", cwd=tmp_path).returncode == 0
+    import sqlite3
+
+    db = sqlite3.connect(tmp_path / "outputs" / ".heli-index.sqlite")
+    rows = db.execute("SELECT status, host, pid FROM runs WHERE host IS NOT NULL").fetchall()
+    assert rows == [("ok", socket.gethostname(), os.getpid())]  # the hook's row: host and pid the folder cannot tell
+    assert not list((tmp_path / "outputs").rglob("status.json"))
