@@ -31,7 +31,8 @@ def write_tables(study, sweep_dir: Path):
     for spec in study.tables:
         shaped = shape(full, spec.where, spec.columns, spec.group_by, spec.agg, spec.sort, spec.desc)
         context.tables[spec.name] = shaped
-        context.files[spec.name] = [export.write(shaped, out_dir / f"{spec.name}{export.EXTENSIONS[fmt]}", fmt, spec.precision)
+        context.files[spec.name] = [export.write(shaped, out_dir / f"{spec.name}{export.EXTENSIONS[fmt]}", fmt, spec.precision,
+                                                 units=True)  # Markdown and LaTeX headers with units, as heli table's
                                     for fmt in spec.formats]
     return context
 

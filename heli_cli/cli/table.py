@@ -40,6 +40,9 @@ def table(
     from heli_cli.tables import export
     from heli_cli.tables.query import QueryError, shape, split_list
 
+    if out is not None and fmt is None and out.suffix and export.format_for(out, None) is None:
+        fail(f"--out: {out}: unknown suffix {out.suffix!r}; allowed: {', '.join(export.SUFFIXES)} "
+             f"(or name the format: --format {'|'.join(export.FORMATS)})")
     fmt = export.format_for(out, fmt) or "md"
     if fmt not in export.FORMATS:
         fail(f"--format: unknown format {fmt!r}; allowed: {', '.join(export.FORMATS)}")

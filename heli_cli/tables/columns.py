@@ -1,8 +1,8 @@
 """Which columns a table shows, and their headers with units.
 
 ``--columns default`` (what ``heli table`` prints in Markdown and LaTeX unless
-told otherwise): the sweep and job number (rows of sweeps: a table over several
-sweeps must tell them apart), the run labels (``name``, ``tags``), the
+told otherwise): the job number, and the sweep's folder when the rows come from
+several sweeps (a table over several sweeps must tell them apart), the run labels (``name``, ``tags``), the
 overridden keys, ``status`` and the headline metrics per axis
 (``metrics.labels.HEADLINE``: ``rmse_z1_1``, ``rmse_z1_2``, ``max_abs_z1_1``, ...);
 after ``--group-by``: the keys, ``n``, ``n_failed`` and the headline metrics'
@@ -38,7 +38,8 @@ def headline_metrics(table: pd.DataFrame) -> list[str]:
 
 def default_columns(table: pd.DataFrame) -> list[str]:
     """The default set of an ungrouped table (see the module docstring)."""
-    front = [c for c in ("sweep", "job") if c in table.columns and table[c].notna().any()]
+    several = "sweep" in table.columns and table["sweep"].nunique() > 1  # one sweep's rows need no path column
+    front = [c for c in ("sweep", "job") if c in table.columns and table[c].notna().any() and (c != "sweep" or several)]
     labels = [k for k in LABEL_KEYS if k in table.columns and k != "notes"]
     status = ["status"] if "status" in table.columns else []
     return [*front, *labels, *override_columns(table), *status, *headline_metrics(table)]

@@ -134,14 +134,14 @@ def test_a_label_filter_on_unlabelled_runs_finds_none(sweep):
 
 def test_column_sets_default_for_people_all_for_data(sweep):
     md = heli("table", "sw").stdout
-    head = md_rows(md, "sweep")[0]
-    assert head == ["sweep", "job", "sim.T", "status", "rmse_z1_1 [rad]", "rmse_z1_2 [rad]"]
+    head = md_rows(md, "  job")[0]
+    assert head == ["job", "sim.T", "status", "rmse_z1_1 [rad]", "rmse_z1_2 [rad]"]  # one sweep: no path column
     tex = heli("table", "sw", "-f", "latex").stdout
     assert r"rmse\_z1\_1 [rad]" in tex and "config" not in tex and "git" not in tex
     full = csv_of()  # data formats keep every column, bare names
     assert {"config_hash", "git_commit", "path", "wall_time_s", "iae_z1_1", "error"} <= set(full.columns)
     assert "rmse_z1_1" in full.columns and not any("[" in c for c in full.columns)
-    assert list(csv_of("-c", "default").columns) == ["sweep", "job", "sim.T", "status", "rmse_z1_1", "rmse_z1_2"]
+    assert list(csv_of("-c", "default").columns) == ["job", "sim.T", "status", "rmse_z1_1", "rmse_z1_2"]
     everything = md_rows(heli("table", "sw", "-c", "all").stdout, "sweep")[0]
     assert "config_hash" in everything and "iae_z1_1 [rad s]" in everything and "wall_time_s [s]" in everything
     grouped = md_rows(heli("table", "sw", "-g", "status", "--agg", "mean").stdout, "status")[0]
