@@ -17,6 +17,7 @@ def diff(
     """The config keys that differ (resolved), then every metric: A, B, B-A and (B-A)/|A|, with units."""
     from heli_cli.cli.common import fail
     from heli_cli.errors import KeyedError
+    from heli_cli.tables.diff import NUMBER_COLUMNS, shown_deltas
     from heli_cli.tables.diff import diff as run_diff
     from heli_cli.tables.export import to_markdown
     from heli_cli.tables.query import split_list
@@ -39,6 +40,7 @@ def diff(
             lines.append("config: the same")
         else:
             lines += [f"config: {len(d.config)} key(s) differ", "", to_markdown(d.config, precision).rstrip("\n")]
-        lines += ["", "metrics:", "", to_markdown(d.metrics, precision).rstrip("\n") if not d.metrics.empty else "(none)"]
+        shown = to_markdown(shown_deltas(d.metrics, precision), right=NUMBER_COLUMNS).rstrip("\n")
+        lines += ["", "metrics:", "", shown if not d.metrics.empty else "(none)"]
         blocks.append("\n".join(lines))
     typer.echo("\n\n".join(blocks))

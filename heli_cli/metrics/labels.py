@@ -58,7 +58,18 @@ LABELS: dict[str, MetricLabel] = {
 UNITS: dict[str, str] = {
     "iae_z1": "rad s", "itae_z1": "rad s^2", "settling_time": "s", "last_saturated": "s",
     "metrics_dt": "s", "barrier_crossing_time": "s",
+    "control_energy": "V^2 s",  #: the integral of u^2 over the run, u in V
+    "total_variation_u": "V",  #: the sum of |u(t_k+1) - u(t_k)|
 }
+
+#: Metrics that count (a whole number, printed without decimals): their names without the axis suffix.
+COUNTS = ("violations",)
+
+
+def is_count(metric: str) -> bool:
+    """Whether a metric column (``violations_1``) counts events: its values are whole numbers."""
+    base, _, axis = metric.rpartition("_")
+    return (base if axis in ("1", "2") else metric) in COUNTS
 
 
 def unit(metric: str) -> str | None:
@@ -74,13 +85,13 @@ SUMMARY = ("rmse_z1", "max_abs_z1", "max_abs_z1_late", "time_outside", "violatio
            "min_margin_upper", "max_abs_xi", "max_abs_u0", "max_abs_u", "saturated_fraction")
 
 #: Values a run has once, not per axis, by their name in ``metrics.json`` (``wall_time_s``
-#: at its top level, the others under ``metrics``). What and Dhat are dimensionless (the units
-#: of ``sim/trajectory.py``).
+#: at its top level, the others under ``metrics``). Dhat estimates the bound of the disturbance on x2' (the robust
+#: term Dhat tanh(z2/d0) of the control law enters the demanded acceleration), so it has the disturbance's unit, rad/s^2.
 RUN_LABELS: dict[str, MetricLabel] = {
     "W_norm_peak": MetricLabel("peak ||What||_F", "-"),
     "W_norm_final": MetricLabel("final ||What||_F", "-"),
-    "Dhat_peak": MetricLabel("peak |Dhat|", "-"),
-    "Dhat_final": MetricLabel("final Dhat", "-"),
+    "Dhat_peak": MetricLabel("peak |Dhat|", "rad/s^2"),
+    "Dhat_final": MetricLabel("final Dhat", "rad/s^2"),
     "t_end": MetricLabel("t_end", "s", "{:.3f}"),
     "wall_time_s": MetricLabel("wall time", "s", "{:.2f}"),
 }

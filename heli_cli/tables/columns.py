@@ -28,7 +28,7 @@ DEFAULT = "default"
 ALL = "all"
 #: Suffixes of an aggregate or a Monte Carlo statistic that keep the metric's unit.
 _SAME_UNIT = ("mean", "std", "min", "max", "median", "p95", "worst")
-_METRIC = re.compile(r"^(?P<base>[a-z][a-z0-9_]*?)(?:_(?P<axis>[12]))?(?:_(?P<stat>[a-z0-9]+))?$")
+_METRIC = re.compile(r"^(?P<base>[A-Za-z][A-Za-z0-9_]*?)(?:_(?P<axis>[12]))?(?:_(?P<stat>[a-z0-9]+))?$")
 
 
 def headline_metrics(table: pd.DataFrame) -> list[str]:

@@ -30,6 +30,7 @@ from heli_cli.sinks.run_folder import (CONFIG_SNAPSHOT, SNAPSHOT, is_job, is_swe
                                        read_yaml, snapshot_choices, usable)
 from heli_cli.sinks.safe_read import Unreadable
 from heli_cli.tables.collect import config_text
+from heli_cli.metrics.labels import is_count
 from heli_cli.tables.columns import unit_of
 
 #: Shown for a key one side does not have.
@@ -129,6 +130,27 @@ def metric_deltas(a: dict, b: dict, patterns=()) -> pd.DataFrame:
         rows.append((name, unit if unit and unit != "-" else "", va, vb, delta, relative))
     return pd.DataFrame(rows, columns=list(DIFF_COLUMNS)).astype(
         {"A": "float64", "B": "float64", "B-A": "float64", "relative": "float64"})
+
+
+#: The columns of ``metric_deltas`` that hold numbers.
+NUMBER_COLUMNS = ("A", "B", "B-A", "relative")
+
+
+def shown_deltas(deltas: pd.DataFrame, precision: int) -> pd.DataFrame:
+    """``metric_deltas`` as text for people: a count (``violations_1``) as a whole number (its relative change with
+    ``precision`` decimals), every other number as ``export.float_text``, missing ``--``."""
+    from heli_cli.tables.export import MISSING, float_text
+
+    def text(value: float, whole: bool) -> str:
+        if not math.isfinite(value):
+            return MISSING if math.isnan(value) else float_text(value, precision)
+        return f"{value:.0f}" if whole else float_text(value, precision)
+
+    out = deltas.astype({c: object for c in NUMBER_COLUMNS})
+    for i, name in enumerate(deltas["metric"]):
+        for column in NUMBER_COLUMNS:
+            out.iat[i, out.columns.get_loc(column)] = text(deltas[column].iat[i], is_count(name) and column != "relative")
+    return out
 
 
 def _kind(path: Path, key: str) -> str:

@@ -64,9 +64,9 @@ def _cell(v, precision: int) -> str:
     return str(v)
 
 
-def to_markdown(table: pd.DataFrame, precision: int = 4) -> str:
-    """A pipe table; floats with ``precision`` decimals, missing cells ``--``, numbers right-aligned,
-    every name and cell escaped (``md_escape``).
+def to_markdown(table: pd.DataFrame, precision: int = 4, right=()) -> str:
+    """A pipe table; floats with ``precision`` decimals, missing cells ``--``, numbers (and the columns named in
+    ``right``: numbers written as text already) right-aligned, every name and cell escaped (``md_escape``).
 
     Cells are formatted here rather than by tabulate, which would read a hash such as
     ``1e5a...`` as a number and turn an all-numeric frame's ints into floats.
@@ -76,7 +76,7 @@ def to_markdown(table: pd.DataFrame, precision: int = 4) -> str:
     columns = [md_escape(c) for c in table.columns]
     cells = [[md_escape(_cell(v, precision)) for v in table[c].astype(object).tolist()] for c in table.columns]
     rows = [list(r) for r in zip(*cells)] if cells else []
-    align = ["right" if _numeric(table[c]) else "left" for c in table.columns]
+    align = ["right" if _numeric(table[c]) or c in right else "left" for c in table.columns]
     return tabulate(rows, headers=columns, tablefmt="pipe", disable_numparse=True, colalign=align or None) + "\n"
 
 

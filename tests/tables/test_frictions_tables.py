@@ -53,3 +53,23 @@ def test_a_studys_markdown_and_latex_tables_carry_units(two_sweeps):
     assert (out / "cases.csv").read_text().splitlines()[0] == "sim.T,rmse_z1_1"  # data keeps the bare names
     assert list(context.tables["cases"].columns) == ["sim.T", "rmse_z1_1"]
     shutil.rmtree(out)
+
+
+def test_diff_gives_the_input_metrics_and_dhat_units_and_counts_whole(tmp_path, monkeypatch):
+    import json
+
+    for name, scale in (("A", 1), ("B", 3)):
+        make_job(tmp_path / name, [], 0.1)
+        payload = json.loads((tmp_path / name / "metrics.json").read_text())
+        payload["metrics"].update(violations_1=scale - 1, control_energy_1=2.5 * scale, total_variation_u_1=1.5 * scale,
+                                  Dhat_peak=0.25 * scale, Dhat_final=0.125 * scale)
+        (tmp_path / name / "metrics.json").write_text(json.dumps(payload))
+    monkeypatch.chdir(tmp_path)
+    result = heli("diff", "A", "B")
+    assert result.exit_code == 0, result.output
+    rows = {row[0]: row[1:] for row in md_rows(result.stdout, "metric")[1:]}
+    assert rows["control_energy_1"] == ["V^2 s", "2.5000", "7.5000", "5.0000", "2.0000"]
+    assert rows["total_variation_u_1"][0] == "V"
+    assert rows["Dhat_peak"][0] == rows["Dhat_final"][0] == "rad/s^2"
+    assert rows["violations_1"] == ["", "0", "2", "2", "--"]  # a count, whole; no relative change from 0
+    assert rows["rmse_z1_1"] == ["rad", "0.1000", "0.1000", "0.0000", "0.0000"]
