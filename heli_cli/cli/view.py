@@ -106,6 +106,24 @@ def refuse_links(jobs: list[Path]) -> None:
                             "heli does not write through a symlink: remove it, or view another run")
 
 
+def why_missing(jobs: list[Path]) -> str:
+    """Why these jobs have no ``recording.rrd``: a sweep of more than ``SWEEP_RECORDINGS_MAX`` jobs left it to heli
+    view (each is a job of such a sweep), or it was removed (as ``heli clean --recordings`` does)."""
+    from heli_cli.launch.recordings import SWEEP_RECORDINGS_MAX
+    from heli_cli.sinks.run_folder import is_sweep, job_number
+
+    sizes: dict[Path, int] = {}
+    for parent in {job.parent for job in jobs}:
+        sizes[parent] = sum(1 for p in parent.iterdir() if p.is_dir() and job_number(p) is not None) if is_sweep(parent) else 0
+    left = [job for job in jobs if sizes[job.parent] > SWEEP_RECORDINGS_MAX]
+    if len(left) == len(jobs):
+        return f"a sweep of more than {SWEEP_RECORDINGS_MAX} jobs leaves them to heli view"
+    removed = "its recording.rrd is not there" if len(jobs) == 1 else "their recording.rrd is not there"
+    if left:
+        return f"{removed}: removed, as by heli clean --recordings, or left by a sweep of more than {SWEEP_RECORDINGS_MAX} jobs"
+    return f"{removed}, as after heli clean --recordings"
+
+
 def make_recordings(jobs: list[Path]) -> int:
     """Write these jobs' recordings from their folders; returns how many were made.
 
@@ -115,8 +133,8 @@ def make_recordings(jobs: list[Path]) -> int:
 
     if not jobs:
         return 0
-    typer.echo(f"making {len(jobs)} recording(s) from the runs' time series (a sweep of more than 32 jobs "
-               "leaves them to heli view)", err=True)
+    what = "1 recording from the run's" if len(jobs) == 1 else f"{len(jobs)} recordings from the runs'"
+    typer.echo(f"making {what} time series ({why_missing(jobs)})", err=True)
     made = 0
     with count_bar(len(jobs), "recordings") as advance:
         for job in jobs:

@@ -86,3 +86,34 @@ def test_help_shows_no_bool_type_and_keeps_its_brackets(command):
 def test_a_default_in_brackets_is_shown():
     text = " ".join(heli_main("table", "--help").stdout.replace("│", " ").split())
     assert "json [default: from --out, else md]." in text
+
+
+def test_view_says_why_a_single_runs_recording_is_made(tmp_path, monkeypatch, capsys):
+    from heli_cli.cli import view
+    from heli_cli.launch import recordings
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "metrics.json").write_text("{}")
+    made = []
+    monkeypatch.setattr(recordings, "make_recording", made.append)
+    assert view.make_recordings([run]) == 1 and made == [run]
+    line = capsys.readouterr().err.strip().splitlines()[0]
+    assert line == ("making 1 recording from the run's time series "
+                    "(its recording.rrd is not there, as after heli clean --recordings)")
+
+
+def test_view_names_the_long_sweep_only_for_its_jobs(tmp_path):
+    from heli_cli.cli.view import why_missing
+    from heli_cli.launch.recordings import SWEEP_RECORDINGS_MAX
+
+    long, short = tmp_path / "long", tmp_path / "short"
+    for sweep, jobs in ((long, SWEEP_RECORDINGS_MAX + 1), (short, 2)):
+        sweep.mkdir()
+        (sweep / "multirun.yaml").write_text("{}")
+        for num in range(jobs):
+            (sweep / f"{num}_case=1").mkdir()
+    assert why_missing([long / "0_case=1", long / "5_case=1"]) == (
+        f"a sweep of more than {SWEEP_RECORDINGS_MAX} jobs leaves them to heli view")
+    assert why_missing([short / "1_case=1"]) == "its recording.rrd is not there, as after heli clean --recordings"
+    assert "or left by a sweep" in why_missing([long / "0_case=1", short / "0_case=1"])
