@@ -51,8 +51,9 @@ def clean(
     if not yes:
         if not sys.stdin.isatty():
             fail(f"--yes: nothing removed; give --yes to remove the {total} listed above")
-        if not typer.confirm(f"remove {total}?", default=False):
-            fail("nothing removed", code=1)
+        if not typer.confirm(f"remove {total}?", default=False):  # a declined prompt is an answer, not an error
+            typer.echo("nothing removed")
+            return
     try:
         result = apply(plan)
     except CleanError as exc:  # a heli started on one of the folders since they were listed

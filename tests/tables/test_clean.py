@@ -105,6 +105,24 @@ def test_without_yes_and_without_a_terminal_nothing_is_removed(sweep):
     assert tree(sweep) == before
 
 
+def test_declining_the_prompt_removes_nothing_and_is_no_error(sweep, monkeypatch):
+    import io
+    import sys
+
+    from in_process import heli_main
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    monkeypatch.setattr(sys, "stdin", Terminal("n\n"))
+    before = tree(sweep)
+    done = heli_main("clean", str(sweep), "--recordings")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.rstrip().endswith("nothing removed") and "error" not in done.stderr
+    assert tree(sweep) == before
+
+
 def test_symlinks_out_of_path_are_neither_followed_nor_removed(sweep, tmp_path):
     outside = tmp_path / "elsewhere"
     outside.mkdir()
