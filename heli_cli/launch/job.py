@@ -184,6 +184,7 @@ def execute(cfg, run_dir: Path, overrides: list[str], progress=None, plan: RunPl
     """
     started = time.perf_counter()
     live_status.begin(run_dir)
+    progress = live_status.beating(run_dir, progress)  # the heartbeat, between two chunks of the simulation
     payload = {"status": "error", "error": None, "message": "", "overrides": list(overrides), "metrics": {}}
     notes_before = len(_cache_warnings())
     deferred = False
@@ -287,7 +288,7 @@ def _run_study(plan: RunPlan, run_dir: Path, payload: dict) -> None:
 
     experiment, settings = plan.experiment, plan.study
     with study_progress(settings.n, compiling=kernel_compiles(plan)) as progress:  # rows stream into the file: memory flat in mc.n
-        result = runner.run_to_file(experiment, settings, Path(run_dir) / MC_METRICS, progress)
+        result = runner.run_to_file(experiment, settings, Path(run_dir) / MC_METRICS, live_status.beating(run_dir, progress))
     write_study(run_dir, None, result.summary)
     if plan.output.timeseries:
         write_timeseries(run_dir, result.worst_trajectory.to_arrow(), MC_WORST_TIMESERIES)

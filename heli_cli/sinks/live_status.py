@@ -1,10 +1,12 @@
 """A running job's ``status.json``: it says the job runs, where, since when, and that it is still alive.
 
 ``begin(run_dir)`` writes ``{"status": "running", "pid", "host", "started", "heartbeat"}``
-(times: seconds since the epoch, UTC) atomically into the job folder; one daemon thread
-a process then rewrites the heartbeat of every job still running every
-``HEARTBEAT_S`` seconds; ``end(run_dir)`` (after ``metrics.json`` is written) stops it
-and removes the file, so a finished folder holds what it held before. A job killed
+(times: seconds since the epoch, UTC) atomically into the job folder; the simulation's
+progress calls (between two chunks of the integration, ``beating``) rewrite the heartbeat
+at most every ``HEARTBEAT_S`` seconds; ``end(run_dir)`` (after ``metrics.json`` is
+written) removes the file, so a finished folder holds what it held before. No thread:
+another Python thread would change how the process records (``sinks/rerun_sink.py:
+without_pandas``) and forks (``sinks/helper_process.py``). A job killed
 outright leaves its ``status.json`` behind: ``state`` reads it as ``stale`` once the
 heartbeat is older than ``STALE_AFTER_S``, or at once when its pid is gone on this host,
 never as ``running`` for ever.
@@ -30,10 +32,8 @@ HEARTBEAT_S = 5.0
 STALE_AFTER_S = 30.0
 RUNNING, STALE = "running", "stale"
 
-_lock = threading.Lock()
+_lock = threading.Lock()  # begin, beat and end may come from a launcher's writer thread
 _active: dict[Path, dict] = {}
-_beater: threading.Thread | None = None
-_never = threading.Event()  # waited on with a timeout: the beat's bounded sleep
 
 
 def host() -> str:
@@ -41,45 +41,50 @@ def host() -> str:
 
 
 def begin(run_dir: Path) -> None:
-    """``status.json`` says the job in ``run_dir`` runs; the heartbeat thread keeps it fresh. Never raises:
-    a job runs the same without its live status."""
-    global _beater
+    """``status.json`` says the job in ``run_dir`` runs. Never raises: a job runs the same without it."""
     now = time.time()
     record = {"status": RUNNING, "pid": os.getpid(), "host": host(), "started": now, "heartbeat": now}
     folder = Path(run_dir)
-    try:
-        write_json(folder / STATUS, record)
-    except Exception:  # noqa: BLE001  a full disk or a read-only folder: the job's own writes will say so
+    with _lock:
+        try:
+            write_json(folder / STATUS, record)
+        except Exception:  # noqa: BLE001  a full disk or a read-only folder: the job's own writes will say so
+            return
+        _active[folder] = {**record, "beaten": time.monotonic()}
+
+
+def beat(run_dir: Path) -> None:
+    """A new heartbeat for the job in ``run_dir``, if its last is ``HEARTBEAT_S`` old (else nothing)."""
+    folder = Path(run_dir)
+    record = _active.get(folder)
+    if record is None or time.monotonic() - record["beaten"] < HEARTBEAT_S:
         return
     with _lock:
-        _active[folder] = record
-        if _beater is None or not _beater.is_alive():  # none yet, or this is a forked child (threads stay behind)
-            _beater = threading.Thread(target=_beat, name="heli-heartbeat", daemon=True)
-            _beater.start()
+        if folder not in _active:  # ended meanwhile: its status.json is gone and stays gone
+            return
+        record["beaten"] = time.monotonic()
+        try:
+            write_json(folder / STATUS, {k: v for k, v in record.items() if k != "beaten"} | {"heartbeat": time.time()})
+        except Exception:  # noqa: BLE001  the next beat tries again; a reader calls it stale meanwhile
+            pass
 
 
-def _beat() -> None:
-    """Every ``HEARTBEAT_S``: a new heartbeat for every job of this process still running."""
-    while not _never.wait(HEARTBEAT_S):
-        with _lock:
-            jobs = list(_active.items())
-        now = time.time()
-        for folder, record in jobs:
-            with _lock:
-                if folder not in _active:  # ended meanwhile: its status.json is gone and stays gone
-                    continue
-                try:
-                    write_json(folder / STATUS, {**record, "heartbeat": now})
-                except Exception:  # noqa: BLE001  the next beat tries again; the reader calls it stale
-                    pass
+def beating(run_dir: Path, progress=None):
+    """``progress`` (a simulation's progress callback, or None) that also beats the job's heartbeat."""
+    def call(*args, **kwargs):
+        beat(run_dir)
+        if progress is not None:
+            return progress(*args, **kwargs)
+        return None
+
+    return call
 
 
 def end(run_dir: Path) -> None:
-    """The job in ``run_dir`` ended (its metrics.json is written): no more heartbeats, ``status.json`` removed."""
+    """The job in ``run_dir`` ended (its metrics.json is written): ``status.json`` removed."""
     folder = Path(run_dir)
     with _lock:
-        record = _active.pop(folder, None)
-        if record is None:
+        if _active.pop(folder, None) is None:
             return
         try:
             (folder / STATUS).unlink(missing_ok=True)

@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 
 from heli_cli.sinks import live_status
@@ -22,18 +23,23 @@ def _wait_for(check, seconds=10.0):
     return False
 
 
-def test_a_job_says_it_runs_keeps_its_heartbeat_fresh_and_leaves_nothing_at_its_end(tmp_path, monkeypatch):
-    monkeypatch.setattr(live_status, "HEARTBEAT_S", 0.05)
-    monkeypatch.setattr(live_status, "_beater", None)  # a beater of its own, at this rate
+def test_a_job_says_it_runs_beats_between_chunks_at_a_bounded_rate_and_leaves_nothing_at_its_end(tmp_path, monkeypatch):
     live_status.begin(tmp_path)
     first = live_status.read_status(tmp_path)
     assert first["status"] == "running" and first["pid"] == os.getpid() and first["host"] == live_status.host()
     assert live_status.state(first) == "running"
-    assert _wait_for(lambda: (live_status.read_status(tmp_path) or first)["heartbeat"] > first["heartbeat"])
+    seen = []
+    progress = live_status.beating(tmp_path, seen.append)
+    progress(1.0)  # within HEARTBEAT_S of the start: the progress goes on, the file is not rewritten
+    assert seen == [1.0] and live_status.read_status(tmp_path) == first
+    monkeypatch.setattr(live_status, "HEARTBEAT_S", 0.0)
+    assert _wait_for(lambda: progress(2.0) or live_status.read_status(tmp_path)["heartbeat"] > first["heartbeat"])
     assert live_status.read_status(tmp_path)["started"] == first["started"]
     live_status.end(tmp_path)
     assert not (tmp_path / STATUS).exists()
-    assert not _wait_for(lambda: (tmp_path / STATUS).exists(), 0.2)  # four beats later it stays gone
+    live_status.beating(tmp_path)(3.0)  # a beat after the end brings nothing back
+    assert not (tmp_path / STATUS).exists()
+    assert threading.active_count() == 1  # no thread of its own: recording and forking see a single-threaded process
 
 
 def test_a_stopped_heartbeat_or_a_gone_process_is_stale(tmp_path):
