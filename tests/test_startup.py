@@ -48,8 +48,8 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_rerun_and_never_the_solver_or_plotting(tmp_path, warm_kernel):
-    assert loaded(tmp_path, "case=1", "sim.T=0.1") - {"pandas"} == {"rerun"}
+def test_a_recording_brings_rerun_and_never_pandas_the_solver_or_plotting(tmp_path, warm_kernel):
+    assert loaded(tmp_path, "case=1", "sim.T=0.1") == {"rerun"}  # pandas: sinks/no_pandas.py
 
 
 def test_the_arrow_table_is_the_pandas_frame(tmp_path):

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from heli_cli.overrides import label
+from heli_cli.sinks import no_pandas
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.files import atomic_path
 from heli_cli.sinks.run_folder import RECORDING
@@ -132,8 +133,9 @@ def encode_recording(traj, *, overrides: list[str], config_yaml: str = "", metri
         if bands is not None:
             send_bands(rec, bands)
 
-    return encode_stream(layout.APPLICATION_ID, recording_id(overrides),
-                         default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
+    with no_pandas.without_pandas():
+        return encode_stream(layout.APPLICATION_ID, recording_id(overrides),
+                             default_blueprint(limits, bands=bands is not None, measured="x1_meas" in traj.signals), send)
 
 
 #: The default blueprints built in this process, by (limits, bands, measured); a few at most.

@@ -399,6 +399,8 @@ def test_every_column_of_a_packed_trajectorys_time_series_is_contiguous_and_equa
 
 #: Hand-made process plumbing the standard library's pools replace: forks, pipes, import blockers, the collector off.
 PLUMBING = {("os", "fork"), ("os", "forkpty"), ("os", "pipe"), ("sys", "meta_path"), ("gc", "disable"), ("gc", "freeze")}
+#: The one kept import blocker, for its measured speed (benchmarks/bench_without_pandas.py).
+KEPT = {"sinks/no_pandas.py": {"sys.meta_path"}}
 
 
 def test_heli_starts_its_processes_through_the_standard_library_only():
@@ -409,6 +411,7 @@ def test_heli_starts_its_processes_through_the_standard_library_only():
     for path in sorted(package.rglob("*.py")):
         for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
             if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-                    and (node.value.id, node.attr) in PLUMBING):
+                    and (node.value.id, node.attr) in PLUMBING
+                    and f"{node.value.id}.{node.attr}" not in KEPT.get(path.relative_to(package).as_posix(), ())):
                 found.append(f"{path.relative_to(package)}:{node.lineno}: {node.value.id}.{node.attr}")
     assert found == []
