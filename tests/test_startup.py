@@ -128,18 +128,16 @@ def test_a_lazily_stored_schema_loads_as_hydra_would_have_stored_it():
 def test_a_composition_builds_no_schema_a_previous_one_built():
     """Hydra deep-copies the whole ConfigStore for every composition and ``register`` stores fresh entries: a
     config kept in the entry was built again each time (~13 % of a composition)."""
-    from hydra_loads import hydras_own
     from omegaconf import OmegaConf
 
     from heli_cli.config.compose import compose_config
 
     built = []
     original = OmegaConf.structured
-    with hydras_own():  # Hydra's loading as a user's process has it, not the test session's shared loads
-        compose_config('case="2"')
-        try:
-            OmegaConf.structured = lambda *a, **k: built.append(a) or original(*a, **k)
-            cfg = compose_config('case="2"', "sim.T=5")
-        finally:
-            OmegaConf.structured = original
+    compose_config('case="2"')
+    try:
+        OmegaConf.structured = lambda *a, **k: built.append(a) or original(*a, **k)
+        cfg = compose_config('case="2"', "sim.T=5")
+    finally:
+        OmegaConf.structured = original
     assert built == [] and cfg.sim.T == 5
