@@ -36,7 +36,7 @@ def test_the_installed_rerun_is_the_checked_one_and_pyproject_pins_it():
 
 def test_rerun_still_makes_a_default_blueprint_the_way_heli_copies():
     assert callable(rr.RecordingStream._from_native) and callable(rrb.Blueprint._log_to_stream)
-    for name in ("new_blueprint", "send_blueprint", "memory_recording"):
+    for name in ("new_blueprint", "send_blueprint", "memory_recording", "flush_and_cleanup_orphaned_recordings"):
         assert callable(getattr(bindings, name)), name
     made = inspect.getsource(create_in_memory_blueprint)
     for step in ("RecordingStream._from_native(", "bindings.new_blueprint(", "make_default=False",
