@@ -87,7 +87,7 @@ def _indexed(root: Path, limit: int, plain: bool, where: list[str], sort: list[s
             _grouped(db, root, plain, where, sort, desc, columns, group_by)
             return
         if columns:
-            found = index.query(db, where, sort, desc, ["path", *[c for c in columns if c != "path"]], limit, root)
+            found = index.query(db, where, sort, desc, ["path", *[c for c in columns if c != "path"]], limit)
             rows = [[_cell(v) for v in row[1:]] + [_display(row[0])] for row in found.rows]
             headers = [*found.columns[1:], "path"]
         else:
@@ -111,7 +111,7 @@ def _listing_rows(db, root: Path, where, sort, desc, limit):
 
     metrics = index.present(db, [f"{key}_{i}" for key, _, _ in HEADLINE for i in (1, 2)])
     wanted = ["path", "status", "host", "pid", "heartbeat", "name", "tags", "notes", "overrides", "sweep", *metrics]
-    found = index.query(db, where, sort, desc, wanted, limit, root)
+    found = index.query(db, where, sort, desc, wanted, limit)  # the index holds ROOT's jobs only
     entries = []
     for row in found.rows:
         cell = dict(zip(wanted, row))
@@ -135,7 +135,7 @@ def _grouped(db, root: Path, plain: bool, where, sort, desc, columns, group_by) 
 
     metrics = columns or index.present(db, [f"{key}_{i}" for key, _, _ in HEADLINE for i in (1, 2)])
     wanted = list(dict.fromkeys([*group_by, "status", *metrics]))
-    found = index.query(db, where, (), False, wanted, 0, root)
+    found = index.query(db, where, (), False, wanted, 0)
     table = pd.DataFrame(found.rows, columns=wanted)
     for key in metrics:
         table[key] = pd.to_numeric(table[key], errors="coerce")

@@ -532,13 +532,18 @@ def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = Fal
             selected.append(f"coalesce({col}_n, {col}_t)" if kind == "metric" else f"{col}_t")
     clause = f"WHERE {' AND '.join(where)}" if where else ""
     live = ["status", "host", "pid", "heartbeat"]
-    sql = (f"SELECT count(*) OVER (), {', '.join(live)}, {', '.join(selected)} FROM runs {clause} "
+    # the count of a filtered query in the same scan; of every row from the smallest index, so that the
+    # first rows of a sort over all rows come from SQLite's top-N sort, not a sort of every row
+    counted = "count(*) OVER ()" if where else "NULL"
+    sql = (f"SELECT {counted}, {', '.join(live)}, {', '.join(selected)} FROM runs {clause} "
            f"ORDER BY {', '.join(order)}" + (" LIMIT ?" if limit else ""))
     rows, total = [], 0
     for found in db.execute(sql, [*params, *([limit] if limit else [])]):
         total = found[0]
         state = live_state(*found[1:5])
         rows.append([state if key == "status" else value for key, value in zip(wanted, found[5:])])
+    if not where:
+        total = db.execute("SELECT count(*) FROM runs").fetchone()[0]
     return Result(wanted, rows, total)
 
 
