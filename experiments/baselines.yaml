@@ -4,6 +4,7 @@
 # between the no_blf and full frontiers of experiments/stress.yaml.
 # 5 controllers x 2 scenarios = 10 runs (about 3 min with the numpy integrator).
 description: full, no_blf, no_sat_comp, PD, LQR under the same saturation, paper and stress scenarios
+estimate: about 3 min (the numpy integrator)
 overrides:
   - controller=full,no_blf,no_sat_comp,pd,lqr
   - scenario=paper,stress

@@ -5,6 +5,7 @@
 # ka_1(3 pi) = 0.1, 0.08, 0.05, 0.02, 0.01 rad. One frontier per controller and margin, bisected
 # to 0.05 rad/s^2. 2 x 5 x 11 = 110 runs of 10.5 s.
 description: Frontiers of full and no_blf as the paper envelope's margin at a pitch pulse shrinks
+estimate: about 45 s on 2 cores
 overrides:
   - controller=full,no_blf
   - disturbance=paper_plus_pulse

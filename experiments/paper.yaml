@@ -4,6 +4,7 @@
 #   heli experiment paper                        # about 80 s with the numpy integrator
 #   heli experiment paper sim.T=12               # a quick look (the claims then cover 12 s only)
 description: Cases 1-3 of Section 4 with the paper's settings; Figures 2-4, comparison table, claims.md
+estimate: about 80 s (the numpy integrator)
 overrides:
   - case=1,2,3
 tables:

@@ -3,6 +3,7 @@
 #   heli experiment paper_cases                       # basic launcher, one job after the other
 #   heli experiment paper_cases hydra/launcher=local_parallel
 description: Cases 1-3 of Section 4 (full controller, no barrier, no saturation handling)
+estimate: about 10 s on 2 cores
 overrides:
   - case=1,2,3
 tables:

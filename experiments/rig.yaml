@@ -7,6 +7,7 @@
 # 5 controllers x 8 sample times x 2 sensor settings = 80 runs of 40 s on the numpy
 # digital loop (5-40 s each, about 20 min in all; hydra/launcher=local_parallel halves it).
 description: Paper controllers and baselines on the Quanser rig; envelope margin vs sample time, with and without encoder noise
+estimate: about 20 min (5-40 s a run on the numpy digital loop; hydra/launcher=local_parallel halves it)
 overrides:
   - rig=quanser
   - sim.dt=0.0005

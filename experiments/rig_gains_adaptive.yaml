@@ -9,6 +9,7 @@
 # some pair keeps the envelope. 3 controllers x 9 gain pairs x 2 T_s = 54 runs of 40 s
 # (0.5-3 s each here: barrier crossings stop early; hydra/launcher=local_parallel halves it).
 description: Rig gain sweep, adaptive variants - c1 x c2 at 0.5x/1x/2x the paper's, T_s = 20 and 30 ms; chosen gains per controller
+estimate: about 2 min (0.5-3 s a run; hydra/launcher=local_parallel halves it)
 overrides:
   - rig=quanser
   - sim.dt=0.0005

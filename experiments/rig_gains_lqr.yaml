@@ -5,6 +5,7 @@
 # 50 ms) and, run further, up to 0.5 s; they leave it at 0.75 s and 1 s (the model feedforward
 # carries the loop). Selection as in rig_gains_adaptive.yaml. 18 runs of 40 s (about 1 s each).
 description: Rig gain sweep, LQR - angle x rate weights of q at 0.25x/1x/4x, T_s = 0.5 and 1 s; chosen gains
+estimate: about 20 s (about 1 s a run)
 overrides:
   - rig=quanser
   - sim.dt=0.0005

@@ -4,6 +4,7 @@
 # further, up to 0.4 s; they leave it at 0.5 s (the model feedforward carries the loop).
 # Selection as in rig_gains_adaptive.yaml. 18 runs of 40 s (about 1 s each).
 description: Rig gain sweep, PD - kp x kd at 0.5x/1x/2x, T_s = 0.3 and 0.5 s; chosen gains
+estimate: about 20 s (about 1 s a run)
 overrides:
   - rig=quanser
   - sim.dt=0.0005

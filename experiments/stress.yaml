@@ -4,6 +4,7 @@
 # scenario and the paper's gains for both variants; severity = pulse magnitude.
 # 2 variants x 14 severities = 28 runs of 8 s (about 3 min with the numpy integrator).
 description: Envelope stress (funnel + pitch pulse), full vs no_blf; margin vs severity, frontier, claims.md
+estimate: about 3 min (the numpy integrator)
 overrides:
   - scenario=stress
   - controller=full,no_blf

@@ -9,6 +9,7 @@
 # about 1 min on 2 cores. Longer runs: heli experiment tune_gains sim.T=40 hydra.sweeper.n_trials=256
 # Post step tune (heli_cli/studies/tune.py): the front, the chosen point (the knee), the grid.
 description: Tune c1, c2 on Case 1 with Optuna NSGA-II - RMSE vs control energy, envelope kept; 128 trials of 10 s + 9 grid runs, about 1 min
+estimate: about 1 min on 2 cores
 overrides:
   - case=1
   - sim.T=10

@@ -5,6 +5,7 @@
 # the envelope a constraint (+inf for a trial that is not ok), then the 9 grid points of rig_gains_adaptive.
 # 96 trials of 10 s in generations of 16 on the numpy digital loop, then the 9 grid points; about 4 min on 2 cores.
 description: Tune c1, c2 on the rig (full, T_s = 20 ms) with Optuna NSGA-II - RMSE vs control energy; 96 trials of 10 s + 9 grid runs, about 4 min
+estimate: about 4 min on 2 cores
 overrides:
   - rig=quanser
   - sim.dt=0.0005

@@ -37,14 +37,34 @@ def write_tables(study, sweep_dir: Path):
     return context
 
 
+def _print_help(ctx: typer.Context, name: Optional[str]) -> None:
+    """The command's help, and with a study's name that study's (size, time, sweep, tables)."""
+    typer.echo(ctx.get_help())
+    if name:
+        from heli_cli.cli.common import fail
+        from heli_cli.studies.spec import StudyError, load
+
+        try:
+            study = load(name)
+        except StudyError as exc:
+            fail(str(exc))
+        typer.echo("")
+        typer.echo(study.help_text())
+
+
 def experiment(
     ctx: typer.Context,
     name: Optional[str] = typer.Argument(None, help="Study name (a YAML in experiments/); omit to list the studies."),
+    show_help: bool = typer.Option(False, "--help", "-h",
+                                   help="Show this message, and with NAME the study's size, time and sweep; exit."),
     resume: Optional[Path] = typer.Option(None, "--resume", metavar="SWEEP_DIR",
                                           help="Finish an earlier run of this study in SWEEP_DIR, then write its tables."),
 ) -> None:
     """Run a named study (a sweep) and write its tables into <sweep>/tables/. Extra arguments are
     Hydra overrides added to the study's, e.g. `heli experiment paper_cases hydra/launcher=local_parallel`."""
+    if show_help:  # a flag read here, not typer's eager one: the study's name is known by now
+        _print_help(ctx, name)
+        return
     from heli_cli.cli.common import fail, interrupted_sweep, signals_interrupt
     from heli_cli.studies.spec import StudyError, available, load
 

@@ -422,6 +422,10 @@ def _report(payload: dict, overrides: list[str], run_dir: Path) -> None:
 
         print_study(payload["mc"], title, str(run_dir), console, wall_time_s=payload.get("wall_time_s"))
         return
-    print_summary(payload["metrics"], title, str(run_dir), console, wall_time_s=payload.get("wall_time_s"))
+    from heli_cli.config.loop_text import loop_text
+    from heli_cli.sinks.run_folder import snapshot_config
+
+    print_summary(payload["metrics"], title, str(run_dir), console, wall_time_s=payload.get("wall_time_s"),
+                  loop=loop_text(snapshot_config(run_dir)))
     for warning in payload.get("warnings", []):
         Console(stderr=True).print(f"[yellow]warning[/yellow]: {escape(warning)}", markup=True, highlight=False)

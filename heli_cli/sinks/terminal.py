@@ -87,11 +87,14 @@ def summary_tables(metrics: dict, title: str, wall_time_s: float | None = None) 
 
 
 def print_summary(metrics: dict, title: str, run_dir: str, console: Console | None = None,
-                  wall_time_s: float | None = None) -> None:
-    """The run's summary: per-axis metrics, the values it has once, its folder and the commands that come next."""
+                  wall_time_s: float | None = None, loop: str | None = None) -> None:
+    """The run's summary: per-axis metrics, the values it has once, how the loop ran (``loop``: the line of
+    ``config.loop_text``, None for the paper's loop), its folder and the commands that come next."""
     console = console or Console()
     for table in summary_tables(metrics, title, wall_time_s):
         console.print(table)
+    if loop:
+        console.print(escape(loop), highlight=False, soft_wrap=True)
     print_next(run_dir, console)
 
 

@@ -2,6 +2,7 @@
 
 ```yaml
 description: Cases 1-3 of Section 4            # one line, shown by `heli experiment` without a name
+estimate: about 1 min on 2 cores                 # how long it takes, shown by `heli experiment NAME --help`
 overrides:                                       # Hydra overrides of the sweep (`heli run -m ...`),
   - case=1,2,3                                   #   one per line: YAML would split [case=1,2,3] at commas
 tables:                                          # tables written into <sweep>/tables/
@@ -37,7 +38,7 @@ from heli_cli.tables.query import AGGREGATES
 
 LOCAL_DIR = Path("experiments")
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
-STUDY_KEYS = ("description", "overrides", "tables", "post")
+STUDY_KEYS = ("description", "estimate", "overrides", "tables", "post")
 TABLE_KEYS = ("name", "columns", "where", "group_by", "agg", "formats", "precision", "sort", "desc")
 
 
@@ -66,6 +67,25 @@ class Study:
     overrides: tuple[str, ...] = ()
     tables: tuple[TableSpec, ...] = ()
     post: tuple[str, ...] = field(default=())
+    estimate: str = ""  #: how long the study takes (``about 20 min on 2 cores``), as its file states it
+
+    @property
+    def runs(self) -> int:
+        """How many jobs its sweep has (a search: its trials), counted from its overrides."""
+        from heli_cli.overrides import quote_case, sweep_job_count
+
+        return sweep_job_count(quote_case(list(self.overrides)))
+
+    def help_text(self) -> str:
+        """What ``heli experiment NAME --help`` says of it: what it does, its size and time, its sweep and tables."""
+        lines = [f"{self.name}: {self.description}",
+                 f"size: {self.runs} run(s); time: {self.estimate or 'not stated in its file'}",
+                 f"file: {self.path}", "overrides:", *(f"  {o}" for o in self.overrides)]
+        if self.tables:
+            lines.append("tables: " + ", ".join(f"{t.name} ({', '.join(t.formats)})" for t in self.tables))
+        if self.post:
+            lines.append("then: " + ", ".join(self.post))
+        return "\n".join(lines)
 
 
 def _strings(value, key: str) -> tuple[str, ...]:
@@ -140,7 +160,10 @@ def parse(data, name: str, path: Path) -> Study:
     for step in post:
         if step not in STEPS:
             raise StudyError("post", f"unknown step {step!r}; allowed: {', '.join(STEPS)}")
-    return Study(name, path, str(data.get("description") or ""), overrides, specs, post)
+    estimate = data.get("estimate")
+    if estimate is not None and not isinstance(estimate, str):
+        raise StudyError("estimate", f"must be one line of text (e.g. 'about 20 min on 2 cores'), got {estimate!r}")
+    return Study(name, path, str(data.get("description") or ""), overrides, specs, post, estimate or "")
 
 
 def _files() -> dict[str, list]:

@@ -117,3 +117,18 @@ def test_view_names_the_long_sweep_only_for_its_jobs(tmp_path):
         f"a sweep of more than {SWEEP_RECORDINGS_MAX} jobs leaves them to heli view")
     assert why_missing([short / "1_case=1"]) == "its recording.rrd is not there, as after heli clean --recordings"
     assert "or left by a sweep" in why_missing([long / "0_case=1", short / "0_case=1"])
+
+
+def test_a_studys_help_states_its_size_and_time():
+    done = heli_main("experiment", "rig", "--help")
+    assert done.returncode == 0
+    assert "size: 80 run(s); time: about 20 min" in done.stdout
+    assert "controller=full,no_blf,no_sat_comp,pd,lqr" in done.stdout
+
+
+def test_every_shipped_study_states_a_time():
+    from heli_cli.studies.spec import available, load
+
+    for name in available():
+        study = load(name)
+        assert study.runs >= 1 and study.estimate.startswith("about "), name
