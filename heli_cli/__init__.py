@@ -9,11 +9,18 @@ imported on first use so that ``import heli_cli`` (and ``heli --help``) stays li
 
 __version__ = "0.1.0"
 
-__all__ = ["compose_config", "simulate", "load_run", "runs", "Run", "__version__"]
+#: The names of ``heli_cli/api.py`` this package hands out, imported on first use.
+LAZY = ("compose_config", "simulate", "load_run", "runs", "Run")
+__all__ = [*LAZY, "__version__"]
+
+
+def __dir__() -> list[str]:
+    """The module's names with the lazy ones, which exist before their first use (tab completion, ``dir``)."""
+    return sorted({*globals(), *LAZY})
 
 
 def __getattr__(name: str):
-    if name in ("compose_config", "simulate", "load_run", "runs", "Run"):
+    if name in LAZY:
         from heli_cli import api
 
         return getattr(api, name)

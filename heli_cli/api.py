@@ -67,6 +67,12 @@ class Run:
         return self.payload.get("metrics") or {}
 
     @property
+    def tags(self) -> list[str]:
+        """The run's tags (``tags=[paper,fig2]``), a list; [] for none."""
+        tags = self.payload.get("tags")
+        return [str(t) for t in tags] if isinstance(tags, list) else []
+
+    @property
     def timeseries(self):
         """``timeseries.parquet`` as a pandas DataFrame (columns ``t``, ``x1_1``, ...); None if the run has none."""
         from heli_cli.sinks.run_folder import has_timeseries, read_timeseries
@@ -100,8 +106,16 @@ def runs(*paths, fill: bool = True):
     """The table of ``heli table PATHS`` as a pandas DataFrame: one row per job of the runs and sweeps under ``paths``.
 
     With no path, ``outputs/`` of the working directory. Columns: sweep, job, the
-    overridden keys, status, error, message, the metrics, provenance, path.
+    overridden keys, status, error, message, the metrics, provenance, path; ``tags`` holds a list per row.
     """
     from heli_cli.tables.collect import collect
 
-    return collect([Path(p) for p in (paths or ("outputs",))], fill=fill)
+    table = collect([Path(p) for p in (paths or ("outputs",))], fill=fill)
+    if "tags" in table.columns:  # one comma-joined cell in heli table's text; a list of the run's tags here
+        table["tags"] = table["tags"].map(_tag_list).astype(object)
+    return table
+
+
+def _tag_list(cell) -> list[str]:
+    """A table's ``tags`` cell (``paper,fig2``, missing for none) as a list."""
+    return [t for t in cell.split(",") if t] if isinstance(cell, str) else []
