@@ -91,27 +91,30 @@ def complete_words(words: list[str], incomplete: str) -> list[str]:
 
     ``case=`` -> the options ``1 2 3``; ``contr`` -> ``controller=`` (the group) and
     ``controller.`` (its keys); ``controller.c`` -> ``controller.c1=``, ... A value is
-    not guessed. Hydra's own keys only for a word that starts with ``hydra``.
+    not guessed. Hydra's groups and keys that heli takes (``config.guard``) only for a
+    word that starts with ``hydra``.
     """
+    from heli_cli.config.guard import HYDRA_GROUPS, HYDRA_KEYS
     from heli_cli.config.options import _split_words, group_options
 
     _, word, shown = _split_words([w for w in words if w not in ("-m", "--multirun")], incomplete)
     sign = word[:len(word) - len(word.lstrip("+~"))]
     body = word[len(sign):]
-    groups = group_options()
+    groups = {**group_options(), **{group: list(options) for group, options in HYDRA_GROUPS.items()}}
     if "=" in body:
         key, _, value = body.partition("=")
         options = groups.get(key.split("@", 1)[0], [])
         found = [f"{word[:len(word) - len(value)]}{o}" for o in options if o.startswith(value)]
     elif body.startswith("hydra"):
-        found = []
+        found = sorted(f for f in [*(f"{g}=" for g in HYDRA_GROUPS), *(f"{k}=" for k in HYDRA_KEYS)]
+                       if f.startswith(word))
     else:
         parent, dot, _ = body.rpartition(".")
         keys = SchemaKeys().fields(parent)
         prefix = f"{parent}." if dot else ""
         found = [f"{sign}{prefix}{k}{'.' if node else '='}" for k, node in keys.items()]
         if not dot:
-            found += [f"{sign}{g}=" for g in groups]
+            found += [f"{sign}{g}=" for g in groups if not g.startswith("hydra")]
         found = sorted({f for f in found if f.startswith(word)})
     return [f[len(shown):] if shown and f.startswith(shown) else f for f in found]
 

@@ -36,6 +36,10 @@ def test_bash_lists_a_groups_options_after_the_equals_sign_without_hydra():
                                  "controller.rbf.width="]),
     ([], "sim.d", ["sim.divergence_threshold=", "sim.dt="]),
     ([], "controller.nominal.M", ["controller.nominal.M_o="]),
+    ([], "hydra/l", ["hydra/launcher="]),
+    (["hydra/launcher", "="], "lo", ["local_parallel"]),
+    ([], "hydra.sweep.d", ["hydra.sweep.dir="]),
+    ([], "h", []),  # Hydra's own only for a word that starts with hydra
 ])
 def test_groups_options_and_keys_are_offered(words, incomplete, expected):
     assert complete_words(words, incomplete) == expected
