@@ -17,33 +17,32 @@ from heli_cli.cli.completion import answer_run_completion, shell_completion
 from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_sweep, signals_interrupt
 from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
-from heli_cli.cli.help_format import HeliGroup
 from heli_cli.cli.export import export_app
 from heli_cli.cli.identify import identify
 from heli_cli.cli.plot import plot
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
-from heli_cli.cli.version import version, version_line
 from heli_cli.cli.view import view
-from heli_cli.cli.watch import watch
 from heli_cli.overrides import MAX_JOBS
 
 app = typer.Typer(
-    cls=HeliGroup, help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
+    help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
     no_args_is_help=True, pretty_exceptions_enable=False, context_settings={"help_option_names": ["-h", "--help"]},
 )
 
 
 def _version(value: bool) -> None:
     if value:
-        typer.echo(version_line())
+        import heli_cli
+
+        typer.echo(f"heli {heli_cli.__version__}")
         raise typer.Exit()
 
 
 @app.callback()
 def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                        help="Print heli's version and commit, and exit."),
+                                        help="Print heli's version and exit."),
            shell: Optional[str] = typer.Option(None, "-sc", "--shell-completion", callback=shell_completion,
                                                is_eager=True, hidden=True)) -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
@@ -161,12 +160,10 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
-app.command("watch")(watch)
 app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
 app.command("identify")(identify)
-app.command("version")(version)
 app.add_typer(export_app, name="export")
 
 

@@ -5,7 +5,7 @@ blueprint component, the metadata values), only to see whether they are pandas
 objects or pandas' missing values. A recording hands it lists, strings and
 numpy arrays only, so its bytes are the same without pandas, and pandas is a
 slow import (with the garbage collections its objects bring) that would be a
-large share of a recorded ``heli run``'s time: ``benchmarks/bench_without_pandas.py``
+large share of a recorded ``heli run``'s time: ``benchmarks/bench_run_tricks.py``
 measures both ways side by side.
 
 pyarrow takes a failed import as "no pandas" where pandas is optional and
