@@ -7,6 +7,7 @@ imports happen inside the commands, so ``heli --help`` stays fast.
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import List, Optional
 
@@ -17,32 +18,34 @@ from heli_cli.cli.completion import answer_run_completion, shell_completion
 from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_sweep, signals_interrupt
 from heli_cli.cli.diff import diff
 from heli_cli.cli.experiment import experiment
+from heli_cli.cli.help_format import HeliGroup
 from heli_cli.cli.export import export_app
 from heli_cli.cli.identify import identify
 from heli_cli.cli.plot import plot
+from heli_cli.cli.run_start import collector_paused, plain_run_arguments, run_as_typer_would
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
+from heli_cli.cli.version import version, version_line
 from heli_cli.cli.view import view
+from heli_cli.cli.watch import watch
 from heli_cli.overrides import MAX_JOBS
 
 app = typer.Typer(
-    help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
+    cls=HeliGroup, help="heli: constrained adaptive control experiments on a 2-DOF helicopter.",
     no_args_is_help=True, pretty_exceptions_enable=False, context_settings={"help_option_names": ["-h", "--help"]},
 )
 
 
 def _version(value: bool) -> None:
     if value:
-        import heli_cli
-
-        typer.echo(f"heli {heli_cli.__version__}")
+        typer.echo(version_line())
         raise typer.Exit()
 
 
 @app.callback()
 def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                        help="Print heli's version and exit."),
+                                        help="Print heli's version and commit, and exit."),
            shell: Optional[str] = typer.Option(None, "-sc", "--shell-completion", callback=shell_completion,
                                                is_eager=True, hidden=True)) -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
@@ -103,7 +106,7 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
     from heli_cli.launch.resume import ResumeError
 
     single = resume is None and not sweep.is_multirun(arguments)
-    with launch_run.sweep_ahead(arguments, resume, single) as ahead:
+    with collector_paused(single), launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
             args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
             if launch_run.is_print_request(args):  # --cfg, --help, ...: Hydra prints and runs nothing
@@ -160,10 +163,12 @@ app.command("verify")(verify)
 app.command("plot")(plot)
 app.command("table")(table)
 app.command("runs")(runs)
+app.command("watch")(watch)
 app.command("diff")(diff)
 app.command("experiment", context_settings=HYDRA_ARGS)(experiment)
 app.command("clean")(clean)
 app.command("identify")(identify)
+app.command("version")(version)
 app.add_typer(export_app, name="export")
 
 
@@ -178,7 +183,11 @@ def main() -> None:
     os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
     if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
         return
-    app()
+    args = plain_run_arguments(sys.argv[1:], os.environ)
+    if args is None:
+        app()
+    else:
+        run_as_typer_would(run_arguments, args)
 
 
 if __name__ == "__main__":
