@@ -1,12 +1,14 @@
 """A running job's ``status.json``: it says the job runs, where, since when, and that it is still alive.
 
-``begin(run_dir)`` writes ``{"status": "running", "pid", "host", "started", "heartbeat"}``
-(times: seconds since the epoch, UTC) atomically into the job folder; the simulation's
-progress calls (between two chunks of the integration, ``beating``) rewrite the heartbeat
-at most every ``HEARTBEAT_S`` seconds; ``end(run_dir)`` (after ``metrics.json`` is
-written) removes the file, so a finished folder holds what it held before. No thread:
-another Python thread would change how the process records (``sinks/rerun_sink.py:
-without_pandas``) and forks (``sinks/helper_process.py``). A job killed
+``begin(run_dir)`` notes the job's start; the simulation's progress calls (between two
+chunks of the integration, ``beating``) write ``{"status": "running", "pid", "host",
+"started", "heartbeat"}`` (times: seconds since the epoch, UTC) atomically into the job
+folder once the job has run ``FIRST_BEAT_S``, then rewrite the heartbeat at most every
+``HEARTBEAT_S`` seconds; ``end(run_dir)`` (after ``metrics.json`` is written) removes the
+file, so a finished folder holds what it held before. A job shorter than ``FIRST_BEAT_S``
+writes nothing (a sweep of short jobs pays no file per job). No thread: another Python
+thread would change how the process records (``sinks/rerun_sink.py: without_pandas``) and
+forks (``sinks/helper_process.py``). A job killed
 outright leaves its ``status.json`` behind: ``state`` reads it as ``stale`` once the
 heartbeat is older than ``STALE_AFTER_S``, or at once when its pid is gone on this host,
 never as ``running`` for ever.
@@ -26,8 +28,8 @@ from heli_cli.sinks.files import write_json
 from heli_cli.sinks.run_folder import STATUS
 from heli_cli.sinks.safe_read import JSON_BYTES, Unreadable, read_bytes
 
-#: Seconds between two heartbeats of a running job.
-HEARTBEAT_S = 5.0
+#: Seconds a job runs before its status.json is first written, and between two heartbeats.
+FIRST_BEAT_S, HEARTBEAT_S = 1.0, 5.0
 #: A heartbeat older than this (seconds) means the job stopped without ending: ``stale``.
 STALE_AFTER_S = 30.0
 RUNNING, STALE = "running", "stale"
@@ -41,30 +43,27 @@ def host() -> str:
 
 
 def begin(run_dir: Path) -> None:
-    """``status.json`` says the job in ``run_dir`` runs. Never raises: a job runs the same without it."""
+    """The job in ``run_dir`` starts: its first heartbeat is due ``FIRST_BEAT_S`` from now."""
     now = time.time()
     record = {"status": RUNNING, "pid": os.getpid(), "host": host(), "started": now, "heartbeat": now}
-    folder = Path(run_dir)
     with _lock:
-        try:
-            write_json(folder / STATUS, record)
-        except Exception:  # noqa: BLE001  a full disk or a read-only folder: the job's own writes will say so
-            return
-        _active[folder] = {**record, "beaten": time.monotonic()}
+        _active[Path(run_dir)] = {"record": record, "due": time.monotonic() + FIRST_BEAT_S, "written": False}
 
 
 def beat(run_dir: Path) -> None:
-    """A new heartbeat for the job in ``run_dir``, if its last is ``HEARTBEAT_S`` old (else nothing)."""
+    """``status.json`` with a new heartbeat for the job in ``run_dir``, if one is due (else nothing).
+    Never raises: a job runs the same without its live status."""
     folder = Path(run_dir)
-    record = _active.get(folder)
-    if record is None or time.monotonic() - record["beaten"] < HEARTBEAT_S:
+    job = _active.get(folder)
+    if job is None or time.monotonic() < job["due"]:
         return
     with _lock:
         if folder not in _active:  # ended meanwhile: its status.json is gone and stays gone
             return
-        record["beaten"] = time.monotonic()
+        job["due"] = time.monotonic() + HEARTBEAT_S
         try:
-            write_json(folder / STATUS, {k: v for k, v in record.items() if k != "beaten"} | {"heartbeat": time.time()})
+            write_json(folder / STATUS, {**job["record"], "heartbeat": time.time()})
+            job["written"] = True
         except Exception:  # noqa: BLE001  the next beat tries again; a reader calls it stale meanwhile
             pass
 
@@ -84,7 +83,8 @@ def end(run_dir: Path) -> None:
     """The job in ``run_dir`` ended (its metrics.json is written): ``status.json`` removed."""
     folder = Path(run_dir)
     with _lock:
-        if _active.pop(folder, None) is None:
+        job = _active.pop(folder, None)
+        if job is None or not job["written"]:
             return
         try:
             (folder / STATUS).unlink(missing_ok=True)

@@ -23,23 +23,35 @@ def _wait_for(check, seconds=10.0):
     return False
 
 
-def test_a_job_says_it_runs_beats_between_chunks_at_a_bounded_rate_and_leaves_nothing_at_its_end(tmp_path, monkeypatch):
+def test_a_job_says_it_runs_once_it_ran_a_while_beats_at_a_bounded_rate_and_leaves_nothing(tmp_path):
     live_status.begin(tmp_path)
-    first = live_status.read_status(tmp_path)
-    assert first["status"] == "running" and first["pid"] == os.getpid() and first["host"] == live_status.host()
-    assert live_status.state(first) == "running"
     seen = []
     progress = live_status.beating(tmp_path, seen.append)
-    progress(1.0)  # within HEARTBEAT_S of the start: the progress goes on, the file is not rewritten
-    assert seen == [1.0] and live_status.read_status(tmp_path) == first
-    monkeypatch.setattr(live_status, "HEARTBEAT_S", 0.0)
-    assert _wait_for(lambda: progress(2.0) or live_status.read_status(tmp_path)["heartbeat"] > first["heartbeat"])
+    progress(0.5)  # before FIRST_BEAT_S: a short job writes nothing
+    assert seen == [0.5] and not (tmp_path / STATUS).exists()
+    live_status._active[tmp_path]["due"] = 0.0  # FIRST_BEAT_S has passed
+    progress(1.0)
+    first = live_status.read_status(tmp_path)
+    assert first["status"] == "running" and first["pid"] == os.getpid() and first["host"] == live_status.host()
+    assert live_status.state(first) == "running" and first["started"] < first["heartbeat"]
+    progress(2.0)  # within HEARTBEAT_S of the last beat: not rewritten
+    assert live_status.read_status(tmp_path) == first and seen == [0.5, 1.0, 2.0]
+    live_status._active[tmp_path]["due"] = 0.0  # HEARTBEAT_S has passed
+    progress(3.0)
+    assert live_status.read_status(tmp_path)["heartbeat"] > first["heartbeat"]
     assert live_status.read_status(tmp_path)["started"] == first["started"]
     live_status.end(tmp_path)
     assert not (tmp_path / STATUS).exists()
-    live_status.beating(tmp_path)(3.0)  # a beat after the end brings nothing back
+    live_status.beating(tmp_path)(4.0)  # a beat after the end brings nothing back
     assert not (tmp_path / STATUS).exists()
     assert threading.active_count() == 1  # no thread of its own: recording and forking see a single-threaded process
+
+
+def test_a_job_shorter_than_the_first_beat_touches_nothing(tmp_path):
+    live_status.begin(tmp_path)
+    live_status.beating(tmp_path)(0.1)
+    live_status.end(tmp_path)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_stopped_heartbeat_or_a_gone_process_is_stale(tmp_path):
