@@ -19,6 +19,9 @@ from heli_cli.config.plan import UNHASHED, config_hash
 from heli_cli.config.plain import PlainNode
 from heli_cli.overrides import search_sweeper, split_args, split_override, unquote
 
+#: The most pairs named one by one; the rest are counted in one line.
+NAMED_PAIRS = 10
+
 
 def _canonical(value, memo: dict):
     """A hashable stand-in for a plain config value: equal exactly when its sorted YAML dump is equal.
@@ -76,12 +79,15 @@ class SameJobs:
             self.then(job)
 
     def messages(self) -> list[str]:
-        """One line per job that repeats an earlier one, naming both and their config hash."""
+        """One line per job that repeats an earlier one, naming both and their config hash (the first
+        ``NAMED_PAIRS``; then one line counting the others)."""
         lines = []
-        for first, same, plain in self.pairs:
+        for first, same, plain in self.pairs[:NAMED_PAIRS]:
             digest = config_hash(PlainNode(plain))
             lines.append(f"jobs '{job_label(first)}' and '{job_label(same)}' compose to the same config "
                          f"(config hash {digest}): the sweep runs it twice")
+        if len(self.pairs) > NAMED_PAIRS:
+            lines.append(f"and {len(self.pairs) - NAMED_PAIRS} more job(s) compose to the config of an earlier job")
         return lines
 
     def warn(self, stream=None) -> None:

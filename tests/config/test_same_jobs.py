@@ -27,3 +27,12 @@ def test_jobs_that_differ_only_in_labels_are_named_and_distinct_jobs_are_not(cap
     assert "compose to the same config" in err  # a label is left out of the hash: name=a,b repeats each job
     prepare(["-m", "case=1,3", "controller=full,no_blf"])
     assert capsys.readouterr().err == ""
+
+
+def test_many_repeated_jobs_are_named_up_to_a_limit_then_counted(capsys):
+    from heli_cli.config.same_jobs import NAMED_PAIRS
+
+    prepare(["-m", "case=1,3", "controller=full", "name=a,b,c,d,e,f,g,h"])  # 16 jobs of 2 configs: 14 repeats
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == NAMED_PAIRS + 1
+    assert lines[-1] == f"heli: warning: and {14 - NAMED_PAIRS} more job(s) compose to the config of an earlier job"
