@@ -27,8 +27,11 @@ def mlflow(
     timeseries: bool = typer.Option(False, "--timeseries/--no-timeseries", help="Also copy timeseries.parquet "
                                     "(and a study's mc_*.parquet) as artifacts."),
     recording: bool = typer.Option(True, "--recording/--no-recording", help="Copy recording.rrd as an artifact."),
+    curves: bool = typer.Option(True, "--curves/--no-curves", help="Log each recorded signal as a metric history "
+                                "ts/<signal> (step = sample, at most 500 samples a signal)."),
 ) -> None:
-    """Every finished run as an MLflow run: overrides as params, metrics, status and provenance as tags,
+    """Every finished run as an MLflow run: every resolved config key and the overrides as params, metrics and
+    their recorded curves, labels, status and provenance as tags,
     metrics.json, the .hydra snapshot, recording.rrd and figures as artifacts; a sweep as a parent run.
     Runs exported before (same folder, same metrics.json) are skipped."""
     from heli_cli.cli.common import fail
@@ -43,7 +46,7 @@ def mlflow(
         if not path.exists():
             fail(f"PATH: no such file or folder: {path}")
     try:
-        result = export_runs(paths, tracking_uri, experiment, timeseries, recording)
+        result = export_runs(paths, tracking_uri, experiment, timeseries, recording, curves)
     except MlflowMissing as exc:
         fail(str(exc))
     except KeyedError as exc:

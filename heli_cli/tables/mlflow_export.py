@@ -1,8 +1,13 @@
 """Runs and sweeps as MLflow runs in a local store (``heli export mlflow``).
 
-Each finished job folder becomes one MLflow run: its overrides as params (for a
-sweep, every swept key, with the value a job used when it did not override it),
-its numeric metrics and ``wall_time_s`` as metrics, status, error, provenance and
+Each finished job folder becomes one MLflow run: every key of its resolved config
+(``.hydra/config.yaml``, flattened: ``controller.c1``, ``sim.T``) and its overrides
+(config-group choices such as ``case`` included; for a sweep, every swept key, with the
+value a job used when it did not override it) as params, its numeric metrics and
+``wall_time_s`` as metrics, its recorded time series (``timeseries.parquet``, or a
+study's worst scenario) as metric histories ``ts/<signal>`` (step = the sample's index
+in the file, at most ``CURVE_POINTS`` samples a signal: every k-th and the last; non-finite
+samples left out), its labels as tags (``heli.tags``, ``mlflow.note.content``), status, error, provenance and
 paths as ``heli.*`` tags (the git commit also as ``mlflow.source.git.commit``),
 and as artifacts ``metrics.json``, the ``.hydra/`` snapshot (under ``hydra/``),
 ``recording.rrd``, the figures in the folder (``*.png``, ``*.pdf``, ``*.svg`` and
@@ -58,6 +63,10 @@ RUN_STATUS = {"ok": "FINISHED", "diverged": "FINISHED", "barrier_crossed": "FINI
 _REMOTE_WORDS = ("databricks", "databricks-uc", "uc")
 _NAME = re.compile(r"[^/\w.\- :]")  # what MLflow allows in param and metric names
 _MAX_PARAM, _MAX_TAG, _BATCH = 6000, 8000, 100
+#: The most samples of each recorded signal exported as a metric history.
+CURVE_POINTS = 500
+#: MLflow's metric-history batch: at most 1000 metric values a log_batch call.
+_CURVE_BATCH = 1000
 #: Sweep-level files a parent run holds, besides its figures and the study folders (run_folder.STUDY_DIRS).
 _SWEEP_FILES = (*TABLE_NAMES, SWEEP_MARKER)
 #: The tag logged last on a run heli exports: its presence (and an end status) means the export is complete.
@@ -302,11 +311,71 @@ def _log(client, run_id: str, params: dict, metrics: dict, tags: dict, when: int
                          synchronous=True)
 
 
+def flat_config(folder: Path) -> dict[str, str]:
+    """The job's resolved config (``.hydra/config.yaml``) as ``{"sim.T": "40.0", "controller.c1": "[10,15]"}``:
+    one entry per leaf, a list as one value, written as an override writes it."""
+    from heli_cli.tables.collect import config_text
+
+    out: dict[str, str] = {}
+    stack = [("", run_folder.snapshot_config(folder))]
+    while stack:
+        prefix, node = stack.pop()
+        for key, value in node.items():
+            name = f"{prefix}{key}"
+            if isinstance(value, dict) and value:
+                stack.append((f"{name}.", value))
+            else:
+                out[name] = config_text(value) if value is not None else "null"
+    return dict(sorted(out.items()))
+
+
+def curves(folder: Path, points: int = CURVE_POINTS) -> dict[str, list[tuple[int, float]]]:
+    """Each recorded signal of the job (``timeseries.parquet``, else a study's worst scenario) as
+    ``[(step, value), ...]``: every k-th sample and the last, at most ``points``, finite values only."""
+    import pyarrow.parquet as pq
+
+    from heli_cli.sinks.safe_read import open_binary
+
+    for name in run_folder.TIMESERIES_FILES:
+        path = folder / name
+        if _regular(path):
+            with open_binary(path) as file:
+                table = pq.read_table(file)
+            break
+    else:
+        return {}
+    rows = table.num_rows
+    if not rows:
+        return {}
+    step = max(1, math.ceil(rows / points))
+    picked = sorted(set(range(0, rows, step)) | {rows - 1})
+    out = {}
+    for column in table.column_names:
+        if column == "t":
+            continue
+        values = table.column(column).to_pylist()
+        samples = [(i, float(values[i])) for i in picked
+                   if isinstance(values[i], (int, float)) and not isinstance(values[i], bool) and math.isfinite(values[i])]
+        if samples:
+            out[_name(f"ts/{column}")] = samples
+    return out
+
+
+def _log_curves(client, run_id: str, histories: dict, when: int) -> None:
+    from mlflow.entities import Metric
+
+    points = [Metric(name, value, when, step) for name, samples in histories.items() for step, value in samples]
+    for i in range(0, len(points), _CURVE_BATCH):
+        client.log_batch(run_id, metrics=points[i:i + _CURVE_BATCH], synchronous=True)
+
+
 def _job_fields(job, payload: dict, swept: list[str], cache: dict) -> tuple[dict, dict, dict, str]:
     """params, metrics, tags and run name of one finished job."""
     record = read_job(job)
     own = record["overrides"]
-    params = {}
+    params = {_name(k): v for k, v in flat_config(job.path).items()}
+    for key in own:
+        params[_name(key)] = own[key]
     for key in swept:
         value = own[key] if key in own else effective_value(job.path, key, cache)
         if value is not None:
@@ -357,7 +426,7 @@ def _swept_keys(jobs) -> dict:
 
 
 def export_runs(paths, tracking_uri: str, experiment: str = "heli", timeseries: bool = False,
-                recording: bool = True) -> ExportResult:
+                recording: bool = True, with_curves: bool = True) -> ExportResult:
     """Export every finished job under ``paths`` (run, sweep or outputs folders) into the store.
 
     Raises KeyedError for a bad ``--tracking-uri`` or ``--experiment`` (before mlflow is
@@ -408,6 +477,8 @@ def export_runs(paths, tracking_uri: str, experiment: str = "heli", timeseries: 
             start = end - int(1000 * (metrics.get("wall_time_s") or 0.0))
             with _new_run(client, result.experiment_id, start, name) as run_id:
                 _log(client, run_id, params, metrics, tags, end)
+                if with_curves:
+                    _log_curves(client, run_id, curves(job.path), end)
                 for local, where in _artifacts(job.path, timeseries, recording):
                     client.log_artifact(run_id, str(local), where)
                 client.set_terminated(run_id, RUN_STATUS.get(payload["status"], "FAILED"), end_time=end)

@@ -90,6 +90,26 @@ def expected_params(job) -> dict:
     return {k: v.strip('"') for k, v in (o.split("=", 1) for o in overrides)}
 
 
+def flat_leaves(node, prefix="") -> dict:
+    """A config's leaves as ``{"sim.T": "0.05"}``, lists and scalars written as an override writes them."""
+    def text(value):
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if value is None:
+            return "null"
+        if isinstance(value, list):
+            return "[" + ",".join(text(v) for v in value) + "]"
+        return str(value)
+
+    out = {}
+    for key, value in node.items():
+        if isinstance(value, dict) and value:
+            out.update(flat_leaves(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = text(value)
+    return out
+
+
 def test_a_sweep_lands_in_a_sqlite_store_without_any_socket_or_thread(sweep, tmp_path, monkeypatch, empty_db):
     MlflowClient = needs_mlflow()
     uri = new_store(empty_db, tmp_path / "store")
@@ -119,7 +139,11 @@ def test_a_sweep_lands_in_a_sqlite_store_without_any_socket_or_thread(sweep, tmp
     for job in jobs(sweep):
         run = runs[job.name]
         recorded = json.loads((job / "metrics.json").read_text())
-        assert run.data.params == expected_params(job)
+        assert expected_params(job).items() <= run.data.params.items()
+        config = flat_leaves(yaml.safe_load((job / ".hydra" / "config.yaml").read_text()))
+        overridden = {k for k in expected_params(job)}
+        assert {k: v for k, v in run.data.params.items() if k not in overridden} == {
+            k: v for k, v in config.items() if k not in overridden}  # every resolved key, flattened
         assert run.data.tags["mlflow.parentRunId"] == parent.info.run_id
         assert run.data.tags["heli.status"] == recorded["status"]
         assert run.info.status == ("FAILED" if job == failing else "FINISHED")
@@ -204,5 +228,29 @@ def test_single_runs_in_a_folder_of_runs_have_no_parent(sweep, tmp_path, empty_d
     assert sorted(runs) == ["case=1 sim.T=0.05 disturbance.scale=0.5", "case=2 sim.T=0.05 disturbance.scale=0.5"]
     for run in runs.values():
         assert "mlflow.parentRunId" not in run.data.tags and "heli.sweep" not in run.data.tags
-        folder = run.data.tags["heli.path"]
-        assert run.data.params == expected_params(Path(folder))
+        folder = Path(run.data.tags["heli.path"])
+        config = flat_leaves(yaml.safe_load((folder / ".hydra" / "config.yaml").read_text()))
+        assert run.data.params == {**config, **expected_params(folder)}
+
+
+def test_the_recorded_curves_read_back_as_metric_histories(sweep, tmp_path, empty_db):
+    import pandas as pd
+
+    MlflowClient = needs_mlflow()
+    uri = new_store(empty_db, tmp_path / "store")
+    job = jobs(sweep)[0]
+    result = heli("export", "mlflow", job, "--tracking-uri", uri, "--experiment", "curves", "--no-recording")
+    assert result.exit_code == 0, result.output
+    client = MlflowClient(tracking_uri=uri)
+    run = runs_of(client, "curves")[job.name]  # beside its sweep's parent run
+    series = pd.read_parquet(job / "timeseries.parquet")
+    assert len(series) <= 500  # a short run: every sample is a step
+    for signal in ("x1_1", "u_2", "W_norm"):
+        history = sorted(client.get_metric_history(run.info.run_id, f"ts/{signal}"), key=lambda m: m.step)
+        assert [m.step for m in history] == list(range(len(series)))
+        assert [m.value for m in history] == series[signal].tolist()
+    assert run.data.params["sim.T"] == "0.05" and run.data.params["case"] in ("1", "2")
+    bare = heli("export", "mlflow", jobs(sweep)[1], "--tracking-uri", uri, "--experiment", "flat", "--no-curves")
+    assert bare.exit_code == 0, bare.output
+    flat = runs_of(client, "flat")[jobs(sweep)[1].name]
+    assert not any(name.startswith("ts/") for name in flat.data.metrics)
