@@ -13,8 +13,8 @@ import ast
 from importlib import resources
 
 #: The modules that hold the schema's dataclasses (the plant's parameters give ``controller.nominal`` its keys).
-SCHEMA_MODULES = tuple(("heli_cli.config", m) for m in ("schema", "controller", "plant", "reference", "envelope",
-                                                          "disturbance")) + (("heli_cli.model", "plant"),)
+SCHEMA_MODULES = (*(("heli_cli.config", m) for m in ("schema", "controller", "plant", "reference", "envelope",
+                                                      "disturbance", "shapes")), ("heli_cli.model", "plant"))
 #: The class of the whole config.
 ROOT = "HeliConfig"
 

@@ -62,3 +62,24 @@ def test_the_line_hydras_help_advertises_prints_helis_script():
     assert heli_main("-sc", "uninstall=bash").stdout.strip() == "complete -r heli"
     bad = heli_main("-sc", "install=tcsh")
     assert bad.returncode == 2 and bad.stderr.startswith("heli: error: -sc:") and "bash" in bad.stderr
+
+
+@pytest.mark.parametrize("overrides", [('case="1"',), ('case="2"', "controller=pd"), ("controller=lqr", "envelope=tube"),
+                                       ("rig=quanser",)])
+def test_every_key_of_a_composed_config_is_offered(overrides):
+    """The schema read as source text (no Hydra) offers what Hydra composes, key for key, at every depth."""
+    from omegaconf import OmegaConf
+
+    from heli_cli.config.compose import compose_config
+
+    def walk(node, path):
+        offered = set(complete_words([], f"{path}." if path else ""))
+        for key, value in node.items():
+            full = f"{path}.{key}" if path else key
+            if isinstance(value, dict):
+                assert f"{full}." in offered, full
+                walk(value, full)
+            else:
+                assert f"{full}=" in offered, full
+
+    walk(OmegaConf.to_container(compose_config(*overrides)), "")
