@@ -83,3 +83,16 @@ def test_every_key_of_a_composed_config_is_offered(overrides):
                 assert f"{full}=" in offered, full
 
     walk(OmegaConf.to_container(compose_config(*overrides)), "")
+
+
+def test_the_installed_bash_function_answers_case_equals(tmp_path):
+    import shutil
+
+    if shutil.which("bash") is None:
+        pytest.skip("no bash")
+    heli = shutil.which("heli") or pytest.skip("no heli script on PATH")
+    script = (f'eval "$({heli} -sc install=bash)"; COMP_WORDS=(heli run case =); COMP_CWORD=3; '
+              '_heli_completion heli; echo "${COMPREPLY[@]}"')
+    done = subprocess.run(["bash", "--norc", "-c", script], capture_output=True, text=True, timeout=60, cwd=tmp_path,
+                          env={**os.environ, "PATH": f"{os.path.dirname(heli)}:{os.environ.get('PATH', '')}"})
+    assert done.stdout.split() == ["1", "2", "3"], done.stderr
