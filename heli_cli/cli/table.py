@@ -31,6 +31,9 @@ def table(
     desc: bool = typer.Option(False, "--desc", help="With --sort: descending."),
     precision: int = typer.Option(4, "--precision", help="Decimals in md and latex."),
     save: bool = typer.Option(False, "--save", help=f"Also rewrite {' and '.join(TABLE_NAMES)} in every sweep folder found (only sweeps heli made)."),
+    use_index: bool = typer.Option(False, "--index", help="With --where: read only the job folders the run index of "
+                                   "each PATH says may match (PATH/.heli-index.sqlite, made or synced here): the same "
+                                   "table, faster over many runs."),
 ) -> None:
     """Collect runs and sweeps into one table: one row per job, overrides then metrics per axis (_1 pitch, _2 yaw).
 
@@ -85,6 +88,13 @@ def table(
     chosen = _joined(columns) or (["default"] if human else [])
     if desc and not sort:
         fail("--desc: needs --sort KEY")
+    if use_index and where:
+        from heli_cli.tables.index import narrow
+
+        try:
+            jobs = narrow(jobs, roots, list(where))
+        except QueryError as exc:
+            fail(str(exc))
     full = frame([read_job(j) for j in jobs])
     try:
         result = shape(full, list(where or []), chosen, _joined(group_by), split_list(agg), _joined(sort), desc)

@@ -97,10 +97,15 @@ def on_network_fs(path: Path) -> bool:
 
 
 def index_file(root: Path) -> Path | None:
-    """The index file of the results folder ``root``; None when ``root`` is not inside the working directory
-    (heli writes no file outside it: a reader then keeps its index in memory)."""
+    """The index file of the results folder ``root``; None (a reader then keeps its index in memory) when
+    ``root`` is not inside the working directory (heli writes no file outside it) or is itself a run or sweep
+    folder."""
+    from heli_cli.sinks.run_folder import is_job, is_sweep
+
     real, here = Path(os.path.realpath(root)), Path(os.path.realpath(os.getcwd()))
     if real != here and here not in real.parents:
+        return None
+    if is_job(real) or is_sweep(real):  # a run's or a sweep's folder holds only what the run wrote
         return None
     if on_network_fs(real):
         return real / f".heli-index-{live_status.host()}.sqlite"
@@ -552,3 +557,41 @@ def live_state(status: str, host: str | None, pid: int | None, heartbeat: float 
     if status != live_status.RUNNING or heartbeat is None:
         return status
     return live_status.state({"host": host, "pid": pid, "heartbeat": heartbeat}, time.time() if now is None else now)
+
+
+#: Stored statuses whose folders a prefilter always keeps: their table rows read the folder afresh.
+_UNSETTLED = ("missing", live_status.RUNNING)
+
+
+def narrow(jobs, roots, conditions) -> list:
+    """The ``tables.collect.JobFolder``s of ``jobs`` that may meet ``conditions``, by the run indexes of ``roots``
+    (each synced first): ``heli table --index`` then reads only those folders, and its own filter decides. A
+    condition an index cannot answer (a column it does not have), a job without a folder, or one unfinished when
+    it was indexed, is kept; an index that cannot be opened keeps every job."""
+    from heli_cli.tables.conditions import Condition, QueryError, parse_condition
+
+    parsed = [c if isinstance(c, Condition) else parse_condition(c) for c in conditions]
+    keep: set[str] = set()
+    for root in roots:
+        root = Path(root)
+        if not root.is_dir():
+            continue
+        try:
+            db = open_synced(root)
+        except IndexError_:
+            return list(jobs)
+        try:
+            usable_conditions = []
+            for cond in parsed:
+                try:
+                    _condition_sql(db, cond)
+                    usable_conditions.append(cond)
+                except QueryError:
+                    continue
+            found = query(db, usable_conditions, columns=["path"])
+            keep.update(row[0] for row in found.rows)
+            keep.update(p for (p,) in db.execute(
+                f"SELECT path FROM runs WHERE status IN ({', '.join('?' * len(_UNSETTLED))})", _UNSETTLED))
+        finally:
+            db.close()
+    return [j for j in jobs if j.problem is not None or not j.path.exists() or os.path.realpath(j.path) in keep]

@@ -134,3 +134,26 @@ def test_a_finished_run_adds_its_row_to_the_index_its_results_folder_has(tmp_pat
     rows = db.execute("SELECT status, host, pid FROM runs WHERE host IS NOT NULL").fetchall()
     assert rows == [("ok", socket.gethostname(), os.getpid())]  # the hook's row: host and pid the folder cannot tell
     assert not list((tmp_path / "outputs").rglob("status.json"))
+
+
+def test_heli_table_with_the_index_reads_only_the_folders_that_may_match_and_gives_the_same_table(outputs, monkeypatch):
+    from typer.testing import CliRunner
+
+    import heli_cli.tables.collect as collect
+    from heli_cli.cli.app import app
+
+    monkeypatch.chdir(outputs.parent)
+    args = ["table", "outputs", "--where", "case=2", "--where", "rmse_z1_1<0.2", "-f", "csv"]
+    plain = CliRunner().invoke(app, args)
+    assert plain.exit_code == 0, plain.output
+    read = []
+    original = collect.read_job
+    monkeypatch.setattr(collect, "read_job", lambda job: read.append(job.path.name) or original(job))
+    indexed = CliRunner().invoke(app, [*args, "--index"])
+    assert indexed.exit_code == 0, indexed.output
+    assert indexed.stdout == plain.stdout and plain.stdout.count("\n") == 3  # header and the two case=2 jobs
+    assert sorted(read) == ["09-00-00-000001", "1_case=2"]
+    assert (outputs / ".heli-index.sqlite").is_file()
+    sweep = next((outputs / "sweeps").glob("*/*"))
+    CliRunner().invoke(app, ["table", str(sweep), "--where", "case=2", "--index"])
+    assert not (sweep / ".heli-index.sqlite").exists()  # a sweep's folder holds only what the sweep wrote
