@@ -1,15 +1,15 @@
-"""One ``heli run`` as shipped and with each kept start-up shortcut switched off, side by side in one run.
+"""One ``heli run`` as shipped and with its kept shortcut switched off, side by side in one run.
 
     python benchmarks/bench_run_tricks.py [--runs 7] [ARGS ...]   # ARGS: heli run's (default: case=1)
 
-The shortcuts (each kept for its speed, in one module with its reason):
-
-- ``pandas blocker``: a recording encoded without importing pandas (``heli_cli/sinks/no_pandas.py``);
-- ``collector paused``: the cyclic garbage collector off for one run (``heli_cli/cli/run_start.py``);
-- ``typer skipped``: ``heli run ARGS`` handed over without typer's parsing (``heli_cli/cli/run_start.py``).
+The shortcut (kept for its speed, in one module with its reason): a recording
+encoded without importing pandas (``heli_cli/sinks/no_pandas.py``). Others that
+were measured the same way and gained less than a tenth of a run were removed
+(the collector paused for one run, typer's parsing skipped); VARIANTS takes a
+patch for any such candidate.
 
 Each run is a fresh process in a fresh empty folder: ``heli run ARGS`` as shipped,
-then the same entry point with one shortcut replaced by a no-op, in turn, so
+then the same entry point with the shortcut replaced by a no-op, in turn, so
 that the machine's drift cuts into all alike. Printed: the median CPU seconds
 (user + system) and wall seconds of each, and their ratios to the run as
 shipped (a ratio above 1: the shortcut saves that much). The load average is
@@ -34,9 +34,6 @@ VARIANTS = {
     "as shipped": "",
     "pandas blocker off": ("import contextlib\nfrom heli_cli.sinks import no_pandas\n"
                            "no_pandas.without_pandas = contextlib.nullcontext"),
-    "collector on": ("import contextlib\nfrom heli_cli.cli import app\n"
-                     "app.collector_paused = lambda pause=True: contextlib.nullcontext()"),
-    "typer parses": "from heli_cli.cli import app\napp.plain_run_arguments = lambda argv, environ: None",
 }
 
 

@@ -11,8 +11,7 @@ import pytest
 
 #: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
 #: imports) are needed only to compile, and a cached kernel loads without them (sim/numba_private.py).
-#: pydantic: typer 0.29 imports it to parse a command's parameters, which ``heli run`` skips (cli/run_start.py).
-WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath", "pydantic")
+WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath")
 
 PROBE = """
 import atexit, sys

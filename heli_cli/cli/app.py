@@ -7,7 +7,6 @@ imports happen inside the commands, so ``heli --help`` stays fast.
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 from typing import List, Optional
 
@@ -22,7 +21,6 @@ from heli_cli.cli.help_format import HeliGroup
 from heli_cli.cli.export import export_app
 from heli_cli.cli.identify import identify
 from heli_cli.cli.plot import plot
-from heli_cli.cli.run_start import collector_paused, plain_run_arguments, run_as_typer_would
 from heli_cli.cli.runs import runs
 from heli_cli.cli.table import table
 from heli_cli.cli.verify import verify
@@ -106,7 +104,7 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
     from heli_cli.launch.resume import ResumeError
 
     single = resume is None and not sweep.is_multirun(arguments)
-    with collector_paused(single), launch_run.sweep_ahead(arguments, resume, single) as ahead:
+    with launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
             args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
             if launch_run.is_print_request(args):  # --cfg, --help, ...: Hydra prints and runs nothing
@@ -183,11 +181,7 @@ def main() -> None:
     os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
     if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
         return
-    args = plain_run_arguments(sys.argv[1:], os.environ)
-    if args is None:
-        app()
-    else:
-        run_as_typer_would(run_arguments, args)
+    app()
 
 
 if __name__ == "__main__":
