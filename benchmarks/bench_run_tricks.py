@@ -1,15 +1,20 @@
-"""One ``heli run`` as shipped and with its kept shortcut switched off, side by side in one run.
+"""One ``heli run`` as shipped and with each kept shortcut switched off, side by side in one run.
 
     python benchmarks/bench_run_tricks.py [--runs 7] [ARGS ...]   # ARGS: heli run's (default: case=1)
 
-The shortcut (kept for its speed, in one module with its reason): a recording
-encoded without importing pandas (``heli_cli/sinks/no_pandas.py``). Others that
-were measured the same way and gained less than a tenth of a run were removed
-(the collector paused for one run, typer's parsing skipped); VARIANTS takes a
-patch for any such candidate.
+The shortcuts (each kept for its speed, in one module with its reason):
+
+- ``pandas blocker``: a recording encoded without importing pandas (``heli_cli/sinks/no_pandas.py``);
+- ``recording worker``: the recording encoded in a worker process started at the
+  run's start, which imports rerun meanwhile (``heli_cli/sinks/recording_worker.py``;
+  only with a core to spare: on a busy machine both variants encode in-process).
+
+Others that were measured the same way and gained less than a tenth of a run
+were removed (the collector paused for one run, typer's parsing skipped);
+VARIANTS takes a patch for any such candidate.
 
 Each run is a fresh process in a fresh empty folder: ``heli run ARGS`` as shipped,
-then the same entry point with the shortcut replaced by a no-op, in turn, so
+then the same entry point with one shortcut replaced by a no-op, in turn, so
 that the machine's drift cuts into all alike. Printed: the median CPU seconds
 (user + system) and wall seconds of each, and their ratios to the run as
 shipped (a ratio above 1: the shortcut saves that much). The load average is
@@ -34,6 +39,7 @@ VARIANTS = {
     "as shipped": "",
     "pandas blocker off": ("import contextlib\nfrom heli_cli.sinks import no_pandas\n"
                            "no_pandas.without_pandas = contextlib.nullcontext"),
+    "no recording worker": "from heli_cli.sinks import recording_worker\nrecording_worker.spare_core = lambda: False",
 }
 
 

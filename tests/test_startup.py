@@ -17,13 +17,15 @@ PROBE = """
 import atexit, sys
 atexit.register(lambda: print("LOADED", *sorted(m for m in {watched!r} if m in sys.modules)))
 sys.argv = ["heli", *{args}]
+from heli_cli.sinks import recording_worker
+recording_worker.spare_core = lambda: {spare}  # whether a core is idle for the recording's worker process
 from heli_cli.cli.app import main
 main()
 """
 
 
-def loaded(tmp_path, *args: str) -> set[str]:
-    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]))
+def loaded(tmp_path, *args: str, spare_core: bool = True) -> set[str]:
+    code = PROBE.format(watched=WATCHED, args=repr(["run", *args, "output.summary=false"]), spare=spare_core)
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     line = next((line for line in out.stdout.splitlines() if line.startswith("LOADED")), None)
     assert line is not None, out.stderr
@@ -48,8 +50,12 @@ def test_a_run_without_recording_imports_neither_pandas_nor_rerun_nor_numbas_com
     assert loaded(tmp_path, "case=1", "sim.T=0.1", "rerun.enabled=false") == set()
 
 
-def test_a_recording_brings_rerun_and_never_pandas_the_solver_or_plotting(tmp_path, warm_kernel):
-    assert loaded(tmp_path, "case=1", "sim.T=0.1") == {"rerun"}  # pandas: sinks/no_pandas.py
+@pytest.mark.parametrize("spare_core, brought", [(True, set()), (False, {"rerun"})])
+def test_a_recording_brings_rerun_only_where_no_worker_imports_it_and_never_pandas_solver_or_plotting(
+        tmp_path, warm_kernel, spare_core, brought):
+    # a spare core: the worker started at the run's start imports rerun and encodes (sinks/recording_worker.py);
+    # none: this process does, still without pandas (sinks/no_pandas.py)
+    assert loaded(tmp_path, "case=1", "sim.T=0.1", spare_core=spare_core) == brought
 
 
 def test_the_arrow_table_is_the_pandas_frame(tmp_path):

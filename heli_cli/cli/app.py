@@ -103,8 +103,11 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import ResumeError
 
+    from heli_cli.sinks.recording_worker import recording_worker
+
     single = resume is None and not sweep.is_multirun(arguments)
-    with launch_run.sweep_ahead(arguments, resume, single) as ahead:
+    with recording_worker(single and launch_run.may_record(arguments)), \
+            launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
             args = launch_run.prepare(arguments, resume, ahead=None if single else ahead, max_jobs=max_jobs)
             if launch_run.is_print_request(args):  # --cfg, --help, ...: Hydra prints and runs nothing

@@ -14,6 +14,22 @@ from pathlib import Path
 from heli_cli.overrides import MAX_JOBS
 
 
+def may_record(args: list[str]) -> bool:
+    """Whether one run of ``heli run ARGS`` may write a recording: not when its command line switches it off
+    (``rerun.enabled=false``) or only prints (``--cfg``, ``--help``, ...).
+
+    Read off the text before anything is composed, to start the worker that
+    imports rerun ahead (``sinks/recording_worker.py``); the composed config
+    decides, and a worker started for a run that records nothing is killed at its end.
+    """
+    from heli_cli.overrides import key_of, split_args, unquote, value_of
+
+    overrides, _, prints = split_args(args)
+    off = {"false", "off", "no", "n", "0"}  # what OmegaConf reads as False for a bool
+    return not prints and not any(key_of(o) == "rerun.enabled" and unquote(value_of(o) or "").lower() in off
+                                  for o in overrides)
+
+
 @contextmanager
 def sweep_ahead(args: list[str], resume: Path | None, single: bool):
     """A sweep's ``launch.ahead.Ahead`` (None for one run), with its worker processes (``launch.workers``) when

@@ -115,11 +115,18 @@ def write_recording(target: str | Path, traj, *, overrides: list[str], config_ya
 
     ``limits`` = (low, high) per channel [V] draws the saturation limits of
     eq. (9) and fixes the y range of the applied-input panel; None when the
-    plant input is not saturated. The bytes come from ``encode_recording``;
-    heli writes them itself, atomically.
+    plant input is not saturated. The bytes come from ``encode_recording``, in
+    the worker started at ``heli run``'s start when there is one
+    (``recording_worker``: it has imported rerun meanwhile), else here; heli
+    writes them itself, atomically.
     """
-    data = encode_recording(traj, overrides=list(overrides), config_yaml=config_yaml, metrics=metrics, limits=limits,
-                            bands=bands)
+    from heli_cli.sinks import recording_worker
+
+    recording = dict(traj=traj, overrides=list(overrides), config_yaml=config_yaml, metrics=metrics, limits=limits,
+                     bands=bands)
+    data = recording_worker.encoded(encode_recording, recording)
+    if data is None:
+        data = encode_recording(**recording)
     return _write_bytes(Path(target), data)
 
 

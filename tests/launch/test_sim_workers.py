@@ -399,7 +399,7 @@ def test_every_column_of_a_packed_trajectorys_time_series_is_contiguous_and_equa
 
 #: Hand-made process plumbing the standard library's pools replace: forks, pipes, import blockers, the collector off.
 PLUMBING = {("os", "fork"), ("os", "forkpty"), ("os", "pipe"), ("sys", "meta_path"), ("gc", "disable"), ("gc", "freeze")}
-#: The one kept shortcut, in its own module for its measured speed (benchmarks/bench_run_tricks.py).
+#: The one kept import blocker, in its own module for its measured speed (benchmarks/bench_run_tricks.py).
 KEPT = {"sinks/no_pandas.py": {"sys.meta_path"}}
 
 
