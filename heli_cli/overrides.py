@@ -170,12 +170,24 @@ def override_dirname(overrides, kv_sep: str = "=", item_sep: str = ",", exclude_
 
 
 def split_jobs(overrides: list[str]) -> list[list[str]]:
-    """Each job's overrides, in job order, as Hydra's ``BasicSweeper`` makes them (may raise)."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
+    """Each job's overrides, in job order, as Hydra's basic sweeper makes them: one list of ``key=value`` per key
+    (a sweep's values in its order, a key given twice at its first place with its last values), their product
+    with the last key varying fastest. HydraException for a sweep without a list of values (an interval)."""
+    import itertools
 
-    parsed = OverridesParser.create().parse_overrides(overrides)
-    return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    values: dict[str, list[str]] = {}
+    for override in OverridesParser.create().parse_overrides(overrides):
+        key = override.get_key_element()
+        if not override.is_sweep_override():
+            values[key] = [f"{key}={override.get_value_element_as_str()}"]
+        elif override.is_discrete_sweep():
+            values[key] = [f"{key}={value}" for value in override.sweep_string_iterator()]
+        else:
+            raise HydraException(f"BasicSweeper does not support sweep type : {override.value_type.name}")
+    return [list(job) for job in itertools.product(*values.values())]
 
 
 def hydra_order(args: list[str]) -> list[str]:
@@ -198,14 +210,14 @@ def hydra_order(args: list[str]) -> list[str]:
     return [*overrides, *flags]
 
 
-def parse_hydra_args(args: list[str]):
+def parse_hydra_args(args: list[str], parser):
     """Hydra's parse of a command line (its ``argparse`` namespace), flags and overrides in any order.
+
+    ``parser`` is Hydra's (``config.hydra_private.args_parser()``); its ``error`` is replaced here.
 
     Raises ``KeyedError`` naming the flag for one Hydra does not know or a flag
     without its value (Hydra's parser would print its usage and exit).
     """
-    from hydra._internal.utils import get_args_parser
-
     from heli_cli.errors import KeyedError
 
     def refuse(message: str):
@@ -215,7 +227,6 @@ def parse_hydra_args(args: list[str]):
         unknown = message.removeprefix("unrecognized arguments: ").split()
         raise KeyedError(unknown[0] if unknown else "arguments", "not an option of heli run (see heli run --help)")
 
-    parser = get_args_parser()
     parser.error = refuse  # argparse's own would print the usage and exit
     return parser.parse_args(hydra_order(args))
 

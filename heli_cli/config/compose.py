@@ -223,8 +223,10 @@ def check_allowed(args: list[str], study: bool = False) -> None:
     """The guard alone (``heli_cli.config.guard``), on the override strings: raise ConfigError naming the key."""
     from heli_cli.config.guard import GuardError, check_overrides_allowed
 
+    from heli_cli.config.hydra_private import args_parser
+
     overrides, _, info = split_args(args)
-    parse_hydra_args(args)  # an unknown flag, or one without its value
+    parse_hydra_args(args, args_parser())  # an unknown flag, or one without its value
     if info:
         return
     try:

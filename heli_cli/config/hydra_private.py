@@ -6,8 +6,8 @@ runs a task from ``sys.argv`` and returns nothing, the second composes one confi
 app object itself, on the argument list it is given: ``app.run`` and
 ``app.multirun`` (any sweeper and launcher plugin, the job's return value),
 ``app.compose_config`` (a single run composed once, with its ``hydra`` node),
-``app.config_loader`` (the sweep's launcher context), and the callbacks of a run
-it drives itself. Hydra pins: ``tests/config/test_hydra_private.py`` fails when
+``app.config_loader`` (the sweep's launcher context); Hydra's command-line parser,
+and the basic sweeper heli's sweeper extends. Hydra pins: ``tests/config/test_hydra_private.py`` fails when
 an upgrade changes one of these.
 """
 
@@ -44,10 +44,20 @@ def hydra_app(config_path: str, config_dir: str | None = None, task_name: str = 
     return Hydra.create_main_hydra2(task_name=task_name, config_search_path=search_path)
 
 
-def run_callbacks(cfg):
-    """The callbacks of ``cfg.hydra.callbacks``, instantiated, as ``Hydra.run`` calls them
-    (``on_run_start``, ``on_job_start``, ... each warning, not raising, when a callback fails)."""
-    # hydra._internal.callbacks.Callbacks: what Hydra.run and the launchers call; no public constructor
-    from hydra._internal.callbacks import Callbacks
+def args_parser():
+    """Hydra's command-line parser (``hydra._internal.utils.get_args_parser``): the flags of ``hydra.main``
+    (``--multirun``, ``--config-dir``, ``--cfg``, ``-sc``, ...) and the overrides, as ``argparse.ArgumentParser``."""
+    # hydra._internal.utils.get_args_parser: hydra.main builds its parser here; no public module offers it
+    from hydra._internal.utils import get_args_parser
 
-    return Callbacks(cfg)
+    return get_args_parser()
+
+
+def basic_sweeper():
+    """Hydra's basic sweeper class (``hydra._internal.core_plugins.basic_sweeper.BasicSweeper``), the base of
+    ``hydra_plugins.heli_plugins.sweeper.HeliSweeper``; looked up when called, so after Hydra's plugin scan
+    (which executes the module again) it is the class Hydra's registry holds."""
+    # hydra._internal.core_plugins.basic_sweeper.BasicSweeper: Hydra's grid sweeper; its module is private
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+    return BasicSweeper

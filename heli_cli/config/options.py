@@ -1,10 +1,9 @@
-"""What a user can choose on the command line: the config groups and their options, and completion.
+"""What a user can choose on the command line: the config groups and their options, and the words typed so far.
 
 ``group_options`` reads the option files of ``conf/`` (no Hydra, fast enough for
-``heli run --help``); ``complete`` asks Hydra's own completion
-(``hydra.plugins.completion_plugin``) for the words that can follow, without the
-schema nodes heli registers in Hydra's ConfigStore (``base_controller``, ...),
-which are not options.
+``heli run --help``); ``_split_words`` undoes the shell's split of an override at
+``=`` for ``config.completion``. ``SCHEMA_PREFIX`` names the schema nodes heli
+registers in Hydra's ConfigStore (``base_controller``, ...), which are not options.
 """
 
 from __future__ import annotations
@@ -55,37 +54,3 @@ def _split_words(words: list[str], incomplete: str) -> tuple[list[str], str, str
         else:
             joined.append(word)
     return joined, incomplete, shown_prefix
-
-
-def complete(words: list[str], incomplete: str) -> list[str]:
-    """Completions of ``incomplete`` after the arguments ``words`` of ``heli run``, by Hydra's completion.
-
-    Groups (``controller=``), options (``controller=no_blf``), keys and their values
-    (``controller.c1=``); a Hydra key only when the word starts with ``hydra``.
-    """
-    from hydra import initialize_config_module
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.plugins.completion_plugin import DefaultCompletionPlugin
-
-    from heli_cli.overrides import quote_case
-    from heli_cli.config.schema import register
-
-    register()
-    overrides, word, shown = _split_words([w for w in words if w not in ("-m", "--multirun")], incomplete)
-    overrides = quote_case(overrides)
-    line = " ".join([*overrides, word]) if word else " ".join(overrides) + " "
-    GlobalHydra.instance().clear()
-    try:
-        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
-            found = DefaultCompletionPlugin(GlobalHydra.instance().config_loader())._query(config_name="config", line=line)
-    except Exception:  # a half-typed override Hydra cannot parse: nothing to offer
-        return []
-    finally:
-        GlobalHydra.instance().clear()
-    keep = []
-    for item in found:
-        option = item.rpartition("=")[2]
-        if option.startswith(SCHEMA_PREFIX) or (item.lstrip("+~").startswith("hydra") and not word.lstrip("+~").startswith("hydra")):
-            continue
-        keep.append(item[len(shown):] if shown and item.startswith(shown) else item)
-    return keep

@@ -204,9 +204,10 @@ def launch(args: list[str], ahead=None):
     from hydra.core.override_parser.overrides_parser import OverridesParser  # noqa: F401  (loads the grammar)
     from hydra.core.utils import JobStatus
 
+    from heli_cli.config.hydra_private import args_parser
     from heli_cli.overrides import parse_hydra_args
 
-    parsed = parse_hydra_args(args)
+    parsed = parse_hydra_args(args, args_parser())
     if parsed.shell_completion:
         _shell_completion(parsed)
         return None
@@ -248,6 +249,41 @@ def _hydra(parsed):
     return hydra_app(CONFIG_PATH, parsed.config_dir), parsed.config_name or CONFIG_NAME
 
 
+class RunCallbacks:
+    """The callbacks of ``cfg.hydra.callbacks``, instantiated in their order, called as ``Hydra.run`` calls them.
+
+    A hook runs on each callback in order (``on_run_end`` and ``on_job_end`` in the reverse order); a callback
+    that raises is a warning naming it, the hook and the error, never an error of the run.
+    """
+
+    def __init__(self, cfg) -> None:
+        from hydra.utils import instantiate
+
+        nodes = OmegaConf.select(cfg, "hydra.callbacks")
+        self.callbacks = [instantiate(node) for node in nodes.values()] if nodes else []
+
+    def _notify(self, hook: str, reverse: bool = False, **kwargs) -> None:
+        import warnings
+
+        for callback in reversed(self.callbacks) if reverse else self.callbacks:
+            try:
+                getattr(callback, hook)(**kwargs)
+            except Exception as exc:
+                warnings.warn(f"Callback {type(callback).__name__}.{hook} raised {type(exc).__name__}: {exc}")
+
+    def on_run_start(self, config, **kwargs) -> None:
+        self._notify("on_run_start", config=config, **kwargs)
+
+    def on_run_end(self, config, **kwargs) -> None:
+        self._notify("on_run_end", reverse=True, config=config, **kwargs)
+
+    def on_job_start(self, config, *, task_function, **kwargs) -> None:
+        self._notify("on_job_start", config=config, task_function=task_function, **kwargs)
+
+    def on_job_end(self, config, job_return, **kwargs) -> None:
+        self._notify("on_job_end", reverse=True, config=config, job_return=job_return, **kwargs)
+
+
 class SingleRun:
     """One run composed and checked once: ``heli run`` composes its config a single time.
 
@@ -269,10 +305,11 @@ class SingleRun:
         from heli_cli.config.guard import GuardError, check_hydra_node
         from heli_cli.config.plan import build_plan
         from heli_cli.config.yaml_text import ConfigText
+        from heli_cli.config.hydra_private import args_parser
         from heli_cli.errors import ConfigError
         from heli_cli.overrides import parse_hydra_args
 
-        parsed = parse_hydra_args(args)
+        parsed = parse_hydra_args(args, args_parser())
         try:
             self.app, self.config_name = _hydra(parsed)
             self.cfg = self.app.compose_config(config_name=self.config_name, overrides=[*parsed.overrides, "hydra.mode=RUN"],
@@ -311,14 +348,13 @@ class SingleRun:
         from hydra.core.utils import JobStatus, configure_log
         from hydra.types import HydraContext
 
-        from heli_cli.config.hydra_private import run_callbacks
         from heli_cli.launch.batched import _run_job
         from heli_cli.launch.handoff import Handed
 
         cfg = self.cfg
         run_dir = Path(os.path.abspath(str(cfg.hydra.run.dir)))
         configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
-        callbacks = run_callbacks(cfg)
+        callbacks = RunCallbacks(cfg)
         callbacks.on_run_start(config=cfg, config_name=self.config_name)
         task = functools.partial(run_job, handed=Handed(self.plan, None))  # the plan built by the check
         try:
@@ -352,11 +388,11 @@ def _shell_completion(parsed) -> None:
 
     Hydra's own ``-sc`` reads the words after the program name as overrides, so
     ``heli run`` would be an override; this strips ``heli run`` and completes with
-    ``config.options.complete``. ``install`` prints heli's completion script.
+    ``config.completion.complete_words``. ``install`` prints heli's completion script.
     """
     import shlex
 
-    from heli_cli.config.options import complete
+    from heli_cli.config.completion import complete_words
 
     command, _, shell = (parsed.overrides[0] if parsed.overrides else "").partition("=")
     if command == "query":
@@ -366,7 +402,7 @@ def _shell_completion(parsed) -> None:
             words.pop(0)
         words = words[1:]
         incomplete = "" if new_word or not words else words.pop()
-        print(" ".join(complete(words, incomplete)))
+        print(" ".join(complete_words(words, incomplete)))
         return
     from typer._completion_shared import get_completion_script
 

@@ -11,9 +11,11 @@ workers end with this process (``heli_cli.sinks.parent_death``); everything else
 
 from typing import Sequence
 
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-
 import heli_cli.config.plugins  # noqa: F401  (stores hydra/sweeper=heli)
+from heli_cli.config.hydra_private import basic_sweeper
+
+# hydra._internal.core_plugins.basic_sweeper.BasicSweeper, through heli's one module of Hydra's private API
+BasicSweeper = basic_sweeper()
 
 
 class HeliSweeper(BasicSweeper):

@@ -1,7 +1,7 @@
 """The private third-party API heli uses stands in one module per library, and fails loudly when the pin moves.
 
 ``heli_cli/config/hydra_private.py`` holds what Hydra's public API lacks (its app
-object, its callbacks); everything else reaches Hydra and OmegaConf through their
+object, its command-line parser, its basic sweeper); everything else reaches Hydra and OmegaConf through their
 public modules. These tests pin the Hydra release, the symbols and their signatures
 those uses rely on, and scan the package's imports, so an upgrade or a new private
 use shows here first.
@@ -20,11 +20,8 @@ from paths import ROOT
 PRIVATE_MODULES = ("hydra._internal", "omegaconf._utils", "omegaconf._impl")
 PRIVATE_NAMES = ("_apply_overrides_to_config", "_parse_overrides_and_create_caching_repo", "_run_hydra", "_flush_loggers",
                  "get_omega_conf_dumper", "_query")
-#: Where the package may still reach Hydra privately: heli's own module for it, and what other work of issue 25
-#: replaces (the basic sweeper's job split and Hydra's argument parser, the heli sweeper's base class, the
-#: completion plugin's ``_query``).
-ALLOWED = {"heli_cli/config/hydra_private.py": 3, "heli_cli/overrides.py": 2, "hydra_plugins/heli_plugins/sweeper.py": 1,
-           "heli_cli/config/options.py": 1}
+#: Where the package may reach Hydra privately, and how many names it imports there: heli's own module for it.
+ALLOWED = {"heli_cli/config/hydra_private.py": 4}
 
 
 def _private_uses(path) -> int:
@@ -57,9 +54,10 @@ def test_the_pinned_hydra_is_installed():
 
 
 def test_the_private_symbols_have_the_signatures_heli_calls():
-    from hydra._internal.callbacks import Callbacks
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra._internal.hydra import Hydra
-    from hydra._internal.utils import create_automatic_config_search_path
+    from hydra._internal.utils import create_automatic_config_search_path, get_args_parser
+    from hydra.plugins.sweeper import Sweeper
 
     assert list(inspect.signature(create_automatic_config_search_path).parameters) == [
         "calling_file", "calling_module", "config_path"]
@@ -68,40 +66,82 @@ def test_the_private_symbols_have_the_signatures_heli_calls():
                            ("multirun", ["config_name", "task_function", "overrides"]),
                            ("compose_config", ["config_name", "overrides", "run_mode", "with_log_configuration"])):
         assert list(inspect.signature(getattr(Hydra, method)).parameters)[1:len(params) + 1] == params, method
-    assert list(inspect.signature(Callbacks).parameters) == ["config"]
-    for hook in ("on_run_start", "on_run_end", "on_multirun_start", "on_multirun_end", "on_job_start", "on_job_end"):
-        assert callable(getattr(Callbacks, hook)), hook
+    assert list(inspect.signature(get_args_parser).parameters) == []
+    assert issubclass(BasicSweeper, Sweeper)
+    for method, params in (("setup", ["hydra_context", "task_function", "config"]),
+                           ("validate_batch_is_legal", ["batch"])):  # what HeliSweeper overrides
+        assert list(inspect.signature(getattr(BasicSweeper, method)).parameters)[1:] == params, method
 
 
-def test_the_app_searches_a_config_dir_before_the_config_store(tmp_path):
-    from hydra.core.global_hydra import GlobalHydra
+def test_the_flags_heli_reads_are_hydras():
+    """``overrides.split_args`` and ``hydra_order`` know which of Hydra's flags take a value and which only print:
+    Hydra's parser wants a value after each value flag, and takes each other info flag alone."""
+    from heli_cli.config.hydra_private import args_parser
+    from heli_cli.overrides import INFO_FLAGS, VALUE_FLAGS
 
-    from heli_cli.config.hydra_private import hydra_app
-    from heli_cli.launch.task import CONFIG_PATH
+    def refuse(message):
+        raise ValueError(message)
 
-    GlobalHydra.instance().clear()
-    try:
-        app = hydra_app(CONFIG_PATH, str(tmp_path))
-        assert GlobalHydra.instance().hydra is app
-        sources = [(s.provider, s.path) for s in app.config_loader.get_search_path().get_path()]
-    finally:
-        GlobalHydra.instance().clear()
-    assert sources[0] == ("hydra", "pkg://hydra.conf") and ("main", CONFIG_PATH) in sources
-    assert sources[-2:] == [("command-line", f"file://{tmp_path}"), ("schema", "structured://")]
-    with pytest.raises(ValueError, match="--config-dir: .* is not a folder"):
-        hydra_app(CONFIG_PATH, str(tmp_path / "missing"))
-    assert not GlobalHydra.instance().is_initialized()
+    parser = args_parser()
+    parser.error = refuse
+    for flag in sorted(VALUE_FLAGS):
+        with pytest.raises(ValueError, match="expected one argument"):
+            parser.parse_args([flag])
+    for flag in sorted(INFO_FLAGS - VALUE_FLAGS - {"--help", "-h", "--version"}):  # those two print and exit
+        assert parser.parse_args([flag]) is not None, flag
+    assert parser.parse_args(["--info"]).info == "all" and parser.parse_args(["--info", "plugins"]).info == "plugins"
 
 
-def test_the_callbacks_are_those_of_the_config():
+class _Told:
+    """A callback that writes down each hook it is called with (``told``), and fails the hooks in ``fails``."""
+
+    told: list = []
+
+    def __init__(self, name: str, fails: tuple = ()):
+        self.name, self.fails = name, fails
+
+    def __getattr__(self, hook):
+        if not hook.startswith("on_"):
+            raise AttributeError(hook)
+
+        def call(**kwargs):
+            _Told.told.append((self.name, hook, sorted(kwargs)))
+            if hook in self.fails:
+                raise RuntimeError(f"{self.name} fails")
+        return call
+
+
+def test_the_run_callbacks_are_hydras_callbacks():
+    """``launch.task.RunCallbacks`` instantiates ``hydra.callbacks`` and calls each hook as Hydra's ``Callbacks``
+    does: the same callbacks in the same order (the end hooks in reverse), the same arguments, a failing callback
+    the same warning."""
+    import warnings
+
+    from hydra._internal.callbacks import Callbacks
     from omegaconf import OmegaConf
 
-    from heli_cli.config.hydra_private import run_callbacks
+    from heli_cli.launch.task import RunCallbacks
 
-    cfg = OmegaConf.create({"hydra": {"callbacks": {"a": {"_target_": "hydra.experimental.callback.Callback"}}}})
-    callbacks = run_callbacks(cfg)
-    callbacks.on_run_start(config=cfg, config_name="config")  # the base class does nothing, and says nothing
-    assert [type(c).__name__ for c in callbacks.callbacks] == ["Callback"]
+    cfg = OmegaConf.create({"hydra": {"callbacks": {
+        name: {"_target_": f"{__name__}._Told", "name": name, "fails": ["on_job_start"] if name == "b" else []}
+        for name in ("c", "a", "b")}}})
+    calls = (("on_run_start", {"config": cfg, "config_name": "config"}),
+             ("on_job_start", {"config": cfg, "task_function": print}),
+             ("on_job_end", {"config": cfg, "job_return": None}),
+             ("on_run_end", {"config": cfg, "config_name": "config", "job_return": None}))
+    seen = []
+    for kind in (Callbacks, RunCallbacks):
+        _Told.told = []
+        with warnings.catch_warnings(record=True) as warned:
+            warnings.simplefilter("always")
+            callbacks = kind(cfg)
+            for hook, kwargs in calls:
+                getattr(callbacks, hook)(**kwargs)
+        seen.append((_Told.told, [str(w.message) for w in warned]))
+    assert seen[1] == seen[0]
+    assert [name for name, hook, _ in seen[1][0] if hook == "on_job_end"] == ["b", "a", "c"]
+    assert seen[1][1] == ["Callback _Told.on_job_start raised RuntimeError: b fails"]
+    assert RunCallbacks(OmegaConf.create({"hydra": {}})).callbacks == Callbacks(OmegaConf.create({"hydra": {}})).callbacks
 
 
 def test_strings_are_quoted_as_omegaconf_quotes_them():
