@@ -81,7 +81,7 @@ def test_kept_tables_serve_an_equal_scenario_and_give_the_numbers_of_a_run_that_
     assert c[2] is a[2] and not np.array_equal(c[3], a[3])  # only the disturbance's table is new
     longer = experiment_for('case="1"', "sim.T=0.6")
     assert kept.tables(longer.loop, longer.solver)[0].size > a[0].size  # another grid: all new
-    too_long = experiment_for('case="1"', f"sim.T={KEPT_PATH_LIMIT / (3 * 16 * 8) * 1e-3 * 1.01:.3f}")
+    too_long = experiment_for('case="1"', f"sim.T={KEPT_PATH_LIMIT / (3 * 16 * 8) * 1e-3 * 1.01:.1f}")
     assert kept.tables(too_long.loop, too_long.solver) is None and kept.grid is None  # tabulated in chunks, none kept
     for loop, e, tables in ((first.loop, first, a), (second.loop, second, b), (noisy, second, c)):
         alone = simulate_compiled(loop, e.initial_state, e.solver)  # its own tables, in chunks of n/8 steps

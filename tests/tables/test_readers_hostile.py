@@ -144,7 +144,7 @@ def test_out_refuses_what_is_not_a_regular_file_and_changes_nothing(table_dir, k
 def test_out_into_a_new_folder_creates_it(table_dir):
     result = heli("table", "sw", "--out", "new/deeper/t.md")
     assert result.exit_code == 0, result.output
-    assert (table_dir / "new" / "deeper" / "t.md").read_text().startswith("| sweep")
+    assert (table_dir / "new" / "deeper" / "t.md").read_text().startswith("|   job |")  # one sweep: no sweep column
 
 
 def test_output_target_and_atomic_path(tmp_path):
