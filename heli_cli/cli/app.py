@@ -12,6 +12,7 @@ from typing import List, Optional
 
 import typer
 
+from heli_cli.cli import collector
 from heli_cli.cli.clean import clean
 from heli_cli.cli.completion import answer_run_completion, shell_completion
 from heli_cli.cli.common import HYDRA_ARGS, fail, interrupted_run, interrupted_sweep, signals_interrupt
@@ -42,11 +43,14 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+def _group(ctx: typer.Context,
+           version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
                                         help="Print heli's version and commit, and exit."),
            shell: Optional[str] = typer.Option(None, "-sc", "--shell-completion", callback=shell_completion,
                                                is_eager=True, hidden=True)) -> None:
     """heli: constrained adaptive control experiments on a 2-DOF helicopter."""
+    if ctx.invoked_subcommand != "run":  # one run keeps the collector paused, a sweep resumes it (run_arguments)
+        collector.resume()
 
 
 def _complete_overrides(ctx: typer.Context, incomplete: str) -> List[str]:
@@ -106,6 +110,8 @@ def run_arguments(arguments: list[str], resume: Optional[Path] = None, max_jobs:
     from heli_cli.sinks.recording_worker import recording_worker
 
     single = resume is None and not sweep.is_multirun(arguments)
+    if not single:
+        collector.resume()
     with recording_worker(single and launch_run.may_record(arguments)), \
             launch_run.sweep_ahead(arguments, resume, single) as ahead:
         try:
@@ -182,9 +188,10 @@ ARROW_POOL = ("ARROW_DEFAULT_MEMORY_POOL", "system")
 
 def main() -> None:
     os.environ.setdefault(*ARROW_POOL)  # before pyarrow's first allocation; read once a process
-    if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
-        return
-    app()
+    with collector.paused():
+        if answer_run_completion(os.environ):  # a TAB after heli run: answered without typer's parsing
+            return
+        app()
 
 
 if __name__ == "__main__":
