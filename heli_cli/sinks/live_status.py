@@ -6,9 +6,8 @@ chunks of the integration, ``beating``) write ``{"status": "running", "pid", "ho
 folder once the job has run ``FIRST_BEAT_S``, then rewrite the heartbeat at most every
 ``HEARTBEAT_S`` seconds; ``end(run_dir)`` (after ``metrics.json`` is written) removes the
 file, so a finished folder holds what it held before. A job shorter than ``FIRST_BEAT_S``
-writes nothing (a sweep of short jobs pays no file per job). No thread: another Python
-thread would change how the process records (``sinks/rerun_sink.py: without_pandas``) and
-forks (``sinks/helper_process.py``). A job killed
+writes nothing (a sweep of short jobs pays no file per job). No thread: a second Python
+thread in the process is one more thing a fork (``launch/workers.py``) must not copy mid-write. A job killed
 outright leaves its ``status.json`` behind: ``state`` reads it as ``stale`` once the
 heartbeat is older than ``STALE_AFTER_S``, or at once when its pid is gone on this host,
 never as ``running`` for ever.
