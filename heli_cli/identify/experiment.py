@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from heli_cli.model.plant import PlantParams, acceleration, drift, input_matrix, saturate
+from heli_cli.identify.fit import rk4_held_step
+from heli_cli.model.plant import PlantParams, drift, input_matrix, saturate
 from heli_cli.model.sensors import quantise
 
 #: Frequencies of the multisines [Hz]: a decade and a half around the closed loop's bandwidth.
@@ -53,7 +54,7 @@ def closed_loop_records(plant: PlantParams = PlantParams(), seeds=(0,), duration
     excitation = np.stack([np.column_stack([multisine(t, a, rng) for a in excitation_v]) for rng in rngs], axis=1)
     resolution = 2 * np.pi / np.asarray(counts, dtype=float)
     low, high = -np.asarray(limits_v, float), np.asarray(limits_v, float)
-    x1, x2, zero = np.zeros((r, 2)), np.zeros((r, 2)), np.zeros((r, 2))
+    x1, x2 = np.zeros((r, 2)), np.zeros((r, 2))
     h = sample_time / substeps
     measured, applied = np.empty((n, r, 2)), np.empty((n, r, 2))
     previous = None
@@ -67,11 +68,6 @@ def closed_loop_records(plant: PlantParams = PlantParams(), seeds=(0,), duration
         u = saturate(u0, low, high)
         measured[k], applied[k] = y, u
         for _ in range(substeps):  # RK4 with the input held
-            a1 = acceleration(plant, x1, x2, u, zero)
-            a2 = acceleration(plant, x1 + 0.5 * h * x2, x2 + 0.5 * h * a1, u, zero)
-            a3 = acceleration(plant, x1 + 0.5 * h * (x2 + 0.5 * h * a1), x2 + 0.5 * h * a2, u, zero)
-            a4 = acceleration(plant, x1 + h * (x2 + 0.5 * h * a2), x2 + h * a3, u, zero)
-            x1 = x1 + h * x2 + h * h / 6.0 * (a1 + a2 + a3)
-            x2 = x2 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            x1, x2 = rk4_held_step(plant, x1, x2, u, h)
     return [pd.DataFrame({"t": t, "pitch": measured[:, i, 0], "yaw": measured[:, i, 1],
                           "u_pitch": applied[:, i, 0], "u_yaw": applied[:, i, 1]}) for i in range(r)]

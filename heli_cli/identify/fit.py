@@ -82,6 +82,17 @@ class Windows:
         return cls(x0, record.voltages[samples[:, :-1]], record.angles[samples], record.t[samples], record.dt)
 
 
+
+def rk4_held_step(plant: PlantParams, x1: np.ndarray, x2: np.ndarray, u: np.ndarray, h: float):
+    """One RK4 step of h seconds of the plant (1)-(7) with angles ``x1``, rates ``x2`` and the voltages ``u``
+    held, no disturbance: the (angles, rates) after it."""
+    zero = np.zeros_like(x1)
+    a1 = acceleration(plant, x1, x2, u, zero)
+    a2 = acceleration(plant, x1 + 0.5 * h * x2, x2 + 0.5 * h * a1, u, zero)
+    a3 = acceleration(plant, x1 + 0.5 * h * (x2 + 0.5 * h * a1), x2 + 0.5 * h * a2, u, zero)
+    a4 = acceleration(plant, x1 + h * (x2 + 0.5 * h * a2), x2 + h * a3, u, zero)
+    return x1 + h * x2 + h * h / 6.0 * (a1 + a2 + a3), x2 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+
 def simulate(p: PlantParams, w: Windows, x0: np.ndarray | None = None) -> np.ndarray:
     """Angles (..., count, length, 2) [rad] of every window, open loop from ``x0`` (..., count, 4) under its voltages.
 
@@ -94,18 +105,12 @@ def simulate(p: PlantParams, w: Windows, x0: np.ndarray | None = None) -> np.nda
     lead = np.broadcast_shapes(lead, x0.shape[:-2])
     x1 = np.broadcast_to(x0[..., :2], (*lead, *x0.shape[-2:-1], 2)).copy()
     x2 = np.broadcast_to(x0[..., 2:], x1.shape).copy()
-    zero = np.zeros_like(x1)
     out = np.empty((*x1.shape[:-1], w.voltages.shape[1] + 1, 2))
     out[..., 0, :] = x1
     for k in range(w.voltages.shape[1]):
         u = np.broadcast_to(w.voltages[:, k], x1.shape)
         for _ in range(substeps):
-            a1 = acceleration(p, x1, x2, u, zero)
-            a2 = acceleration(p, x1 + 0.5 * h * x2, x2 + 0.5 * h * a1, u, zero)
-            a3 = acceleration(p, x1 + 0.5 * h * (x2 + 0.5 * h * a1), x2 + 0.5 * h * a2, u, zero)
-            a4 = acceleration(p, x1 + h * (x2 + 0.5 * h * a2), x2 + h * a3, u, zero)
-            x1 = x1 + h * x2 + h * h / 6.0 * (a1 + a2 + a3)
-            x2 = x2 + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            x1, x2 = rk4_held_step(p, x1, x2, u, h)
         out[..., k + 1, :] = x1
     return out
 

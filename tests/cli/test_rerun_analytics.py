@@ -8,14 +8,13 @@ prints the analytics banner and writes ``~/.config/rerun/analytics.json``).
 from __future__ import annotations
 
 import os
-import selectors
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from tests.cli.streams import read_line
 
 #: Words of Rerun's analytics banner (re_analytics' first-run disclaimer).
 BANNER = ("Welcome to Rerun", "anonymous usage data", "rerun analytics")
@@ -32,16 +31,6 @@ def fresh_home(tmp_path: Path) -> dict[str, str]:
 def in_home(env: dict[str, str]) -> list[str]:
     home = Path(env["HOME"])
     return sorted(str(p.relative_to(home)) for p in home.rglob("*"))
-
-
-def read_line(stream, timeout: float) -> str:
-    selector = selectors.DefaultSelector()
-    selector.register(stream, selectors.EVENT_READ)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if selector.select(timeout=deadline - time.monotonic()):
-            return stream.readline()
-    raise TimeoutError("no line from heli view --web")
 
 
 def test_a_recorded_run_and_the_web_viewer_leave_no_analytics_in_a_fresh_home(tmp_path):

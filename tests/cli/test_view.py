@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import selectors
 import signal
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from typer.testing import CliRunner
 from heli_cli.cli import view as view_mod
 from heli_cli.cli.app import app
 from heli_cli.cli.view import ViewError, collect_recordings, viewer_command
+from tests.cli.streams import read_line
 
 
 def fake_run(folder: Path, overrides: list[str] | None, content: bytes = b"not parsed") -> Path:
@@ -120,16 +120,6 @@ def test_native_viewer_needs_a_display(tmp_path, monkeypatch):
     assert started == []
 
 
-def _read_line(stream, timeout: float) -> str:
-    sel = selectors.DefaultSelector()
-    sel.register(stream, selectors.EVENT_READ)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if sel.select(timeout=deadline - time.monotonic()):
-            return stream.readline()
-    raise TimeoutError("no line from heli view --web")
-
-
 def test_web_viewer_serves_on_loopback_and_stops(tmp_path):
     import numpy as np
 
@@ -143,7 +133,7 @@ def test_web_viewer_serves_on_loopback_and_stops(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "heli_cli", "view", "--web", "--timeout", "60", str(rrd.parent)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        url = _read_line(proc.stdout, timeout=90).strip()
+        url = read_line(proc.stdout, timeout=90).strip()
         assert url.startswith("http://127.0.0.1:"), (url, proc.stderr.read() if proc.poll() is not None else "")
         root = url.split("/?")[0] + "/"
         with urllib.request.urlopen(root, timeout=10) as response:
@@ -204,7 +194,7 @@ def test_the_web_viewer_dies_with_a_killed_heli_view(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "heli_cli", "view", "--web", "--timeout", "60", str(rrd.parent)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        url = _read_line(proc.stdout, timeout=90).strip()
+        url = read_line(proc.stdout, timeout=90).strip()
         assert url.startswith("http://127.0.0.1:"), (url, proc.stderr.read() if proc.poll() is not None else "")
         viewers = _children(proc.pid)
         assert len(viewers) == 1 and _alive(viewers[0])
