@@ -10,8 +10,9 @@ import pandas as pd
 import pytest
 
 #: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
-#: imports) are needed only to compile, and a cached kernel loads without them (sim/numba_private.py).
-WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath")
+#: imports) are needed only to compile, and a cached kernel loads without them (sim/numba_private.py);
+#: pydantic, which typer 0.29 and later parse every option through (pyproject.toml pins typer below it).
+WATCHED = ("pandas", "rerun", "matplotlib", "scipy.integrate", "scipy.linalg", "numba.np.arraymath", "pydantic")
 
 PROBE = """
 import atexit, sys

@@ -125,13 +125,13 @@ def check_schema_keys(cfg, prefix: str = "") -> None:
         extra = [k for k in cfg.keys() if k not in allowed]
         if extra:
             raise ConfigError(f"{prefix}{extra[0]}", f"unknown key; allowed keys: {', '.join(allowed)}")
-    for key in cfg.keys():
-        if key == "hydra":
+    for key, child in cfg.items_ex(resolve=False):  # a container node as it is, interpolations unresolved
+        if key == "hydra" or not isinstance(child, (DictConfig, ListConfig)) or OmegaConf.is_missing(cfg, key) \
+                or cfg[key] is None:
             continue
-        child = cfg._get_node(key)
-        if isinstance(child, DictConfig) and not child._is_none():
+        if isinstance(child, DictConfig):
             check_schema_keys(child, f"{prefix}{key}.")
-        elif isinstance(child, ListConfig) and not child._is_none():
+        else:
             for i, item in enumerate(child):
                 if isinstance(item, DictConfig):
                     check_schema_keys(item, f"{prefix}{key}[{i}].")

@@ -404,7 +404,7 @@ def _shell_completion(parsed) -> None:
         incomplete = "" if new_word or not words else words.pop()
         print(" ".join(complete_words(words, incomplete)))
         return
-    from typer._completion_shared import get_completion_script
+    from typer.completion import get_completion_script  # typer.completion: the module typer documents for completion
 
     print(get_completion_script(prog_name="heli", complete_var="_HELI_COMPLETE", shell=shell or "bash"))
 
