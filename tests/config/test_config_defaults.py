@@ -50,6 +50,7 @@ def test_the_shares_hold_every_option_set_once():
     assert sorted(key for share in shares for key in share) == sorted(SNAPSHOT)
 
 
+@pytest.mark.slow  # every option set composed through Hydra's public compose, about 20 s of CPU
 @pytest.mark.parametrize("share", range(SHARES))
 def test_every_option_composes_as_before(composer, share):
     """Values, not key order: a kind's shared keys (``variant``, ``nominal``, ...) now come from its base first.

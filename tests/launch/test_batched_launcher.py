@@ -273,6 +273,7 @@ def test_the_window_bounds_the_jobs_in_flight(in_tmp, monkeypatch):
     assert written == list(range(10)) and max(ahead) == 4 and built[0] == 10
 
 
+@pytest.mark.slow  # a sweep's memory
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/self")
 def test_a_batched_sweep_keeps_nothing_per_job(tmp_path, monkeypatch):
     """Python heap kept between job 8 and job 24 of a batched sweep (window 2), by tracemalloc (cf. the

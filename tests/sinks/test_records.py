@@ -283,6 +283,7 @@ def test_a_bad_combination_deep_in_a_large_sweep_is_found():
     assert str(info.value).startswith("saturation.low: must be < saturation.high")
 
 
+@pytest.mark.slow  # random lists against Hydra's own composition; tests/config/test_apply.py has the fixed ones
 def test_fast_composition_equals_hydras_for_random_override_lists():
     """The sweep check composes once per set of group choices and applies values to a copy; the result
     must be Hydra's own composition, key for key (unresolved, so interpolations are compared as written)."""
