@@ -188,6 +188,7 @@ class SimWorkers:
 
 def _unpacked(packed: Future) -> Future:
     """A future of ``unpack`` of ``packed``'s trajectory; cancelling it cancels ``packed``."""
+    import weakref
     from concurrent.futures import InvalidStateError
 
     done = Future()
@@ -204,6 +205,9 @@ def _unpacked(packed: Future) -> Future:
         except InvalidStateError:  # cancelled here meanwhile
             pass
 
-    done.add_done_callback(lambda own: own.cancelled() and packed.cancel())
+    # a weak reference back: ``packed`` keeps ``forward`` (and so ``done``) among its callbacks, and a cycle
+    # of the two would keep each finished job's trajectory until a full collection
+    source = weakref.ref(packed)
+    done.add_done_callback(lambda own: own.cancelled() and source() is not None and source().cancel())
     packed.add_done_callback(forward)
     return done

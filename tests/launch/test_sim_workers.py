@@ -83,6 +83,27 @@ def test_workers_simulate_what_this_process_would_bit_for_bit(tmp_path):
 
 
 @linux_only
+def test_a_finished_jobs_result_is_freed_with_its_future_without_a_collection(tmp_path):
+    """A sweep's memory stays flat in its length: a job's future, once dropped, takes its trajectory along
+    at once (no reference cycle that only the cyclic collector would break)."""
+    out = in_fresh_python(tmp_path, """
+        import gc
+        import weakref
+        from heli_cli.launch.workers import SimWorkers
+        with SimWorkers.start(1) as workers:
+            from heli_cli.config.compose import compose_config
+            from heli_cli.config.plan import build_plan
+            gc.disable()
+            future = workers.submit(build_plan(compose_config(*JOBS[0])).experiment)
+            out["status"] = future.result(timeout=120)[0].status
+            gone = weakref.ref(future)
+            del future
+            out["freed"] = gone() is None
+    """)
+    assert out == {"status": "ok", "freed": True}
+
+
+@linux_only
 def test_an_error_in_a_worker_is_raised_here_as_it_would_be_in_this_process(tmp_path):
     out = in_fresh_python(tmp_path, """
         class Broken:  # defined before the fork: the worker unpickles it by name
