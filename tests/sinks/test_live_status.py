@@ -24,6 +24,7 @@ def _wait_for(check, seconds=10.0):
 
 
 def test_a_job_says_it_runs_once_it_ran_a_while_beats_at_a_bounded_rate_and_leaves_nothing(tmp_path):
+    threads_before = set(threading.enumerate())  # another test of this worker process may have left its own
     live_status.begin(tmp_path)
     seen = []
     progress = live_status.beating(tmp_path, seen.append)
@@ -44,7 +45,7 @@ def test_a_job_says_it_runs_once_it_ran_a_while_beats_at_a_bounded_rate_and_leav
     assert not (tmp_path / STATUS).exists()
     live_status.beating(tmp_path)(4.0)  # a beat after the end brings nothing back
     assert not (tmp_path / STATUS).exists()
-    assert threading.active_count() == 1  # no thread of its own: recording and forking see a single-threaded process
+    assert set(threading.enumerate()) - threads_before == set()  # no thread of its own: forking sees no new thread
 
 
 def test_a_job_shorter_than_the_first_beat_touches_nothing(tmp_path):
