@@ -50,6 +50,21 @@ def in_fresh_python(tmp_path: Path, body: str, timeout: float = 240) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def assert_same_as_without_workers(sweep: list[str], with_workers: Path, in_tmp: Path, jobs: int, keys) -> None:
+    """The sweep run again in this process (which has threads: no workers) gives ``jobs`` folders, each ok and
+    equal in ``keys`` of its metrics.json to the folder the workers' sweep wrote."""
+    from in_process import heli_main
+
+    here = heli_main("run", *sweep, "hydra.sweep.dir=threads", cwd=in_tmp)
+    assert here.returncode == 0, here.stderr
+    folders = sorted(p.name for p in with_workers.iterdir() if p.is_dir())
+    assert len(folders) == jobs and folders == sorted(p.name for p in (in_tmp / "threads").iterdir() if p.is_dir())
+    for name in folders:
+        a = json.loads((with_workers / name / "metrics.json").read_text())
+        b = json.loads((in_tmp / "threads" / name / "metrics.json").read_text())
+        assert a["status"] == "ok" and all(a[k] == b[k] for k in keys), name
+
+
 #: The fresh interpreter's check that a worker's result is this process's, bit for bit.
 SAME_RESULT = """
 def same(a, b):
@@ -162,8 +177,6 @@ def test_a_killed_worker_breaks_the_pool_and_no_later_job_is_sent_to_it(tmp_path
 
 @linux_only
 def test_a_sweep_whose_workers_die_simulates_its_jobs_here_with_the_same_numbers(tmp_path, in_tmp):
-    from in_process import heli_main
-
     sweep = ["-m", "controller.c1=[10,15],[8,12]", "controller.rbf.seed=0,1,2", "sim.T=1", "output.summary=false",
              "rerun.enabled=false"]
     out = in_fresh_python(tmp_path, f"""
@@ -187,14 +200,7 @@ def test_a_sweep_whose_workers_die_simulates_its_jobs_here_with_the_same_numbers
         out["children_left"] = children_left()
     """)
     assert out == {"code": 0, "kernel_imported_here": True, "children_left": False}
-    here = heli_main("run", *sweep, "hydra.sweep.dir=threads", cwd=in_tmp)  # this process has threads: no workers
-    assert here.returncode == 0, here.stderr
-    folders = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
-    assert len(folders) == 6 and folders == sorted(p.name for p in (in_tmp / "threads").iterdir() if p.is_dir())
-    for name in folders:
-        a = json.loads((tmp_path / "sweep" / name / "metrics.json").read_text())
-        b = json.loads((in_tmp / "threads" / name / "metrics.json").read_text())
-        assert a["status"] == "ok" and a["metrics"] == b["metrics"], name
+    assert_same_as_without_workers(sweep, tmp_path / "sweep", in_tmp, 6, ("status", "metrics"))
 
 
 @linux_only
@@ -235,7 +241,6 @@ def test_closing_the_workers_ends_a_simulation_in_progress_at_once_and_reaps_the
 
 @linux_only
 def test_heli_run_m_simulates_in_its_workers_the_same_numbers_and_leaves_no_process(tmp_path, in_tmp):
-    from in_process import heli_main
 
     sweep = ["-m", "controller.c1=[10,15],[8,12]", "controller.rbf.seed=0,1", "sim.T=2", "output.summary=false",
              "rerun.enabled=false"]
@@ -250,14 +255,7 @@ def test_heli_run_m_simulates_in_its_workers_the_same_numbers_and_leaves_no_proc
         out["children_left"] = children_left()
     """)
     assert out == {"code": 0, "kernel_imported_here": False, "children_left": False}
-    here = heli_main("run", *sweep, "hydra.sweep.dir=threads", cwd=in_tmp)  # this process has threads: no workers
-    assert here.returncode == 0, here.stderr
-    folders = sorted(p.name for p in (tmp_path / "sweep").iterdir() if p.is_dir())
-    assert len(folders) == 4 and folders == sorted(p.name for p in (in_tmp / "threads").iterdir() if p.is_dir())
-    for name in folders:
-        a = json.loads((tmp_path / "sweep" / name / "metrics.json").read_text())
-        b = json.loads((in_tmp / "threads" / name / "metrics.json").read_text())
-        assert a["status"] == "ok" and a["metrics"] == b["metrics"] and a["provenance"] == b["provenance"]
+    assert_same_as_without_workers(sweep, tmp_path / "sweep", in_tmp, 4, ("status", "metrics", "provenance"))
 
 
 @linux_only
