@@ -241,7 +241,6 @@ def test_closing_the_workers_ends_a_simulation_in_progress_at_once_and_reaps_the
 
 @linux_only
 def test_heli_run_m_simulates_in_its_workers_the_same_numbers_and_leaves_no_process(tmp_path, in_tmp):
-
     sweep = ["-m", "controller.c1=[10,15],[8,12]", "controller.rbf.seed=0,1", "sim.T=2", "output.summary=false",
              "rerun.enabled=false"]
     out = in_fresh_python(tmp_path, f"""
