@@ -278,30 +278,11 @@ def test_the_window_bounds_the_jobs_in_flight(in_tmp, monkeypatch):
 def test_a_batched_sweep_keeps_nothing_per_job(tmp_path, monkeypatch):
     """Python heap kept between job 8 and job 24 of a batched sweep (window 2), by tracemalloc (cf. the
     basic launcher's test in test_sweep_memory.py)."""
-    import gc
-    import tracemalloc
+    from heap_per_job import sweep_heap_per_job
 
-    import heli_cli.launch.job as job
-    from heli_cli.launch.sweep import call_hydra
-
-    traced = {}
-    original = job.execute
-
-    def execute(*args, **kwargs):
-        payload = original(*args, **kwargs)
-        gc.collect()
-        done = len(traced) + 1
-        if done == 6:
-            tracemalloc.start(1)
-        traced[done] = tracemalloc.get_traced_memory()[0] if tracemalloc.is_tracing() else 0
-        return payload
-
-    monkeypatch.setattr(job, "execute", execute)
-    try:
-        code = call_hydra(["-m", "controller.rbf.seed=range(0,24)", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
-                           "hydra.launcher.window=2", f"hydra.sweep.dir={tmp_path / 'sweep'}"])
-    finally:
-        tracemalloc.stop()
+    code, traced = sweep_heap_per_job(monkeypatch, 6, [
+        "-m", "controller.rbf.seed=range(0,24)", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+        "hydra.launcher.window=2", f"hydra.sweep.dir={tmp_path / 'sweep'}"])
     assert code == 0 and len(traced) == 24
     grown = (traced[24] - traced[8]) / 2**20
     assert grown < 0.5, f"{grown:.2f} MB kept by 16 jobs"

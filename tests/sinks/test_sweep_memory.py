@@ -99,30 +99,11 @@ def test_a_sweep_in_one_process_keeps_nothing_per_job(tmp_path, monkeypatch):
     two deep-copied configs (~0.2 MB a job, ~2 MB over these 10 jobs before the
     fix; ~2 kB a job after it); ``hydra_app.RESULTS`` kept whole payloads (~3 kB a job).
     """
-    import gc
-    import tracemalloc
+    from heap_per_job import sweep_heap_per_job
 
-    import heli_cli.launch.job as job
-    from heli_cli.launch.sweep import call_hydra
-
-    traced = {}
-    original = job.execute
-
-    def execute(*args, **kwargs):
-        payload = original(*args, **kwargs)
-        gc.collect()  # garbage in reference cycles is not kept memory
-        done = len(traced) + 1
-        if done == 4:
-            tracemalloc.start(1)
-        traced[done] = tracemalloc.get_traced_memory()[0] if tracemalloc.is_tracing() else 0
-        return payload
-
-    monkeypatch.setattr(job, "execute", execute)
-    try:
-        code = call_hydra(["-m", "controller.rbf.seed=range(0,16)", "sim.T=0.05", "rerun.enabled=false",
-                           "output.summary=false", f"hydra.sweep.dir={tmp_path / 'sweep'}"])
-    finally:
-        tracemalloc.stop()
+    code, traced = sweep_heap_per_job(monkeypatch, 4, [
+        "-m", "controller.rbf.seed=range(0,16)", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+        f"hydra.sweep.dir={tmp_path / 'sweep'}"])
     assert code == 0 and len(traced) == 16
     grown = (traced[16] - traced[6]) / 2**20  # job 5 still makes first-time allocations
     assert grown < 0.5, f"{grown:.2f} MB kept by 10 jobs"
