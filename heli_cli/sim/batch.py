@@ -163,11 +163,3 @@ def iter_batch(members: Sequence[Member], settings: SolverSettings, threads: int
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
                 yield future.result()
-
-
-def simulate_batch(members: Sequence[Member], settings: SolverSettings, threads: int | None = None) -> list[Trajectory]:
-    """Every member's Trajectory, in member order (keeps all B in memory: for small batches)."""
-    out: list = [None] * len(members)
-    for i, traj in iter_batch(members, settings, threads):
-        out[i] = traj
-    return out

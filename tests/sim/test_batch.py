@@ -6,7 +6,7 @@ import numpy as np
 
 from heli_cli.control.rbf import PAPER_BOX, RBFNetwork
 from heli_cli.scenario.disturbance import band_limited_noise
-from heli_cli.sim.batch import iter_batch, simulate_batch
+from heli_cli.sim.batch import iter_batch
 from heli_cli.sim.compiled import simulate_compiled
 
 
@@ -28,8 +28,8 @@ def test_batch_equals_one_run_per_member_for_one_and_two_threads(experiment_for)
     ms = members(e)
     alone = [simulate_compiled(loop, s0, e.solver) for loop, s0 in ms]
     for threads in (1, 2):
-        batch = simulate_batch(ms, e.solver, threads=threads)
-        for a, b in zip(alone, batch):
+        batch = dict(iter_batch(ms, e.solver, threads=threads))
+        for a, b in zip(alone, (batch[i] for i in range(len(ms)))):
             assert a.status == b.status
             for name in a.signals:
                 np.testing.assert_array_equal(a.signals[name], b.signals[name])
