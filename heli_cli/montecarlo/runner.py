@@ -117,12 +117,6 @@ class _Outcomes:
     names: list  #: statuses in order of first appearance
     left: np.ndarray  #: (n,) bool, left the envelope
 
-    @classmethod
-    def of(cls, status, left) -> _Outcomes:
-        names = list(dict.fromkeys(str(s) for s in status))
-        lookup = {name: k for k, name in enumerate(names)}
-        return cls(np.array([lookup[str(s)] for s in status], dtype=np.int8), names, np.asarray(left, dtype=bool))
-
 
 def _summary(column, n: int, outcomes: _Outcomes) -> dict:
     """Headline statistics per axis and the probability of leaving the envelope.
@@ -141,11 +135,6 @@ def _summary(column, n: int, outcomes: _Outcomes) -> dict:
     lo, hi = stats.clopper_pearson(k, n)
     out["left_envelope"] = {"count": k, "probability": k / n, "ci95_low": lo, "ci95_high": hi}
     return out
-
-
-def summarise(rows, n: int) -> dict:
-    """Headline statistics per axis and the probability of leaving the envelope, from the rows table."""
-    return _summary(lambda c: rows[c].to_numpy(), n, _Outcomes.of(rows["status"], rows["left_envelope"]))
 
 
 def _chunk_table(members, draws, records, start: int, settings: StudySettings):

@@ -56,7 +56,8 @@ def test_status_counts_order_as_pandas_value_counts():
     status = ["ok", "diverged", "diverged", "ok", "barrier_crossed", "ok"]
     rows = pd.DataFrame({"status": status, "left_envelope": [False] * 6})
     expected = rows["status"].value_counts()
-    outcomes = runner._Outcomes.of(rows["status"], rows["left_envelope"])
+    names = list(dict.fromkeys(status))  # as the study codes them: in order of first appearance
+    outcomes = runner._Outcomes(np.array([names.index(s) for s in status], np.int8), names, np.zeros(6, bool))
     counts = runner._summary(lambda c: np.zeros(6), 6, outcomes)["status_counts"]
     assert list(counts.items()) == list(zip(expected.index, expected.tolist()))
 
