@@ -20,7 +20,7 @@ def diff(
     from heli_cli.tables.diff import NUMBER_COLUMNS, shown_deltas
     from heli_cli.tables.diff import diff as run_diff
     from heli_cli.tables.export import to_markdown
-    from heli_cli.tables.query import split_list
+    from heli_cli.tables.conditions import split_list
 
     if precision < 0 or precision > 15:
         fail(f"--precision: must be in 0..15, got {precision}")

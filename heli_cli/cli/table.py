@@ -11,7 +11,7 @@ from heli_cli.sinks.run_folder import TABLE_NAMES
 
 
 def _joined(values: Optional[List[str]]) -> list[str]:
-    from heli_cli.tables.query import split_list
+    from heli_cli.tables.conditions import split_list
 
     return [item for v in values or [] for item in split_list(v)]
 
@@ -41,7 +41,8 @@ def table(
     """
     from heli_cli.cli.common import fail
     from heli_cli.tables import export
-    from heli_cli.tables.query import QueryError, shape, split_list
+    from heli_cli.tables.conditions import QueryError, split_list
+    from heli_cli.tables.query import shape
 
     if out is not None and fmt is None and out.suffix and export.format_for(out, None) is None:
         fail(f"--out: {out}: unknown suffix {out.suffix!r}; allowed: {', '.join(export.SUFFIXES)} "

@@ -89,12 +89,8 @@ def _flatten(node: dict, prefix: str, out: dict) -> None:
             out[name] = "null" if value is None else '""' if value == "" else config_text(value)
 
 
-def config_changes(a: Path, b: Path) -> pd.DataFrame:
-    """The keys whose value differs (or that one side lacks), sorted by key; raises as ``flat_config``."""
-    return _changes(flat_config(a), flat_config(b))
-
-
 def _changes(fa: dict[str, str], fb: dict[str, str]) -> pd.DataFrame:
+    """The keys whose value differs (or that one side lacks), sorted by key."""
     rows = [(k, fa.get(k, ABSENT), fb.get(k, ABSENT)) for k in sorted(set(fa) | set(fb)) if fa.get(k) != fb.get(k)]
     return pd.DataFrame(rows, columns=["key", "A", "B"])
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import sqlite3
 import sys
 import time
@@ -58,7 +57,6 @@ FIXED = {"path": "path", "sweep": "sweep", "job": "job", "status": _LIVE_STATUS,
          "heartbeat": "heartbeat", "finished": "finished", "wall_time_s": "wall_time_s", "config_hash": "config_hash",
          "overrides": "overrides"}
 _TEXT_FIXED = {"path", "sweep", "status", "error", "message", "name", "tags", "notes", "host", "config_hash", "overrides"}
-_KEY = re.compile(r"^[A-Za-z0-9_.+/@-]+$")
 _SQL_OPS = {"=": "=", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
 
 _SCHEMA = """

@@ -22,7 +22,7 @@ import pandas as pd
 
 from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.tables.collect import FAILED, LIST_COLUMNS, metric_columns
-from heli_cli.tables.conditions import OPERATORS, Condition, QueryError, parse_condition, split_list  # noqa: F401
+from heli_cli.tables.conditions import Condition, QueryError, parse_condition
 
 AGGREGATES = ("mean", "std", "min", "max", "median", "count")
 
