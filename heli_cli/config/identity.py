@@ -69,6 +69,19 @@ def labels_of(cfg) -> RunLabels:
     return build_labels(cfg.get("name"), cfg.get("tags"), cfg.get("notes"))
 
 
-def joined(tags) -> str:
-    """The tags as one table cell: ``paper,case2`` (empty for none)."""
-    return ",".join(str(t) for t in tags or ())
+def _text(value) -> str | None:
+    return value if isinstance(value, str) and value else None
+
+
+def payload_labels(payload: dict) -> dict:
+    """name, tags (one table cell: ``paper,case2``), notes as a job's metrics.json records them (None: none)."""
+    tags = payload.get("tags")
+    return {"name": _text(payload.get("name")), "notes": _text(payload.get("notes")),
+            "tags": _text(",".join(str(t) for t in tags)) if isinstance(tags, list) else None}
+
+
+def override_labels(overrides: dict) -> dict:
+    """The same from a job's overrides (``tags=[a,b]`` as written), for a job that never finished."""
+    tags = (overrides.get("tags") or "").strip("[]")
+    return {"name": _text(overrides.get("name")) if overrides.get("name") != "null" else None,
+            "tags": _text(",".join(t.strip() for t in tags.split(",") if t.strip())), "notes": _text(overrides.get("notes"))}

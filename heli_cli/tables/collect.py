@@ -39,7 +39,7 @@ from pathlib import Path
 import pandas as pd
 
 from heli_cli.config.identity import KEYS as LABEL_KEYS
-from heli_cli.config.identity import joined
+from heli_cli.config.identity import override_labels, payload_labels
 from heli_cli.overrides import split_override
 from heli_cli.sinks.run_folder import (CORRUPT, SWEEP_MARKER, is_job, is_sweep, job_number, read_metrics, read_overrides,
                                        snapshot_choices, snapshot_config, usable)
@@ -227,16 +227,7 @@ def read_job(job: JobFolder) -> dict:
 
 def _labels(payload: dict, overrides: dict) -> dict:
     """name, tags (one cell), notes from metrics.json, else (a job that never finished) from its overrides."""
-    def text(value):
-        return value if isinstance(value, str) and value else None
-
-    if any(k in payload for k in LABEL_KEYS):
-        tags = payload.get("tags")
-        return {"name": text(payload.get("name")), "notes": text(payload.get("notes")),
-                "tags": text(joined(tags)) if isinstance(tags, list) else None}
-    tags = (overrides.get("tags") or "").strip("[]")
-    return {"name": text(overrides.get("name")) if overrides.get("name") != "null" else None,
-            "tags": text(",".join(t.strip() for t in tags.split(",") if t.strip())), "notes": text(overrides.get("notes"))}
+    return payload_labels(payload) if any(k in payload for k in LABEL_KEYS) else override_labels(overrides)
 
 
 #: A key a record does not have (its cell: the job's effective value for an override, else empty).

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from heli_cli.config.identity import KEYS as LABEL_KEYS
-from heli_cli.config.identity import joined
+from heli_cli.config.identity import override_labels, payload_labels
 from heli_cli.overrides import split_override
 from heli_cli.sinks import live_status
 from heli_cli.sinks.run_folder import METRICS, STATUS, job_number, read_payload, usable
@@ -184,10 +184,10 @@ def folder_row(folder: Path, payload: dict | None = None, mark: Marker | None = 
             for key in ("heli_version", "git_commit", "git_dirty"):
                 if key in prov:
                     vals.append((key, "provenance", *_cell(prov[key])))
-            row.update(_labels(payload))
+            row.update(payload_labels(payload))
     pairs = [split_override(o) for o in overrides]
     if payload is None or not usable(payload):
-        row.update(_override_labels(dict(pairs)))
+        row.update(override_labels(dict(pairs)))
     vals.extend((key.lstrip("+~"), "override", *_cell(value)) for key, value in pairs if key not in LABEL_KEYS)
     row["overrides"] = json.dumps(overrides)
     row.setdefault("wall_time_s", None)
@@ -195,22 +195,6 @@ def folder_row(folder: Path, payload: dict | None = None, mark: Marker | None = 
     for key in LABEL_KEYS:
         row.setdefault(key, None)
     return row, list({v[0]: v for v in vals}.values())
-
-
-def _labels(payload: dict) -> dict:
-    def text(value):
-        return value if isinstance(value, str) and value else None
-
-    tags = payload.get("tags")
-    return {"name": text(payload.get("name")), "notes": text(payload.get("notes")),
-            "tags": text(joined(tags)) if isinstance(tags, list) else None}
-
-
-def _override_labels(overrides: dict) -> dict:
-    tags = (overrides.get("tags") or "").strip("[]")
-    name = overrides.get("name")
-    return {"name": name if name and name != "null" else None, "notes": overrides.get("notes") or None,
-            "tags": ",".join(t.strip() for t in tags.split(",") if t.strip()) or None}
 
 
 def _snapshot_overrides(folder: Path) -> list[str]:
