@@ -24,7 +24,7 @@ def diff(
 
     if precision < 0 or precision > 15:
         fail(f"--precision: must be in 0..15, got {precision}")
-    patterns = [p for m in metrics or [] for p in split_list(m)]
+    patterns = split_list(metrics)
     try:
         pairs = run_diff(a, b, patterns)
     except KeyedError as exc:

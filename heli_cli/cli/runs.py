@@ -9,12 +9,6 @@ from typing import List, Optional
 import typer
 
 
-def _joined(values: Optional[List[str]]) -> list[str]:
-    from heli_cli.tables.conditions import split_list
-
-    return [item for v in values or [] for item in split_list(v)]
-
-
 def runs(
     root: Path = typer.Argument(Path("outputs"), help="Folder to look in."),
     limit: int = typer.Option(20, "--limit", "-n", help="Show at most this many entries (0: all)."),
@@ -39,6 +33,7 @@ def runs(
     import sys
 
     from heli_cli.cli.common import fail
+    from heli_cli.tables.conditions import split_list
 
     if not root.is_dir():
         fail(f"ROOT: no such folder: {root}")
@@ -49,7 +44,8 @@ def runs(
     if plain is None:
         plain = not sys.stdout.isatty()
     if where or sort or columns or group_by or reindex:
-        _indexed(root, limit, plain, list(where or []), _joined(sort), desc, _joined(columns), _joined(group_by), reindex)
+        _indexed(root, limit, plain, list(where or []), split_list(sort), desc, split_list(columns), split_list(group_by),
+                 reindex)
         return
     from heli_cli.tables.listing import headers, list_entries
 

@@ -10,12 +10,6 @@ import typer
 from heli_cli.sinks.run_folder import TABLE_NAMES
 
 
-def _joined(values: Optional[List[str]]) -> list[str]:
-    from heli_cli.tables.conditions import split_list
-
-    return [item for v in values or [] for item in split_list(v)]
-
-
 def table(
     paths: Optional[List[Path]] = typer.Argument(None, help="Run folders, sweep folders or folders holding them [default: outputs]."),
     fmt: Optional[str] = typer.Option(None, "--format", "-f", help="csv, parquet, md, latex or json [default: from --out, else md]."),
@@ -86,7 +80,7 @@ def table(
             except (KeyedError, OSError) as exc:
                 fail(f"--save: {sweep_dir}: {exc}")
     human = fmt in ("md", "latex")  # for people: the default columns, units in the headers; the rest is data
-    chosen = _joined(columns) or (["default"] if human else [])
+    chosen = split_list(columns) or (["default"] if human else [])
     if desc and not sort:
         fail("--desc: needs --sort KEY")
     if use_index and where:
@@ -98,7 +92,7 @@ def table(
             fail(str(exc))
     full = frame([read_job(j) for j in jobs])
     try:
-        result = shape(full, list(where or []), chosen, _joined(group_by), split_list(agg), _joined(sort), desc)
+        result = shape(full, list(where or []), chosen, split_list(group_by), split_list(agg), split_list(sort), desc)
     except QueryError as exc:
         fail(str(exc))
     if out is not None:

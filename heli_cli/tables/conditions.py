@@ -37,6 +37,7 @@ def parse_condition(text: str) -> Condition:
     return Condition(column, op, unquote(value))
 
 
-def split_list(text: str | None) -> list[str]:
-    """``"a, b,c"`` -> ``["a", "b", "c"]``; repeated options are joined by the caller."""
-    return [p.strip() for p in (text or "").split(",") if p.strip()]
+def split_list(text: str | list[str] | None) -> list[str]:
+    """``"a, b,c"`` -> ``["a", "b", "c"]``; a repeated option's texts (a list) -> all their items, in order."""
+    texts = [text] if isinstance(text, str) else text or []
+    return [p.strip() for t in texts for p in t.split(",") if p.strip()]
