@@ -23,6 +23,8 @@ def identify(
                                  help="Length of each window of the output-error simulation [s]."),
 ) -> None:
     """Fit the plant's parameters to a record (equation error, then output error) and write it as a plant option."""
+    import math
+
     from heli_cli.cli.common import fail
     from heli_cli.errors import KeyedError
     from heli_cli.identify.fit import MAX_EVALUATIONS, output_error, predict
@@ -47,7 +49,7 @@ def identify(
     if second is not None:
         windows, simulated, fit = predict(ident.plant, second, window_s)
         validation = (second, windows, simulated, fit)
-    if not all(map(_finite, ident.fit.values())):
+    if not all(map(math.isfinite, ident.fit.values())):
         fail(f"the fit failed: the identified plant's simulation of {measured.name} is not finite ({ident.message})", 1)
     try:
         paths = write(out, ident, measured, window_s, validation)
@@ -61,9 +63,3 @@ def identify(
     typer.echo(f"fit: {fits}")
     if ident.not_identifiable:
         typer.echo(f"not identifiable from this record: {', '.join(ident.not_identifiable)} (see {paths['report']})")
-
-
-def _finite(value: float) -> bool:
-    import math
-
-    return math.isfinite(value)
