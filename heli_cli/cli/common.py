@@ -17,6 +17,13 @@ def fail(message: str, code: int = 2) -> None:
     raise typer.Exit(code)
 
 
+def natural(path: Path) -> list:
+    """Sort key of paths: sweep jobs ``2_...`` before ``10_...``."""
+    import re
+
+    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(path))]
+
+
 #: How soon a signal that came during an import is delivered again [s].
 RETRY_S = 0.02
 

@@ -10,16 +10,11 @@ from heli_cli.sinks.run_folder import TIMESERIES
 
 
 def _run_folders(path: Path) -> list[Path]:
-    import re
-
+    from heli_cli.cli.common import natural
     from heli_cli.sinks.run_folder import has_timeseries
 
     if has_timeseries(path):
         return [path]
-
-    def natural(p):
-        return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", str(p))]
-
     return sorted((p.parent for p in path.rglob(TIMESERIES) if p.is_file()), key=natural)
 
 

@@ -10,7 +10,6 @@ located without importing rerun (a slow import).
 from __future__ import annotations
 
 import os
-import re
 import signal
 import subprocess
 from dataclasses import dataclass
@@ -19,6 +18,7 @@ from typing import Optional
 
 import typer
 
+from heli_cli.cli.common import natural
 from heli_cli.cli.viewer_process import (LOOPBACK, ViewError, check_port, free_port, has_display, interrupt, quiet,
                                          rerun_binary, stop, viewer_command, wait_http, web_url)
 from heli_cli.overrides import label
@@ -47,11 +47,6 @@ def name_of(rrd: Path) -> str:
     return label(overrides) if overrides is not None else rrd.stem
 
 
-def _natural(path: Path):
-    """Sort key: sweep jobs ``2_...`` before ``10_...``."""
-    return [int(part) if part.isdigit() else part for part in re.split(r"(\d+)", str(path))]
-
-
 def _latest(outputs: Path) -> Path:
     """The newest run folder or sweep folder under ``outputs`` (names are <date>/<time>)."""
     candidates = []
@@ -76,7 +71,7 @@ def collect_recordings(paths: list[Path], outputs: Path = Path("outputs")) -> li
             files = [path]
         elif path.is_dir():
             own = path / RECORDING
-            files = [own] if own.is_file() else sorted(path.rglob("*.rrd"), key=_natural)
+            files = [own] if own.is_file() else sorted(path.rglob("*.rrd"), key=natural)
             files = [f for f in files if not f.name.startswith(".") and f.name != COMPARISON]  # temporaries, overlays
             if not files:
                 raise ViewError(f"{path}: no recordings found (runs write {RECORDING} unless rerun.enabled=false)")
