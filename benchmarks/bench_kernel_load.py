@@ -1,12 +1,12 @@
-"""What the load-only kernel cache (heli_cli/sim/numba_private.py) saves a warm `heli run case=1`.
+"""What the registry-free kernel load (heli_cli/sim/numba_private.py) saves a warm `heli run case=1`.
 
     python benchmarks/bench_kernel_load.py [--runs 9]
 
 Two commands in turn (with, without, with, ...), each a fresh process in a fresh
 temporary folder, after one warm-up round (which also warms numba's cache):
 ``heli run case=1 rerun.enabled=false output.summary=false`` as it is ("with"),
-and the same with numba's own cache load ("without": ``load_without_registries``
-replaced by one that declines, before the kernel module is imported). Printed:
+and the same with numba's own cache load ("without": ``load_cached`` replaced
+by one that declines, before the kernel module is imported). Printed:
 the median wall and CPU time (user + sys of the finished process, from
 ``os.wait4``) of each, and the median of the ratios with/without of the same
 round, so that a machine whose speed drifts compares like with like. numba_private
@@ -26,7 +26,7 @@ import time
 RUN = 'sys.argv = ["heli", "run", "case=1", "rerun.enabled=false", "output.summary=false"]'
 WITH = ["-c", f"import sys; {RUN}; from heli_cli.cli.app import main; sys.exit(main())"]
 WITHOUT = ["-c", "import sys; import heli_cli.sim.numba_private as p; "
-           "p.load_without_registries = lambda dispatcher: False; "
+           "p.load_cached = lambda dispatcher, args: False; "
            f"{RUN}; from heli_cli.cli.app import main; sys.exit(main())"]
 COMMANDS = {"with": WITH, "without": WITHOUT}
 

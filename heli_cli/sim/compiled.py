@@ -74,7 +74,7 @@ from llvmlite import ir as llvm_ir
 from numba import njit, types
 from numba.extending import intrinsic, is_jitted
 
-from heli_cli.sim.numba_private import load_without_registries, stop_disk_cache
+from heli_cli.sim.numba_private import load_cached, uncached_copy
 from heli_cli.sim.step_metrics import RUNNING_OFFSETS, STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
 from heli_cli.sim.solver import SolverSettings, record, stop_reason
@@ -588,11 +588,6 @@ def _kernel_dispatchers() -> list:
     return [f for f in globals().values() if is_jitted(f) and f.stats.cache_path is not None]
 
 
-for _dispatcher in _kernel_dispatchers():  # a cached kernel loads without numba's compiler registries (numba_private)
-    load_without_registries(_dispatcher)
-del _dispatcher
-
-
 def _remove_cache_files() -> int:
     """Remove the index and data files numba wrote for this module's functions; the number removed.
 
@@ -623,9 +618,10 @@ def _recover(exc: BaseException, attempt: int) -> None:
                 action = "removed its files and compiled it again"
             except OSError:  # a read-only folder, or files of another user
                 attempt = 1
-        if attempt >= 1:
-            for dispatcher in _kernel_dispatchers():
-                stop_disk_cache(dispatcher)
+        if attempt >= 1:  # each cached function replaced by a copy that has no disk cache (the kernel's calls too)
+            for name, value in list(globals().items()):
+                if is_jitted(value) and value.stats.cache_path is not None:
+                    globals()[name] = uncached_copy(value)
         note = f"compiled-kernel cache could not be loaded ({reason}); {action}"
         _cache_notes.append(note)
         print(f"heli: warning: {note}", file=sys.stderr, flush=True)
@@ -635,6 +631,8 @@ def _run_kernel(*args):
     """``rk4_chunk(*args)``; a cache that fails to load is repaired (or bypassed) and the call retried."""
     for attempt in range(3):
         try:
+            if not rk4_chunk.signatures:  # its first call: loaded without numba's compiler registries (numba_private)
+                load_cached(rk4_chunk, args)
             return rk4_chunk(*args)
         except Exception as exc:
             if attempt == 2 or not _is_cache_failure(exc):

@@ -27,7 +27,7 @@ PRIVATE_NAMES = ("_apply_overrides_to_config", "_parse_overrides_and_create_cach
                  "get_args_parser", "BasicSweeper", "_from_native", "_log_to_stream", "_cache", "_load_overload",
                  "_guard_against_spurious_io_errors")
 #: Where the package uses a private name, and how many: one module per library.
-ALLOWED = {"heli_cli/sinks/rerun_private.py": 2, "heli_cli/sim/numba_private.py": 3}
+ALLOWED = {"heli_cli/sinks/rerun_private.py": 2}
 #: The most private uses the whole package may make.
 MOST = 5
 

@@ -1,26 +1,31 @@
-"""heli_cli/sim/numba_private.py: the numba it was checked against, the private names it uses, what it does.
+"""heli_cli/sim/numba_private.py: the numba it was checked against, what of numba's behaviour it relies on, what it does.
 
-These fail loudly when the installed numba moves what the load-only cache relies on; the
-cache-file names heli computes from numba's layout (compiled.cache_file_names) are checked
-against the files numba wrote.
+These fail loudly when the installed numba moves what the registry-free load relies on (tests may read numba's
+private code; the package does not); the cache-file names heli computes from numba's layout
+(compiled.cache_file_names) are checked against the files numba wrote.
 """
 
 from __future__ import annotations
 
+import ast
+import importlib.util
 import inspect
 import os
+import subprocess
+import sys
+import textwrap
 import tomllib
-import types
 
 import numba
 import numpy as np
 import pytest
-from numba.core.caching import Cache, FunctionCache
+from numba.core.caching import FunctionCache
+from numba.core.compiler import CompilerBase
+from numba.core.cpu import CPUContext
+from numba.core.dispatcher import Dispatcher
 
 from paths import ROOT
-from heli_cli.sim import numba_private
-from heli_cli.sim.numba_private import (CHECKED_NUMBA, PRIVATE_CACHE_NAMES, LoadOnlyCache, load_without_registries,
-                                        numba_is_checked, stop_disk_cache)
+from heli_cli.sim.numba_private import CHECKED_NUMBA, load_cached, numba_is_checked, uncached_copy
 
 
 def test_the_installed_numba_is_the_checked_one_and_pyproject_pins_that_range():
@@ -37,44 +42,129 @@ def test_the_checked_range_is_read_by_major_and_minor(version, checked):
     assert numba_is_checked(version) is checked
 
 
-def test_numbas_cache_load_is_still_a_refresh_then_the_private_load():
-    """``LoadOnlyCache.load_overload`` is numba's with its refresh replaced: numba's must still be that."""
-    for name in PRIVATE_CACHE_NAMES:
-        assert callable(getattr(FunctionCache, name, None)), f"numba's FunctionCache has no {name}"
-    assert FunctionCache.load_overload is Cache.load_overload
-    body = inspect.getsource(Cache.load_overload)
-    assert "target_context.refresh()" in body
-    assert "with self._guard_against_spurious_io_errors():" in body
-    assert "return self._load_overload(sig, target_context)" in body
+def test_numba_still_refreshes_first_when_it_loads_and_again_when_it_compiles():
+    """``load_cached`` relies on these: the cache load's first statement is the context's refresh (the one it
+    shadows), a dispatcher loads under the compiler lock with its ``targetctx``, and the compiler refreshes."""
+    load = ast.parse(textwrap.dedent(inspect.getsource(FunctionCache.load_overload))).body[0]
+    statements = [s for s in load.body if not (isinstance(s, ast.Expr) and isinstance(s.value, ast.Constant))]
+    assert ast.unparse(statements[0]) == "target_context.refresh()", ast.unparse(load)
+    compile_ = inspect.getsource(Dispatcher.compile)
+    assert "scope.enter_context(global_compiler_lock)" in compile_
+    assert "self._cache.load_overload(sig, self.targetctx)" in compile_
+    assert "targetctx.refresh()" in inspect.getsource(CompilerBase.__init__)
+    assert "refresh" not in vars(CPUContext) or callable(vars(CPUContext)["refresh"])
 
 
-def test_only_an_njit_disk_cache_is_switched_to_the_load_only_cache():
+PROBE = "from numba import njit\n\n\n@njit(cache=True)\ndef double(x):\n    return 2.0 * x\n"
+
+
+def probe(tmp_path, name: str):
+    """A fresh dispatcher of ``double`` in ``tmp_path/cache_probe.py``: its disk cache in tmp_path/__pycache__."""
+    path = tmp_path / "cache_probe.py"
+    if not path.exists():
+        path.write_text(PROBE)
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.double
+
+
+@pytest.fixture
+def refreshes(monkeypatch):
+    """The number of full refreshes of numba's CPU context made while the test runs."""
+    made = []
+    full = CPUContext.refresh
+
+    def counted(self):
+        made.append(self)
+        return full(self)
+
+    monkeypatch.setattr(CPUContext, "refresh", counted)
+    return made
+
+
+def test_a_cached_function_loads_without_a_refresh_and_a_miss_compiles_with_the_full_one(tmp_path, refreshes):
+    first = probe(tmp_path, "cache_probe_a")
+    assert load_cached(first, (np.float64(1.5),)) is True  # a miss: numba compiles, its compiler refreshes
+    assert refreshes and sum(first.stats.cache_misses.values()) == 1
+    assert "refresh" not in vars(first.targetctx)
+    refreshes.clear()
+
+    second = probe(tmp_path, "cache_probe_b")  # another process, as far as numba's cache is concerned
+    assert load_cached(second, (np.float64(1.5),)) is True
+    assert refreshes == [] and sum(second.stats.cache_hits.values()) == 1
+    assert "refresh" not in vars(second.targetctx)
+    assert second.signatures == first.signatures and second(np.float64(1.5)) == 3.0
+    assert len(second.signatures) == 1  # the call found the loaded signature: nothing compiled again
+
+
+def test_a_loaded_signature_or_a_function_without_disk_cache_is_left_to_numba(tmp_path, refreshes):
     from numba import njit
 
-    from heli_cli.sim import compiled
-
-    assert type(compiled.rk4_chunk._cache) is LoadOnlyCache
-    assert {type(d._cache) for d in compiled._kernel_dispatchers()} == {LoadOnlyCache}
-
-    @njit  # no cache=True: numba's NullCache stays
+    @njit
     def uncached(x):
         return x + 1
 
-    assert load_without_registries(uncached) is False and type(uncached._cache) is not LoadOnlyCache
-    assert uncached(np.float64(1.0)) == 2.0
+    assert load_cached(uncached, (np.float64(1.0),)) is False and uncached.signatures == []
+    loaded = probe(tmp_path, "cache_probe_c")
+    assert load_cached(loaded, (np.float64(1.0),)) is True
+    assert load_cached(loaded, (np.float64(2.0),)) is True and len(loaded.signatures) == 1
+    assert "refresh" not in vars(loaded.targetctx)
 
 
-def test_outside_the_checked_numba_its_own_load_stays(monkeypatch):
-    holder = types.SimpleNamespace(_cache=FunctionCache(test_the_checked_range_is_read_by_major_and_minor))
+def test_outside_the_checked_numba_its_own_load_stays(tmp_path, monkeypatch):
+    from heli_cli.sim import numba_private
+
     monkeypatch.setattr(numba_private, "numba_is_checked", lambda: False)
-    assert load_without_registries(holder) is False and type(holder._cache) is FunctionCache
+    dispatcher = probe(tmp_path, "cache_probe_d")
+    assert load_cached(dispatcher, (np.float64(1.0),)) is False and dispatcher.signatures == []
 
 
-def test_a_stopped_disk_cache_neither_loads_nor_saves():
-    holder = types.SimpleNamespace(_cache=FunctionCache(test_the_checked_range_is_read_by_major_and_minor))
-    assert stop_disk_cache(holder) is True
-    assert holder._cache._enabled is False  # what numba's _load_overload and _save_overload test first
-    assert stop_disk_cache(types.SimpleNamespace()) is False
+def test_an_uncached_copy_has_the_options_and_no_disk_cache(tmp_path):
+    from heli_cli.sim import compiled
+
+    for original in compiled._kernel_dispatchers():
+        copy = uncached_copy(original)
+        assert copy.py_func is original.py_func and copy.targetoptions == original.targetoptions
+        assert copy.stats.cache_path is None and original.stats.cache_path is not None
+    cached = probe(tmp_path, "cache_probe_e")
+    copy = uncached_copy(cached)
+    assert copy(np.float64(2.0)) == 4.0
+    assert not (tmp_path / "__pycache__").exists() or not any((tmp_path / "__pycache__").glob("*.nbi"))
+
+
+UNREMOVABLE = """
+import sys
+from heli_cli.sim import compiled
+def refuse():
+    raise PermissionError("read-only")
+compiled._remove_cache_files = refuse
+sys.argv = ["heli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+            "hydra.run.dir=" + sys.argv[1]]
+from heli_cli.cli.app import main
+main()
+"""
+
+
+@pytest.mark.slow
+def test_a_broken_cache_that_cannot_be_removed_is_bypassed_and_left_as_it_is(tmp_path):
+    """The kernel (and the functions it calls) compiled again without the disk cache, which stays untouched."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
+    run = [sys.executable, "-m", "heli_cli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false",
+           "output.summary=false", f"hydra.run.dir={tmp_path / 'a'}"]
+    first = subprocess.run(run, env=env, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    files = sorted((tmp_path / "numba-cache").rglob("compiled.*.nb[ic]"))
+    assert files
+    for path in files:
+        path.write_bytes(b"garbage\n")
+    second = subprocess.run([sys.executable, "-c", UNREMOVABLE, str(tmp_path / "b")], env=env, capture_output=True,
+                            text=True, timeout=600)
+    assert second.returncode == 0, second.stderr
+    assert "compiling it again without the disk cache" in second.stderr and "Traceback" not in second.stderr
+    assert '"status": "ok"' in (tmp_path / "b" / "metrics.json").read_text()
+    assert sorted((tmp_path / "numba-cache").rglob("compiled.*.nb[ic]")) == files
+    assert all(path.read_bytes() == b"garbage\n" for path in files)
 
 
 def test_the_cache_files_heli_names_are_the_ones_numba_wrote(experiment_for):
