@@ -13,7 +13,7 @@ from rich.table import Table
 from heli_cli.metrics.labels import HEADLINE, LABELS, RUN_LABELS
 from heli_cli.sinks.files import write_json, write_parquet
 from heli_cli.sinks.run_folder import MC_METRICS, MC_SUMMARY
-from heli_cli.sinks.terminal import COMPILING, print_next
+from heli_cli.sinks.terminal import COMPILING, print_next, value_text
 
 
 def write_study(run_dir: Path, rows, summary: dict) -> None:
@@ -21,10 +21,6 @@ def write_study(run_dir: Path, rows, summary: dict) -> None:
     if rows is not None:
         write_parquet(Path(run_dir) / MC_METRICS, rows)
     write_json(Path(run_dir) / MC_SUMMARY, summary)
-
-
-def _fmt(fmt: str, value) -> str:
-    return "-" if value is None or value != value else fmt.format(value)
 
 
 def print_study(summary: dict, title: str, run_dir: str, console: Console | None = None,
@@ -42,7 +38,7 @@ def print_study(summary: dict, title: str, run_dir: str, console: Console | None
         for stat in ("median", "p95", "worst"):
             table.add_column(f"{axis} {stat}", justify="right")
     for key in HEADLINE:
-        cells = [_fmt(LABELS[key].fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
+        cells = [value_text(LABELS[key].fmt, summary[f"{key}_{a}"][s]) for a in (1, 2) for s in ("median", "p95", "worst")]
         table.add_row(escape(LABELS[key].header), *cells)
     console.print(table)
     counts = ", ".join(f"{k}: {v}" for k, v in summary["status_counts"].items())

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import shlex
 import sys
 from contextlib import contextmanager
@@ -21,11 +20,9 @@ ROWS = tuple((name, LABELS[name].header, LABELS[name].fmt) for name in SUMMARY)
 RUN_ROWS = tuple((name, RUN_LABELS[name].header, RUN_LABELS[name].fmt) for name in SUMMARY_RUN)
 
 
-def _fmt(fmt: str, value) -> str:
+def value_text(fmt: str, value) -> str:
     """A value, or ``-`` when there is none (None, NaN: e.g. no settle window inside the horizon)."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    return fmt.format(value)
+    return "-" if value is None or value != value else fmt.format(value)
 
 
 def pasteable(path: str | Path) -> str:
@@ -75,14 +72,14 @@ def summary_tables(metrics: dict, title: str, wall_time_s: float | None = None) 
     axes.add_column("pitch (1)", justify="right")
     axes.add_column("yaw (2)", justify="right")
     for key, label, fmt in ROWS:
-        axes.add_row(escape(label), _fmt(fmt, metrics.get(f"{key}_1")), _fmt(fmt, metrics.get(f"{key}_2")))
+        axes.add_row(escape(label), value_text(fmt, metrics.get(f"{key}_1")), value_text(fmt, metrics.get(f"{key}_2")))
     run = Table()
     run.add_column("metric", min_width=width)
     run.add_column("value", justify="right")
     run.add_row("status", escape(str(metrics.get("status", "-"))))
     values = {**metrics, "wall_time_s": wall_time_s}
     for key, label, fmt in RUN_ROWS:
-        run.add_row(escape(label), _fmt(fmt, values.get(key)))
+        run.add_row(escape(label), value_text(fmt, values.get(key)))
     return axes, run
 
 
