@@ -7,10 +7,10 @@ import pytest
 import yaml
 
 from heli_cli.model.plant import PlantParams
-from heli_cli.model.quanser import hover_voltage
 from heli_cli.sim.simulate import simulate
 
 from paths import ROOT
+from tests.model.hover import hover_voltage
 
 #: Read off the sources conf/plant/aero.yaml names: the Aero parameter script (D, K) and the Aero 2 manual's
 #: Table 2.2 (mass, centre-of-mass displacement, inertias).

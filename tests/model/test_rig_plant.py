@@ -9,6 +9,7 @@ from heli_cli.model import quanser
 from heli_cli.model.plant import PlantParams, acceleration
 from heli_cli.sim.integrate import rk4_step
 from heli_cli.sim.simulate import simulate
+from tests.model.hover import hover_voltage, level_inputs_for_yaw_voltage, steady_yaw_rate, yaw_time_constant
 
 #: Table 2 of the Quanser 2DOF Helicopter user manual (rounded as printed there): an independent check
 #: of the derivation from the setup script's primitive numbers.
@@ -42,7 +43,7 @@ def _open_loop(p, u, x0, T, dt=1e-3):
 
 def test_hover_voltage_holds_pitch_level():
     p = quanser.plant_params()
-    u = quanser.hover_voltage(p)
+    u = hover_voltage(p)
     # hand computation: M g l = 1.3872 * 9.81 * 0.18567 = 2.5267 N m, det = K_pp K_yy - K_py K_yp
     mgl = 1.3872 * 9.81 * 0.18567013
     det = 0.20413345 * 0.07198805 - 0.0068125 * 0.02192771
@@ -56,9 +57,9 @@ def test_hover_voltage_holds_pitch_level():
 
 def test_constant_yaw_voltage_gives_the_hand_computed_steady_yaw_rate():
     p = quanser.plant_params()
-    u = quanser.level_inputs_for_yaw_voltage(p, 2.0)
-    rate = quanser.steady_yaw_rate(p, u)
-    tau = quanser.yaw_time_constant(p)
+    u = level_inputs_for_yaw_voltage(p, 2.0)
+    rate = steady_yaw_rate(p, u)
+    tau = yaw_time_constant(p)
     # hand numbers: tau = (0.04315 + 1.3872 * 0.18567^2) / 0.318 = 0.2861 s
     assert tau == pytest.approx((0.0431517 + 1.3872 * 0.1856701**2) / 0.318, rel=1e-5)
     states = _open_loop(p, u, [0.0, 0.0, 0.0, 0.0], T=3.0)
@@ -73,6 +74,6 @@ def test_closed_loop_on_the_rig_applies_the_hover_voltage(experiment_for):
                         "disturbance=none", "initial.x1=[0.0,0.0]", "sim.T=0.2", "saturation.low=[-24,-15]",
                         "saturation.high=[24,15]")
     traj = simulate(ex.loop, ex.initial_state, ex.solver)
-    hover = quanser.hover_voltage(ex.loop.plant)  # the yaml values (7 digits)
+    hover = hover_voltage(ex.loop.plant)  # the yaml values (7 digits)
     assert np.max(np.abs(traj["u"] - hover)) < 1e-9
     assert np.max(np.abs(traj["x1"])) < 1e-12
