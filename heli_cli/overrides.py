@@ -1,16 +1,6 @@
-"""The override grammar heli reads and writes, in one place.
-
-An override is ``[+|++|~]KEY[@PACKAGE]=VALUE`` (Hydra's syntax): ``key_of`` and
-``value_of`` split it, ``is_hydra_key`` tells Hydra's own settings
-(``hydra.*``, ``hydra/*``) from heli's, ``unquote`` / ``quote_value`` take
-quotes off a value and put them on, ``split_override`` gives the (key, value)
-pair a table column gets, ``quote_case`` makes ``case=1`` the group choice it
-means, ``split_args`` tells overrides from Hydra's flags, ``hydra_order`` and
-``parse_hydra_args`` hand them to Hydra's argument parser in any order, ``label``
-is how a person reads an override list, and ``slug`` / ``override_dirname`` name a
-sweep's job folders as Hydra and ``conf/config.yaml`` do. ``split_jobs`` splits a
-sweep into its jobs with Hydra's own parser; ``count_jobs`` counts them without
-making them.
+"""The override grammar heli reads and writes, in one place: ``[+|++|~]KEY[@PACKAGE]=VALUE`` (Hydra's syntax),
+its quoting, Hydra's own keys and flags, how a person reads an override list, a sweep's job folder names (as
+Hydra and ``conf/config.yaml`` name them), its jobs (Hydra's own parser) and their count.
 
 Ground floor: nothing of heli but its errors is imported (Hydra's parsers only
 inside the functions that use them), so the commands that list and tabulate runs
