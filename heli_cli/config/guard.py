@@ -221,7 +221,7 @@ def check_overrides_allowed(overrides, study: bool = False) -> None:
 
 
 #: The ``_target_`` of every launcher and sweeper heli allows (the presets of HYDRA_GROUPS), but Hydra's own basic
-#: ones, whose names stand in ``config/hydra_private.py`` (``_hydra_basic``).
+#: ones, read from Hydra's presets (``_hydra_basic``).
 LAUNCHER_TARGETS = (
     "hydra_plugins.heli_plugins.batched_launcher.BatchedLauncher",
     "hydra_plugins.heli_plugins.slurm_launcher.GroupedSlurmLauncher",
@@ -256,12 +256,22 @@ def check_hydra_node(hydra_cfg) -> None:
     _check_output_subdir(node.get("output_subdir"))
 
 
+@functools.lru_cache(maxsize=1)
 def _hydra_basic() -> tuple[str, str]:
-    """Hydra's basic launcher and sweeper ``_target_`` (imported here: the module loads Hydra, which a completion
-    or a table does not need)."""
-    from heli_cli.config.hydra_private import BASIC_LAUNCHER, BASIC_SWEEPER
+    """The ``_target_`` of Hydra's basic launcher and sweeper, as Hydra's own presets name them, read as data: the
+    ``basic`` options of ``hydra/launcher`` and ``hydra/sweeper`` that Hydra stores in its ConfigStore (provider
+    ``hydra``) when its plugin scan loads them (imported here: that loads Hydra, which a completion or a table does
+    not need)."""
+    from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins
 
-    return BASIC_LAUNCHER, BASIC_SWEEPER
+    Plugins.instance()
+    store = ConfigStore.instance()
+    presets = [store.load(f"hydra/{group}/basic.yaml") for group in ("launcher", "sweeper")]
+    if any(preset.provider != "hydra" for preset in presets):
+        raise RuntimeError("Hydra's basic launcher or sweeper preset is not Hydra's own: check hydra-core's install")
+    launcher, sweeper = (str(preset.node["_target_"]) for preset in presets)
+    return launcher, sweeper
 
 
 def _check_sweeper(sweeper: dict) -> None:

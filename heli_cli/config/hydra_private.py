@@ -21,10 +21,6 @@ from hydra.plugins.search_path_plugin import SearchPathPlugin
 
 #: The Hydra release these uses were checked against (``tests/config/test_hydra_private.py``).
 PINNED_HYDRA = "1.3.8"
-#: Hydra's own launcher and sweeper as their configs name them (``_target_``): classes of Hydra's private
-#: ``hydra._internal.core_plugins``, which heli's guard (``config/guard.py``) allows by these names and never imports.
-BASIC_LAUNCHER = "hydra._internal.core_plugins.basic_launcher.BasicLauncher"
-BASIC_SWEEPER = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"
 #: The version base heli's configs are written for (``hydra.main(version_base=...)`` in ``launch.task``).
 VERSION_BASE = "1.3"
 

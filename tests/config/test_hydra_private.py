@@ -225,13 +225,25 @@ def test_hydra_s_private_class_names_stand_only_in_heli_s_module_for_hydra():
     assert named == ["heli_cli/config/hydra_private.py"]
 
 
-def test_the_guard_allows_hydra_s_basic_launcher_and_sweeper_by_name():
-    from heli_cli.config.guard import GuardError, _check_launcher, _check_sweeper
-    from heli_cli.config.hydra_private import BASIC_LAUNCHER, BASIC_SWEEPER
+def test_the_guard_allows_hydra_s_basic_launcher_and_sweeper_by_the_names_hydra_s_presets_give():
+    """The names come from Hydra's presets (``hydra/launcher=basic``, ``hydra/sweeper=basic``), not from heli's text:
+    they are the classes Hydra's plugin scan finds, and a name beside them is refused."""
+    from hydra.core.plugins import Plugins
+    from hydra.plugins.launcher import Launcher
+    from hydra.plugins.sweeper import Sweeper
     from omegaconf import OmegaConf
 
-    _check_sweeper({"_target_": BASIC_SWEEPER})
-    launcher = {"_target_": BASIC_LAUNCHER}
+    from heli_cli.config.guard import GuardError, _check_launcher, _check_sweeper, _hydra_basic
+
+    basic_launcher, basic_sweeper = _hydra_basic()
+    for target, kind in ((basic_launcher, Launcher), (basic_sweeper, Sweeper)):
+        found = {f"{c.__module__}.{c.__qualname__}" for c in Plugins.instance().discover(kind)}
+        assert target in found and target.startswith("hydra.") and target.rsplit(".", 1)[1].startswith("Basic")
+    _check_sweeper({"_target_": basic_sweeper})
+    launcher = {"_target_": basic_launcher}
     _check_launcher(OmegaConf.create({"launcher": launcher}), launcher)
-    with pytest.raises(GuardError):
-        _check_sweeper({"_target_": BASIC_SWEEPER + "X"})
+    with pytest.raises(GuardError, match="hydra.sweeper._target_"):
+        _check_sweeper({"_target_": basic_sweeper + "X"})
+    with pytest.raises(GuardError, match="hydra.launcher._target_"):
+        bad = {"_target_": basic_launcher.replace("basic_launcher", "basic")}
+        _check_launcher(OmegaConf.create({"launcher": bad}), bad)
