@@ -7,17 +7,15 @@ make_default=True)`` (and every public route to a default blueprint:
 into a blueprint stream whose memory sink refers back to the stream and never
 disconnects it: each call keeps two threads and ~1.6 MB alive for the life of
 the process (tests/sinks/test_sweep_memory.py), and a sweep writes one
-recording per job. ``send_default_blueprint`` is the same code, with the
-blueprint stream disconnected once it is sent: the same bytes in the file.
+recording per job. Keeping one such storage per layout and sending it again
+does not do: the send drains it (tests/sinks/test_rerun_private.py).
+``send_default_blueprint`` is rerun's code, with the blueprint stream
+disconnected once it is sent: the same bytes in the file.
 tests/sinks/test_rerun_private.py fails once rerun's own route stops keeping the stream.
 
-The private names used, checked against rerun-sdk ``CHECKED_RERUN`` (the pin in
-pyproject.toml) by tests/sinks/test_rerun_private.py:
-
-- ``RecordingStream._from_native``: a Python stream around the native blueprint
-  stream of ``rerun_bindings.new_blueprint`` (rerun has no public constructor
-  for a blueprint stream);
-- ``Blueprint._log_to_stream``: the blueprint's archetypes logged into it.
+It uses two private names of rerun-sdk ``CHECKED_RERUN`` (the pin in
+pyproject.toml), each at its one use below with what it stands for, both
+checked by tests/sinks/test_rerun_private.py.
 """
 
 from __future__ import annotations
@@ -37,11 +35,12 @@ def send_default_blueprint(rec, blueprint) -> None:
     if rr.__version__ != CHECKED_RERUN:
         rec.send_blueprint(blueprint, make_active=False, make_default=True)
         return
+    # private 1 of 2: rerun has no public constructor of a Python stream around a native blueprint stream
     blueprint_stream = rr.RecordingStream._from_native(bindings.new_blueprint(
         application_id=rec.get_application_id(), make_default=False, make_thread_default=False, default_enabled=True))
     try:
         blueprint_stream.set_time("blueprint", sequence=0)
-        blueprint.to_blueprint()._log_to_stream(blueprint_stream)
+        blueprint.to_blueprint()._log_to_stream(blueprint_stream)  # private 2 of 2: rerun.blueprint.Blueprint's logger
         storage = blueprint_stream.memory_recording().storage
         bindings.send_blueprint(storage, make_active=False, make_default=True, recording=rec.to_native())
     finally:

@@ -1,4 +1,5 @@
-"""heli_cli/sinks/rerun_private.py: the rerun it was checked against, the private names it uses, what it does.
+"""heli_cli/sinks/rerun_private.py: the rerun it was checked against, the private names it uses, what it does, and why
+no public route does it.
 
 These fail loudly when the installed rerun-sdk moves what ``send_default_blueprint`` copies from
 rerun's own ``create_in_memory_blueprint``.
@@ -113,3 +114,19 @@ print(threads() - before)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert done.returncode == 0, done.stderr[-2000:]
     assert int(done.stdout.split()[-1]) >= 2 * 3
+
+
+def test_a_blueprint_s_storage_is_drained_by_its_send():
+    """Why one storage per layout, made by rerun's public ``create_in_memory_blueprint`` and sent to every recording,
+    cannot replace ``rerun_private`` (its leak would then be one stream per layout, not per recording): the first send
+    empties it, and the next recording would get no blueprint. When this fails, that route is open."""
+    storage = create_in_memory_blueprint(application_id="heli-test", blueprint=BLUEPRINT).storage
+    sends = []
+
+    def send(rec, bp):
+        sends.append(storage.num_msgs())
+        bindings.send_blueprint(storage, make_active=False, make_default=True, recording=rec.to_native())
+
+    encoded(send, "d1")
+    encoded(send, "d2")
+    assert sends[0] > 0 and sends[1] == 0
