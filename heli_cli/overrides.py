@@ -153,7 +153,7 @@ def slug(text: str, limit: int = 80) -> str:
 
 
 def override_dirname(overrides, kv_sep: str = "=", item_sep: str = ",", exclude_keys=()) -> str:
-    """Hydra's ``hydra.job.override_dirname`` (``config_loader_impl.get_overrides_dirname``)."""
+    """Hydra's ``hydra.job.override_dirname``, as Hydra's config loader makes it (tests/test_overrides.py checks it)."""
     excluded = set(exclude_keys)
     lines = sorted(o for o in overrides if key_of(o, package=False) not in excluded)
     return re.sub("[=]", kv_sep, item_sep.join(lines))
