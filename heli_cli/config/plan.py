@@ -129,16 +129,21 @@ def build_output(cfg, text: ConfigText | None = None) -> OutputSettings:
     return OutputSettings(timeseries=bool(cfg.output.timeseries), summary=bool(cfg.output.summary), recording=recording)
 
 
-def build_plan(cfg, check_keys: bool = True, text: ConfigText | None = None) -> RunPlan:
+def build_plan(cfg, check_keys: bool = True, text: ConfigText | None = None, built: tuple | None = None) -> RunPlan:
     """Check and build everything a job needs from its composed config; raise ConfigError naming the key.
 
     ``check_keys=False`` skips the schema-key walk (for a caller that knows no key was added);
-    ``text``: the config's ``ConfigText``, when the caller writes the config's text too (a sweep job's snapshot).
+    ``text``: the config's ``ConfigText``, when the caller writes the config's text too (a sweep job's snapshot);
+    ``built``: ``check_plan``'s ``(experiment, study)`` of this same config (a sweep's check built them), which
+    the plan takes instead of building them again (their key walk and range checks passed there).
     """
     text = ConfigText(cfg) if text is None else text
-    experiment = build_experiment(cfg, check_keys=check_keys, plain=text.plain)
     node = cfg if text.plain is None else PlainNode(text.plain)
-    study = build_study(node.mc, experiment)
+    if built is None:
+        experiment = build_experiment(cfg, check_keys=check_keys, plain=text.plain)
+        study = build_study(node.mc, experiment)
+    else:
+        experiment, study = built
     check_objective(node)
     identity = RunIdentity(config_hash(cfg, text), _seeds(node), labels_of(node))
     return RunPlan(experiment, study, build_output(node, text), identity)

@@ -40,7 +40,7 @@ class SweepComposer(_Composer):
         self.search_path = self.hydra_overrides  # what the config loader lists the groups with
         self.parser = OverridesParser.create()
         self.groups, self.group_names, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}, {}
-        self.hydra_nodes: dict[tuple[str, ...], object] = {}  #: per set of choices: its Hydra config, or None
+        self.hydra_nodes: dict[tuple[str, ...], bytes | None] = {}  #: per set of choices: its Hydra config, pickled
         self.keys_checked: set[tuple[str, ...]] = set()
         self.plain = PlainJobs(self._base)
         self.texts: dict = {}  #: per set of choices: its ``Fragments``; per ("hydra", *choices): its Hydra node's
@@ -77,12 +77,14 @@ class SweepComposer(_Composer):
 
         from heli_cli.config.yaml_text import Fragments
 
+        import pickle
+
         split = self._split(overrides)
-        hydra_cfg = None if split is None else self.hydra_nodes.get(split[1])
-        if hydra_cfg is None:
+        node = None if split is None else self.hydra_nodes.get(split[1])
+        if node is None:
             return None
         if ("hydra",) + split[1] not in self.texts:
-            base = OmegaConf.to_container(hydra_cfg.hydra, resolve=False, enum_to_str=True)
+            base = OmegaConf.to_container(pickle.loads(node).hydra, resolve=False, enum_to_str=True)
             self.texts[("hydra",) + split[1]] = (base, Fragments(base, nest="hydra"))
         base, fragments = self.texts[("hydra",) + split[1]]
 
@@ -148,34 +150,37 @@ class SweepComposer(_Composer):
         OmegaConf.copy_cache(from_config=self.master, to_config=job)
         return job
 
-    def hydra_config(self, overrides: list[str], num: int):
-        """The Hydra config of job ``num`` (``sweep_config``'s ``hydra`` node) without a copy of the node, or
+    def hydra_config(self, overrides: list[str], num: int, output_dir: str | None = None):
+        """The Hydra config of job ``num`` (``sweep_config``'s ``hydra`` node) without composing it again, or
         None where only ``sweep_config`` gives it (a Hydra override; a node that refers to job keys, or an
         override with an interpolation, which the node's ``overrides.task`` and folder name would hold).
 
-        It is ``{"hydra": node}``, as ``HydraConfig.set_config`` makes it, with the job's
-        ``overrides.task``, ``job.override_dirname``, ``job.id`` and ``job.num`` set: one object per
-        set of group choices, set again for each job, so it holds until the next call (read-only
-        meanwhile). The job's value overrides apply to job keys only, so the ``hydra`` node is the
-        same for every job of its choices but for those four keys (and the ``runtime.output_dir``
-        that ``run_job`` sets).
+        It is ``{"hydra": node}``, as ``HydraConfig.set_config`` makes it, read-only, with the job's
+        ``overrides.task``, ``job.override_dirname``, ``job.id``, ``job.num`` and ``runtime.output_dir``
+        (``output_dir``; missing if None, until ``run_job`` sets it, as in Hydra's sweep config) set:
+        the job's own object, a copy of its set of choices' node (the job's value overrides apply to
+        job keys only, so that node is the same for every job of its choices but for those keys).
+        Nothing another job holds is written.
         """
-        from omegaconf import read_write
+        import pickle
+
+        from omegaconf import OmegaConf
 
         from heli_cli.config.apply import override_dirname
 
-        parsed, choices, hydra_cfg = self._shared_node(overrides)
-        if hydra_cfg is None:
+        parsed, choices, node = self._shared_node(overrides)
+        if node is None:
             return None
+        hydra_cfg = pickle.loads(node)  # writable: set below without a context whose exit a signal could cut short
         hydra = hydra_cfg.hydra
-        with read_write(hydra):
-            hydra.overrides.task = list(overrides)
-            naming = hydra.job.config.override_dirname
-            hydra.job.override_dirname = override_dirname(parsed, kv_sep=naming.kv_sep, item_sep=naming.item_sep,
-                                                          exclude_keys=naming.exclude_keys)
-            hydra.job.id = num
-            hydra.job.num = num
-            hydra.runtime.output_dir = "???"  # missing until run_job sets it, as in Hydra's sweep config
+        hydra.overrides.task = list(overrides)
+        naming = hydra.job.config.override_dirname
+        hydra.job.override_dirname = override_dirname(parsed, kv_sep=naming.kv_sep, item_sep=naming.item_sep,
+                                                      exclude_keys=naming.exclude_keys)
+        hydra.job.id = num
+        hydra.job.num = num
+        hydra.runtime.output_dir = "???" if output_dir is None else output_dir
+        OmegaConf.set_readonly(hydra, True)
         return hydra_cfg
 
     def job_dir(self, overrides: list[str], num: int, subdir: str) -> str | None:
@@ -189,11 +194,13 @@ class SweepComposer(_Composer):
         from heli_cli.config.apply import override_dirname
         from heli_cli.overrides import slug
 
-        parsed, choices, hydra_cfg = self._shared_node(overrides)
-        if hydra_cfg is None:
+        import pickle
+
+        parsed, choices, node = self._shared_node(overrides)
+        if node is None:
             return None
         if ("dirs",) + choices not in self.texts:
-            hydra = hydra_cfg.hydra
+            hydra = pickle.loads(node).hydra
             sweep = OmegaConf.to_container(hydra.sweep, resolve=False)
             naming = OmegaConf.to_container(hydra.job.config.override_dirname, resolve=False)
             plain = sweep.get("subdir") == subdir and "${" not in str(sweep.get("dir"))
@@ -207,8 +214,8 @@ class SweepComposer(_Composer):
         return os.path.abspath(os.path.join(root, f"{num}_{slug(name)}"))  # as batched._run_dir makes it
 
     def _shared_node(self, overrides: list[str]):
-        """(parsed overrides, group choices, the Hydra config its jobs share) for ``hydra_config`` and ``job_dir``;
-        the config is None where only ``sweep_config`` gives it (see ``hydra_config``)."""
+        """(parsed overrides, group choices, the pickled Hydra config of its set of choices) for ``hydra_config``
+        and ``job_dir``; the config is None where only ``sweep_config`` gives it (see ``hydra_config``)."""
         split = self._split(overrides)
         if split is None or any("${" in line for line in overrides):  # in the node, it would resolve there alone
             return None, None, None
@@ -217,9 +224,12 @@ class SweepComposer(_Composer):
             self.hydra_nodes[choices] = self._hydra_node(overrides)
         return parsed, choices, self.hydra_nodes[choices]
 
-    def _hydra_node(self, overrides: list[str]):
-        """The Hydra config of these group choices (``{"hydra": node}``, read-only, with the sweep's resolver
-        cache), or None if the node refers to a key outside it (only the full config resolves it)."""
+    def _hydra_node(self, overrides: list[str]) -> bytes | None:
+        """The Hydra config of these group choices (``{"hydra": node}``, writable, with the sweep's resolver
+        cache), pickled (a job's copy loads faster than a deepcopy), or None if the node refers to a key
+        outside it (only the full config resolves it)."""
+        import pickle
+
         from omegaconf import OmegaConf, open_dict
 
         full, _ = self.sweep_config(overrides, job=False)
@@ -229,8 +239,8 @@ class SweepComposer(_Composer):
         with open_dict(full):
             for key in [k for k in full if k != "hydra"]:
                 del full[key]
-        OmegaConf.set_readonly(full.hydra, True)
-        return full
+        OmegaConf.set_readonly(full.hydra, False)
+        return pickle.dumps(full)
 
     def sweep_config(self, overrides: list[str], job: bool = True):
         """``(sweep config, job config)``: what ``load_sweep_config(master, overrides)`` gives, and the same

@@ -6,9 +6,11 @@ so the local launcher plugin (``hydra_plugins/heli_plugins``) and a
 Slurm task that runs several jobs can both call it. For each job, in order:
 
 1. its Hydra config (``SweepComposer.hydra_config``: Hydra's ``load_sweep_config``,
-   composed once per set of group choices), its job config (as plain containers,
-   ``config.plain.PlainJobs``, where that is exact; else composed) and its run
-   plan (``build_plan``);
+   composed once per set of group choices, each job given its own copy), its job
+   config (as plain containers, ``config.plain.PlainJobs``, where that is exact;
+   else composed) and its run plan (``build_plan``, from the experiment and study
+   that ``heli run``'s check built from the same job config where it kept them:
+   ``launch.checked_sweep.CheckedPlan``);
 2. if the compiled kernel can take the plan (``kernel_takes_plan``), its
    simulation and metrics up to ``2 * window`` jobs ahead: in the sweep's worker
    processes (``launch.workers``, forked by ``heli run -m``; the first jobs'
@@ -39,7 +41,6 @@ import queue
 import sys
 import threading
 from collections.abc import Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -217,37 +218,6 @@ class _Writer:
         self.thread.join(timeout)
 
 
-@contextmanager
-def signals_deferred():
-    """Ctrl-C and SIGTERM wait until the block ends (main thread only; elsewhere the block runs as it is).
-
-    For writes into the sweep's shared Hydra config: a KeyboardInterrupt raised
-    inside OmegaConf's assignment leaves a node half made, and the ``read_write``
-    block's exit then fails on it with an AttributeError that replaces the
-    interrupt (the sweep ended ``error``, exit 1, instead of ``interrupted``, 130).
-    A signal that came meanwhile is handled by its own handler as the block ends.
-    """
-    import signal
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    came: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, frame: came.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        for signum in came[:1]:
-            handler = previous[signum]
-            if callable(handler):
-                handler(signum, None)
-            elif handler == signal.SIG_DFL:
-                signal.raise_signal(signum)
-
-
 def _run_dir(config) -> str:
     """The job folder Hydra's ``run_job`` will make (``hydra.sweep.dir`` / ``hydra.sweep.subdir``)."""
     from omegaconf import OmegaConf
@@ -276,6 +246,19 @@ def _set_hydra_config(config) -> None:
         HydraConfig.instance().set_config(config)
 
 
+def _set_output_dir(runtime, output_dir: str) -> None:
+    """``runtime.output_dir = output_dir`` in this job's own Hydra config (``hydra.runtime``), as Hydra's ``run_job``
+    sets it; directly where the node is writable, so that no context's exit walks a node that a signal left half
+    written (the job ends with it, and no other job holds it)."""
+    from omegaconf import OmegaConf, read_write
+
+    if OmegaConf.is_readonly(runtime):
+        with read_write(runtime):
+            runtime.output_dir = output_dir
+    else:
+        runtime.output_dir = output_dir
+
+
 def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_dir: str | None = None,
              hydra_yaml=None) -> object:
     """``hydra.core.utils.run_job`` for one sweep job, without its deep copies of the config.
@@ -295,7 +278,7 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
     """
     from hydra.core.hydra_config import HydraConfig
     from hydra.core.utils import JobReturn, JobRuntime, JobStatus, configure_log, env_override
-    from omegaconf import OmegaConf, open_dict, read_write
+    from omegaconf import OmegaConf
 
     from heli_cli.config.yaml_text import ConfigText, to_yaml
     from heli_cli.sinks.run_folder import write_snapshot
@@ -305,8 +288,8 @@ def _run_job(hydra_context, task_function, config, task_cfg, text=None, output_d
     orig_hydra_cfg = HydraConfig.instance().cfg
     if output_dir is None:  # Hydra sets the Hydra config first, needed only by a ${hydra:...} in the folder
         output_dir = _run_dir(config)
-    with signals_deferred(), read_write(config.hydra.runtime), open_dict(config.hydra.runtime):
-        config.hydra.runtime.output_dir = output_dir
+    if OmegaConf.select(config, "hydra.runtime.output_dir", throw_on_missing=False) != output_dir:
+        _set_output_dir(config.hydra.runtime, output_dir)
     _set_hydra_config(config)
     text = ConfigText(task_cfg) if text is None else text
     chdir = False
@@ -447,9 +430,9 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
     every core this process may use); ``composer``: a ``SweepComposer`` of this
     sweep to reuse (the sweeper's: its configs are composed already);
     ``comparison``: where to write the overlay of these jobs' recordings when all
-    of them ran (``COMPARISON_MAX_RUNS``), or None; ``checked``: the simulations that
-    ``heli run``'s check started (``launch.checked_sweep.CheckedSweep``): a job takes its
-    own when its config is the one the check simulated.
+    of them ran (``COMPARISON_MAX_RUNS``), or None; ``checked``: what ``heli run``'s check
+    built and started (``launch.checked_sweep.CheckedSweep``): a job takes its experiment,
+    study and simulation when its config is the one the check built them from.
     """
     from hydra.core.utils import configure_log
     from omegaconf import open_dict
@@ -473,10 +456,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         num = initial_job_idx + k
         overrides = list(job_overrides[k])
         run_dir = composer.job_dir(overrides, num, JOB_SUBDIR)  # heli's own folder names: no Hydra config to set up
-        hydra_cfg = None
         if run_dir is None:
-            with signals_deferred():  # hydra_config writes into the Hydra node shared by the jobs of its choices
-                hydra_cfg = composer.hydra_config(overrides, num)
+            hydra_cfg = composer.hydra_config(overrides, num)
             run_dir = _run_dir(hydra_cfg) if hydra_cfg is not None else None
         check_keys = composer.must_check_keys(overrides)  # the schema-key walk reads the DictConfig
         plain = composer.plain_job(overrides) if run_dir is not None and not check_keys else None
@@ -493,8 +474,12 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         job.text = ConfigText(job.task_cfg, fragments=composer.fragments(overrides) if plain is not None else None)
         if composer.reads_hydra(overrides):  # its values depend on the Hydra config of its own run: the task builds it
             return job
+        built = None  # what the check built from this same job config (the first job of a set of choices is composed)
+        if checked is not None and checked.has(overrides):
+            built = checked.take(overrides, plain if plain is not None else composer.plain_job(overrides))
         try:
-            job.plan = build_plan(job.task_cfg, check_keys=check_keys, text=job.text)
+            job.plan = build_plan(job.task_cfg, check_keys=check_keys, text=job.text,
+                                  built=built.built if built is not None else None)
         except Exception:  # noqa: BLE001  the task builds it again and records the error as the job's status
             job.plan = None
             if plain is not None:  # from Hydra's own config, as any launcher would
@@ -503,9 +488,7 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
         else:
             if check_keys:
                 composer.keys_are_known(overrides)
-        started = None
-        if checked is not None and checked.has(overrides):  # the first job of a set of choices is composed, not plain
-            started = checked.take(overrides, plain if plain is not None else composer.plain_job(overrides))
+        started = built.future if built is not None else None
         if kernel_takes_plan(job.plan) and not _already_done(job.task_cfg, job.run_dir):
             if started is not None:
                 job.future = started
@@ -532,8 +515,8 @@ def run_jobs(hydra_context, task_function, config, job_overrides: Sequence[Seque
                 task = task_function if job.plan is None else functools.partial(
                     task_function, planned=PlannedJob(job.plan, awaited, writer.defer))
                 log.info(f"\t#{job.num} : {' '.join(job.overrides)}")
-                with signals_deferred():  # hydra_config writes into the Hydra node shared by the jobs of its choices
-                    job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num)
+                job_hydra = job.config if job.config is not None else composer.hydra_config(job.overrides, job.num,
+                                                                                             job.run_dir)
                 hydra_yaml = composer.hydra_yaml(job.overrides) if job.config is None else None
                 ret = _run_interruptible(hydra_context, task, job_hydra, job, hydra_yaml)
                 result = awaited.result if awaited is not None else None

@@ -9,7 +9,6 @@ sweep against those of a basic-launcher sweep.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import sys
 from pathlib import Path
@@ -385,34 +384,3 @@ def test_plain_jobs_applied_to_one_copy_of_the_base_equal_each_jobs_own_composit
             continue
         plain = composer.plain_job(combo)
         assert plain is not None and plain == hydras(combo), combo
-
-
-def test_a_signal_inside_the_shared_hydra_config_writes_waits_until_they_end():
-    """Ctrl-C or SIGTERM in the middle of an OmegaConf write into the shared Hydra node would leave it half made
-    (the interrupt then turned into an AttributeError and the sweep into exit 1): they are handled after it."""
-    import os
-    import signal
-
-    from omegaconf import OmegaConf, read_write
-
-    from heli_cli.launch.batched import signals_deferred
-
-    node = OmegaConf.create({"hydra": {"overrides": {"task": ["a=1"]}}})
-    OmegaConf.set_readonly(node.hydra, True)
-    seen = []
-    previous = signal.signal(signal.SIGTERM, lambda signum, frame: seen.append("handled"))
-    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)  # what heli runs with (a test runner may differ)
-    try:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            with pytest.raises(KeyboardInterrupt) if sig == signal.SIGINT else contextlib.nullcontext():
-                with signals_deferred():
-                    os.kill(os.getpid(), sig)
-                    with read_write(node.hydra):
-                        node.hydra.overrides.task = ["b=2", "c=3"]
-                    seen.append(f"written {sig.name}")
-        assert seen == ["written SIGINT", "written SIGTERM", "handled"]
-        assert list(node.hydra.overrides.task) == ["b=2", "c=3"]
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        signal.signal(signal.SIGINT, previous_int)

@@ -324,10 +324,10 @@ def test_a_job_gets_the_simulation_started_for_its_own_config_only():
     ahead.checked(_Job(["a=3"], {"a": 3}))  # beyond the first two: checked, not simulated
     assert len(workers.sent) == 2 and all(ahead.was_checked([f"a={k}"]) for k in (1, 2, 3))
     assert not ahead.was_checked(["a=4"])
-    assert ahead.take(["a=1"], {"a": 1}) is workers.sent[0]
+    assert ahead.take(["a=1"], {"a": 1}).future is workers.sent[0]
     assert ahead.take(["a=1"], {"a": 1}) is None  # taken once
     assert ahead.take(["a=2"], {"a": 2.5}) is None and workers.sent[1].cancelled()  # another config: not its result
-    assert ahead.take(["a=3"], {"a": 3}) is None
+    assert ahead.take(["a=3"], {"a": 3}).future is None  # its plan kept, no simulation
 
 
 def test_nothing_is_simulated_ahead_without_workers_on_another_launcher_or_on_a_resume():
