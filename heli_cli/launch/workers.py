@@ -34,8 +34,9 @@ from __future__ import annotations
 
 import logging
 import os
-import sys
 from concurrent.futures import Future
+
+from heli_cli.sinks.forked_pool import ForkedPool, start_worker
 
 log = logging.getLogger(__name__)
 
@@ -56,18 +57,9 @@ _KEPT = None
 
 
 def _start_worker(imports: tuple[str, ...]) -> None:
-    """The pool's initializer, in each worker: end with the parent, leave Ctrl-C to it, import ``imports``."""
+    """The pool's initializer, in each worker: ``forked_pool.start_worker``, then the tables it keeps."""
     global _KEPT
-    import importlib
-    import signal
-
-    from heli_cli.sinks.parent_death import die_with_pool_parent
-
-    die_with_pool_parent()  # even while it simulates: a parent killed outright takes its workers along
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C is the parent's to handle; it kills this process
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    for name in imports:  # the point of starting early: imported while the parent works
-        importlib.import_module(name)
+    start_worker(imports)
     from heli_cli.sim.batch import KeptTables
 
     _KEPT = KeptTables()
@@ -129,49 +121,14 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _threads() -> int:
-    """The threads of this process, as the kernel counts them, native ones too (0 if it cannot be read)."""
-    return len(_native_threads())
-
-
-def _native_threads() -> set[int]:
-    """The kernel's ids of this process's threads (empty if they cannot be read)."""
-    try:
-        return {int(name) for name in os.listdir("/proc/self/task")}
-    except OSError:
-        return set()
-
-
-def _ready() -> int:
-    """A worker's first task: it starts the pool's processes at once, and answers when one has imported its modules."""
-    return os.getpid()
-
-
-class SimWorkers:
+class SimWorkers(ForkedPool):
     """A process pool that simulates experiments (see the module docstring)."""
-
-    def __init__(self, pool, processes: list, threads: list | None = None):
-        self.pool = pool
-        self.processes = processes  #: the pool's ``multiprocessing.Process`` objects (their ``pid``), for ``close``
-        self.threads = threads or []  #: the threads the pool started in this process (its manager), for ``close``
 
     @classmethod
     def start(cls, count: int | None = None) -> SimWorkers | None:
         """A pool of ``count`` workers (default: the usable cores), started now, or None where forking is not
         safe: not Linux, or another thread runs already (then the launcher's threads simulate, as without workers)."""
-        if not sys.platform.startswith("linux") or _threads() != 1:
-            return None
-        import multiprocessing
-        import threading
-        from concurrent.futures import ProcessPoolExecutor
-
-        before, threads_before = set(multiprocessing.active_children()), set(threading.enumerate())
-        pool = ProcessPoolExecutor(max_workers=usable_cores() if count is None else max(1, int(count)),
-                                   mp_context=multiprocessing.get_context("fork"), initializer=_start_worker,
-                                   initargs=(WORKER_IMPORTS,))
-        pool.submit(_ready)  # with the fork context every worker is forked here, before the pool's own threads start
-        return cls(pool, [p for p in multiprocessing.active_children() if p not in before],
-                   [t for t in threading.enumerate() if t not in threads_before])
+        return cls.fork(usable_cores() if count is None else max(1, int(count)), _start_worker, (WORKER_IMPORTS,))
 
     def submit(self, experiment) -> Future:
         """A future of ``(trajectory, metrics)`` of ``experiment.run()``, simulated in a worker. Raises
@@ -179,25 +136,8 @@ class SimWorkers:
         return _unpacked(self.pool.submit(simulate_packed, experiment))
 
     def close(self) -> None:
-        """Cancel what has not begun, kill and reap every worker, and wait (bounded) for the pool's manager thread
-        to end (idempotent); a future that waited on one ends at once with ``BrokenProcessPool``. With no thread
-        left behind, a later ``start`` in this process can fork again."""
-        import threading
-        import time
-
-        self.pool.shutdown(wait=False, cancel_futures=True)
-        for process in self.processes:
-            process.kill()
-        deadline = time.monotonic() + REAP_TIMEOUT_S
-        for process in self.processes:
-            process.join(max(0.0, deadline - time.monotonic()))
-        threads = [*self.threads, *(t for t in threading.enumerate() if t.name == "QueueFeederThread")]
-        for thread in threads:  # the manager ends once it has seen its workers gone, and ends the queue's feeder
-            thread.join(max(0.0, deadline - time.monotonic()))
-        ended = {t.native_id for t in threads if not t.is_alive()}
-        while ended & _native_threads() and time.monotonic() < deadline:  # a joined thread's OS thread exits just after
-            time.sleep(0.001)
-        self.processes, self.threads = [], []
+        """``stop`` within ``REAP_TIMEOUT_S``: a later ``start`` in this process can fork again."""
+        self.stop(REAP_TIMEOUT_S)
 
     def __enter__(self) -> SimWorkers:
         return self

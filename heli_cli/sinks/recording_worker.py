@@ -23,8 +23,9 @@ The worker is a helper, never a source of truth:
 from __future__ import annotations
 
 import os
-import sys
 from contextlib import contextmanager
+
+from heli_cli.sinks.forked_pool import ForkedPool, start_worker
 
 TIMEOUT_S = 120.0  #: bound on the worker's answer: its imports (rerun's) and the encoding, generously
 REAP_TIMEOUT_S = 10.0  #: bound on reaping the killed worker (SIGKILL: at once, in practice)
@@ -47,81 +48,21 @@ def spare_core() -> bool:
         return False
 
 
-def _threads() -> int:
-    """The threads of this process, as the kernel counts them, native ones too (0 if it cannot be read)."""
-    try:
-        return len(os.listdir("/proc/self/task"))
-    except OSError:
-        return 0
-
-
-def _start_worker(imports: tuple[str, ...]) -> None:
-    """The pool's initializer: end with this process, leave Ctrl-C to it, import the recording's modules."""
-    import importlib
-    import signal
-
-    from heli_cli.sinks.parent_death import die_with_pool_parent
-
-    die_with_pool_parent()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    for name in imports:
-        importlib.import_module(name)
-
-
-def _ready() -> int:
-    """The worker's first task: it starts the pool's process at once."""
-    return os.getpid()
-
-
 @contextmanager
 def recording_worker(wanted: bool):
     """Inside, ``encoded`` encodes in a worker started on entry (none when not ``wanted``, no core is spare, or
-    forking is not safe: not Linux, or another thread runs). The worker is killed and reaped on exit."""
-    pool = processes = threads = None
-    if wanted and sys.platform.startswith("linux") and _threads() == 1 and spare_core():
-        import multiprocessing
-        import threading
-        from concurrent.futures import ProcessPoolExecutor
-
-        before = set(multiprocessing.active_children())
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
-                                   initializer=_start_worker, initargs=(RECORDING_IMPORTS,))
-        pool.submit(_ready)  # forks the worker now, before the pool's own threads start
-        processes = [p for p in multiprocessing.active_children() if p not in before]
-        # no thread ran before: every other thread now is the pool's (its manager thread)
-        threads = [t for t in threading.enumerate() if t is not threading.current_thread()]
-        _ACTIVE.append(pool)
+    forking is not safe: ``ForkedPool.fork``). The worker is killed and reaped on exit: a thread left running
+    would keep the next ``recording_worker`` of this process from starting."""
+    worker = ForkedPool.fork(1, start_worker, (RECORDING_IMPORTS,)) if wanted and spare_core() else None
+    if worker is not None:
+        _ACTIVE.append(worker.pool)
     try:
-        yield pool
+        yield None if worker is None else worker.pool
     finally:
-        if pool is not None:
-            if pool in _ACTIVE:
-                _ACTIVE.remove(pool)
-            _stop(pool, processes, threads)
-
-
-def _stop(pool, processes: list, threads: list) -> None:
-    """Kill and reap the worker, then wait for the pool's threads to end (each wait bounded by ``REAP_TIMEOUT_S``):
-    a thread left running would keep the next ``recording_worker`` of this process from starting."""
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        process.kill()
-    for process in processes:
-        process.join(REAP_TIMEOUT_S)
-    for thread in threads:
-        thread.join(REAP_TIMEOUT_S)
-    _wait_gone([thread.native_id for thread in threads], REAP_TIMEOUT_S)
-
-
-def _wait_gone(native_ids: list, timeout: float) -> None:
-    """Wait until the kernel no longer lists these threads of this process, at most ``timeout`` seconds: a joined
-    thread still runs its last instructions (``_threads`` counts it) for a moment after ``join`` returns."""
-    import time
-
-    deadline = time.monotonic() + timeout
-    while any(os.path.exists(f"/proc/self/task/{n}") for n in native_ids if n) and time.monotonic() < deadline:
-        time.sleep(0.001)
+        if worker is not None:
+            if worker.pool in _ACTIVE:
+                _ACTIVE.remove(worker.pool)
+            worker.stop(REAP_TIMEOUT_S)
 
 
 def encoded(function, kwargs: dict):
