@@ -47,7 +47,7 @@ class Unverifiable(Exception):
 
 @dataclass
 class Comparison:
-    """Outcome of ``verify_run``: ``differences`` is empty when everything matched exactly."""
+    """Outcome of ``compare``: ``differences`` is empty when everything matched exactly."""
 
     run_dir: Path
     config_hash_matches: bool
@@ -250,9 +250,3 @@ def compare(run_dir: Path, recorded: dict, cfg) -> Comparison:
                 continue
             compared.append(name)
     return Comparison(run_dir, hash_ok, differences, compared)
-
-
-def verify_run(run_dir: Path) -> Comparison:
-    """Simulate the snapshot again and compare every recorded artefact exactly; Unverifiable if unreadable."""
-    recorded = load_record(run_dir)
-    return compare(run_dir, recorded, load_snapshot(run_dir))
