@@ -21,8 +21,8 @@ INFO_FLAGS = {"--cfg", "-c", "--info", "-i", "--help", "-h", "--hydra-help", "--
 #: The most jobs a sweep may have unless its command says more (``heli run --max-jobs N``): a sweep that
 #: large is more often a typo in a range than an intention, and its check alone would take minutes.
 MAX_JOBS = 10_000
-#: What Hydra's ``--info`` may take as its (optional) value.
-INFO_TOPICS = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
+#: What Hydra's ``--info`` may take as its (optional) value (``--info`` alone: ``all``).
+INFO_TOPICS = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
 
 _CASE = re.compile(r"^(\+{0,2}case)=(\d+(?:,\d+)*)$")
 _PLAIN = re.compile(r"[A-Za-z0-9_./-]+")

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import argparse
 
-#: What ``--info`` may print (``--info`` alone: ``all``).
-INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
+from heli_cli.overrides import INFO_TOPICS
+
 #: What ``--cfg`` may print.
 CFG_CHOICES = ("job", "hydra", "all")
 
@@ -40,6 +40,6 @@ def args_parser() -> argparse.ArgumentParser:
     parser.add_argument("--config-name", "-cn", help="Overrides the config_name specified in hydra.main()")
     parser.add_argument("--config-dir", "-cd", help="Adds an additional config dir to the config search path")
     parser.add_argument("--experimental-rerun", help="Rerun a job from a previous config pickle")
-    parser.add_argument("--info", "-i", const="all", nargs="?", action="store", choices=list(INFO_CHOICES),
-                        help=f"Print Hydra information [{'|'.join(INFO_CHOICES)}]")
+    parser.add_argument("--info", "-i", const="all", nargs="?", action="store", choices=list(INFO_TOPICS),
+                        help=f"Print Hydra information [{'|'.join(INFO_TOPICS)}]")
     return parser
