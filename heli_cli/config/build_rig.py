@@ -3,7 +3,7 @@
 Kept apart from ``build.py`` (same checks, same ``ConfigError``): the keys are
 ``controller.sample_time``, ``controller.delay_samples``, ``sensors.*`` and
 ``actuator.*``. A config without them (a snapshot written before they
-existed) builds the continuous loop with ideal sensors, as before.
+existed) builds the continuous loop with ideal sensors.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ backwards):
 The same f scales the reaction torques (K_py, K_yp), which a real rotor makes
 from its current rather than its thrust: a simplification. Everything here is
 off by default (``Actuator()``: no lag, no limit, f(v) = v), and the digital loop
-then takes the plant input as the held command, as before (heli_cli/sim/digital.py).
+then takes the plant input as the held command (heli_cli/sim/digital.py).
 
 Pure functions on plain floats: the digital loop calls them a few times per step.
 """
