@@ -86,6 +86,17 @@ class SchemaKeys:
         return out
 
 
+def _current_word(words: list[str], incomplete: str) -> tuple[str, str]:
+    """The word being completed with the shell's split at ``=`` undone (bash breaks ``case=1`` into ``case``,
+    ``=``, ``1``), and the part of it the shell already shows."""
+    if words and words[-1] == "=":
+        shown = f"{words[-2] if len(words) > 1 else ''}="
+        return shown + incomplete, shown
+    if incomplete == "=" and words:
+        return f"{words[-1]}=", f"{words[-1]}="
+    return incomplete, ""
+
+
 def complete_words(words: list[str], incomplete: str) -> list[str]:
     """Completions of ``incomplete`` after the arguments ``words`` of ``heli run``.
 
@@ -95,9 +106,9 @@ def complete_words(words: list[str], incomplete: str) -> list[str]:
     word that starts with ``hydra``.
     """
     from heli_cli.config.guard import HYDRA_GROUPS, HYDRA_KEYS
-    from heli_cli.config.options import _split_words, group_options
+    from heli_cli.config.options import group_options
 
-    _, word, shown = _split_words([w for w in words if w not in ("-m", "--multirun")], incomplete)
+    word, shown = _current_word([w for w in words if w not in ("-m", "--multirun")], incomplete)
     sign = word[:len(word) - len(word.lstrip("+~"))]
     body = word[len(sign):]
     groups = {**group_options(), **{group: list(options) for group, options in HYDRA_GROUPS.items()}}

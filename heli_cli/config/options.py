@@ -1,9 +1,8 @@
-"""What a user can choose on the command line: the config groups and their options, and the words typed so far.
+"""What a user can choose on the command line: the config groups and their options.
 
 ``group_options`` reads the option files of ``conf/`` (no Hydra, fast enough for
-``heli run --help``); ``_split_words`` undoes the shell's split of an override at
-``=`` for ``config.completion``. ``SCHEMA_PREFIX`` names the schema nodes heli
-registers in Hydra's ConfigStore (``base_controller``, ...), which are not options.
+``heli run --help``). ``SCHEMA_PREFIX`` names the schema nodes heli registers in
+Hydra's ConfigStore (``base_controller``, ...), which are not options.
 """
 
 from __future__ import annotations
@@ -31,26 +30,3 @@ def group_options() -> dict[str, list[str]]:
     walk(root, "")
     return groups
 
-
-def _split_words(words: list[str], incomplete: str) -> tuple[list[str], str, str]:
-    """Undo the shell's split at ``=`` (bash breaks ``case=1`` into ``case``, ``=``, ``1``).
-
-    Returns (the overrides before the word, the word, the part of it the shell already shows).
-    """
-    words = list(words)
-    shown_prefix = ""
-    if words and words[-1] == "=":
-        words.pop()
-        key = words.pop() if words else ""
-        shown_prefix = f"{key}="
-        incomplete = shown_prefix + incomplete
-    elif incomplete == "=" and words:
-        shown_prefix = f"{words[-1]}="
-        incomplete = words.pop() + "="
-    joined: list[str] = []
-    for word in words:  # an earlier override split the same way: key = value
-        if joined and (word == "=" or joined[-1].endswith("=")):
-            joined[-1] += word
-        else:
-            joined.append(word)
-    return joined, incomplete, shown_prefix
