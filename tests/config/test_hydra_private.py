@@ -1,67 +1,227 @@
-"""The private third-party API heli uses stands in one module per library, and fails loudly when the pin moves.
+"""The private third-party API heli uses stands in one module per library, at most 5 uses in all, by the strict count.
 
-No module of the package imports a private module of Hydra or OmegaConf or reaches a private name of theirs:
-``heli_cli/config/hydra_private.py`` makes Hydra's app object through public API (``initialize_config_module``,
-``GlobalHydra``, a search-path plugin for ``--config-dir``), and calls its methods (``run``, ``multirun``,
-``compose_config``, ``config_loader``), those of a class in ``hydra._internal``. Rerun's private names stand in
-``heli_cli/sinks/rerun_private.py`` (tests/sinks/test_rerun_private.py), numba's in ``heli_cli/sim/numba_private.py``
-(tests/sim/test_numba_private.py). These tests scan the package for every private name of the three, pin the Hydra
-release, the app's methods and its search path, so an upgrade or a new private use shows here first.
+The count (``private_uses``) takes every occurrence in ``heli_cli/`` and ``hydra_plugins/``, code, strings, docstrings
+and comments alike, of a private name or module of Hydra, OmegaConf, rerun or numba: an import from a private module
+or of a private name; an attribute ``obj._name``, ``self._name`` in a class built on a library's class included, that
+heli does not define; a string that is such a name (``getattr(obj, "_name")``, a tuple of names); a mention
+``Thing._name``, ``_Thing.name`` or a dotted ``hydra._internal...`` path in any text; a word ending in ``_internal``,
+``_utils`` or ``_impl``; and the functions of private modules heli once imported (``KNOWN_PRIVATE``). A private
+name is one the libraries' installed sources define with one leading underscore (``library_private_names``). As a
+script (``PYTHONPATH=tests python tests/config/test_hydra_private.py``) this file prints each use, file:line.
+
+What stands: ``heli_cli/config/hydra_private.py`` makes Hydra's app object through public API
+(``initialize_config_module``, ``GlobalHydra``, a search-path plugin for ``--config-dir``); its methods (``run``,
+``multirun``, ``compose_config``, ``config_loader``) are those of a class in Hydra's private package, named once in
+that module's docstring, and pinned here. Rerun's two private names stand in ``heli_cli/sinks/rerun_private.py``
+(tests/sinks/test_rerun_private.py). numba's cache is reached through its public names only
+(``heli_cli/sim/numba_private.py``, tests/sim/test_numba_private.py).
 """
 
 from __future__ import annotations
 
 import ast
+import functools
 import inspect
+import re
+import site
+import sys
+from pathlib import Path
 
 import pytest
 
 from paths import ROOT
 
-#: Modules of a library's private API, and private names reached through a public module (Hydra's and OmegaConf's,
-#: rerun's ``RecordingStream._from_native`` and ``Blueprint._log_to_stream``, numba's ``Dispatcher._cache``,
-#: ``FunctionCache._load_overload`` and ``FunctionCache._guard_against_spurious_io_errors``).
-PRIVATE_MODULES = ("hydra._internal", "omegaconf._utils", "omegaconf._impl")
-PRIVATE_NAMES = ("_apply_overrides_to_config", "_parse_overrides_and_create_caching_repo", "_run_hydra", "_flush_loggers",
-                 "get_omega_conf_dumper", "_query", "create_main_hydra2", "create_automatic_config_search_path",
-                 "get_args_parser", "BasicSweeper", "_from_native", "_log_to_stream", "_cache", "_load_overload",
-                 "_guard_against_spurious_io_errors")
-#: Where the package uses a private name, and how many: one module per library.
-ALLOWED = {"heli_cli/sinks/rerun_private.py": 2}
+#: The libraries whose private API is counted (their top-level packages).
+LIBRARIES = ("hydra", "omegaconf", "rerun", "rerun_bindings", "numba")
+#: Functions of Hydra's and OmegaConf's private modules, public-looking, that heli imported before it had its own.
+KNOWN_PRIVATE = ("get_args_parser", "create_main_hydra2", "create_automatic_config_search_path",
+                 "get_omega_conf_dumper", "_run_hydra", "_flush_loggers", "BasicSweeper", "BasicLauncher")
+#: Where the package uses private API, and how many times: one module per library.
+ALLOWED = {"heli_cli/config/hydra_private.py": 1, "heli_cli/sinks/rerun_private.py": 2}
 #: The most private uses the whole package may make.
 MOST = 5
 
+_DEFINED = re.compile(r"(?:\bdef|\bclass)\s+(_[A-Za-z]\w*)|\.(_[A-Za-z]\w*)\s*=(?!=)|^[ \t]*(_[A-Za-z]\w*)\s*[:=](?!=)",
+                      re.M)
+_MENTION = re.compile(r"([A-Za-z]\w*)\.(_[A-Za-z]\w*)")
+_MODULE_PATH = re.compile(r"(?<![\w.])(?:%s)(?:\.\w+)+" % "|".join(LIBRARIES))
+_MODULE_WORD = re.compile(r"\b\w*_(?:internal|utils|impl)\b")
+_LEADING = re.compile(r"(?<![\w.])(_[A-Za-z]\w*)(?=[.(])")  # ``_Cache.disable``, ``_run_hydra()``
 
-def _private_uses(path) -> int:
-    uses = 0
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(PRIVATE_MODULES):
-            uses += len(node.names)
-        elif isinstance(node, ast.ImportFrom):
-            uses += sum(alias.name in PRIVATE_NAMES for alias in node.names)
+
+def _is_private(name: str) -> bool:
+    """One leading underscore; not a dunder, nor a name Hydra documents for configs (``_target_``, ``_convert_``)."""
+    return name.startswith("_") and not name.startswith("__") and not name.endswith("_")
+
+
+@functools.lru_cache(maxsize=1)
+def library_private_names() -> frozenset:
+    """Every name the libraries' installed sources define with one leading underscore (functions, classes,
+    attributes, module variables, private modules)."""
+    names = set()
+    for folder in map(Path, site.getsitepackages()):
+        for library in LIBRARIES:
+            for path in (folder / library).rglob("*.py*"):
+                if path.suffix not in (".py", ".pyi") or "tests" in path.parts:
+                    continue
+                names.update(p for p in path.relative_to(folder).with_suffix("").parts if _is_private(p))
+                for match in _DEFINED.finditer(path.read_text(encoding="utf-8", errors="replace")):
+                    names.add(next(group for group in match.groups() if group))
+    return frozenset(n for n in names if _is_private(n))
+
+
+def _heli_names(nodes) -> set:
+    """Every name heli defines: functions, classes, arguments, attributes and variables it assigns."""
+    names = set()
+    for node in nodes:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(node.name)
+        elif isinstance(node, ast.arg):
+            names.add(node.arg)
+        elif isinstance(node, (ast.Attribute, ast.Name)) and isinstance(node.ctx, ast.Store):
+            names.add(node.attr if isinstance(node, ast.Attribute) else node.id)
+        elif isinstance(node, ast.alias) and node.asname:
+            names.add(node.asname)
+    return names
+
+
+def _private_module(module: str | None) -> bool:
+    parts = (module or "").split(".")
+    return parts[0] in LIBRARIES and any(_is_private(p) or _MODULE_WORD.fullmatch(p) for p in parts)
+
+
+def _code_uses(nodes, heli: set, private: frozenset) -> dict:
+    """Imports, attributes and name strings in the code: {(line, private name): what}."""
+    found = {}
+    by_name = {id(n.args[1]) for n in nodes if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+               and n.func.id in ("getattr", "hasattr", "setattr", "delattr") and len(n.args) > 1}
+    held = {id(element) for n in nodes if isinstance(n, (ast.Tuple, ast.List, ast.Set)) for element in n.elts}
+    held |= {id(n.value) for n in nodes if isinstance(n, (ast.Assign, ast.AnnAssign))}
+    for node in nodes:
+        if isinstance(node, ast.ImportFrom):
+            library = (node.module or "").split(".")[0] in LIBRARIES
+            for alias in node.names:
+                if _private_module(node.module) or library and (_is_private(alias.name) or alias.name in KNOWN_PRIVATE):
+                    found[node.lineno, alias.name] = f"from {node.module} import {alias.name}"
         elif isinstance(node, ast.Import):
-            uses += sum(alias.name.startswith(PRIVATE_MODULES) for alias in node.names)
-        elif isinstance(node, ast.Attribute) and node.attr in PRIVATE_NAMES:
-            uses += 1
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("getattr", "hasattr")
-              and len(node.args) >= 2 and isinstance(node.args[1], ast.Constant) and node.args[1].value in PRIVATE_NAMES):
-            uses += 1
-    return uses
+            found.update({(node.lineno, a.name): f"import {a.name}" for a in node.names if _private_module(a.name)})
+        elif isinstance(node, ast.ClassDef) and any(ast.unparse(b).split(".")[-1] not in heli for b in node.bases):
+            inside = list(ast.walk(node))
+            own = _heli_names(inside)  # a library's subclass: a self._name it does not define is the library's
+            found.update({(n.lineno, n.attr): f"self.{n.attr}" for n in inside
+                          if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
+                          and n.value.id in ("self", "cls") and n.attr in private and n.attr not in own})
+        elif isinstance(node, ast.Attribute) and (node.attr in private or node.attr in KNOWN_PRIVATE):
+            on_self = isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")
+            if not on_self and node.attr not in heli:
+                found[node.lineno, node.attr] = f".{node.attr}"
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in private and (
+                id(node) in by_name or id(node) in held and node.value not in heli):  # getattr(x, "_name"), names
+            found[node.lineno, node.value] = repr(node.value)
+    return found
+
+
+def _text_uses(source: str, import_lines: set, heli: set, private: frozenset) -> dict:
+    """Mentions anywhere in the text but import lines (docstrings, comments, strings, code): overlapping matches
+    (``hydra._internal.x``) are one mention. {(line, private name): what}."""
+    spans = [(m.start(2), m.end(2), m.start()) for m in _MENTION.finditer(source)
+             if m.group(2) in private and m.group(1) not in heli]
+    spans += [(*m.span(), m.start()) for m in _MODULE_PATH.finditer(source) if _private_module(m.group(0))]
+    spans += [(*m.span(), m.start()) for m in _MODULE_WORD.finditer(source)]
+    spans += [(*m.span(), m.start()) for m in _LEADING.finditer(source) if m.group(1) in private
+              and m.group(1) not in heli]
+    merged: list[list[int]] = []
+    for begin, finish, shown in sorted(spans, key=lambda span: span[2]):
+        if merged and shown <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], finish)
+        else:
+            merged.append([shown, finish, begin])
+    found = {}
+    for shown, finish, begin in merged:
+        line = source.count("\n", 0, shown) + 1
+        if line not in import_lines:
+            found[line, source[begin:finish].split(".")[-1] if source[begin] == "_" else source[shown:finish]] = \
+                source[shown:finish]
+    return found
+
+
+def private_uses(files) -> dict[str, list[tuple[int, str]]]:
+    """Each file's private uses of the libraries, by the count above: {path: [(line, what), ...]}."""
+    sources = {f: f.read_text(encoding="utf-8") for f in files}
+    nodes = {f: list(ast.walk(ast.parse(source))) for f, source in sources.items()}
+    heli, private = _heli_names(n for each in nodes.values() for n in each), library_private_names()
+    found = {}
+    for f in files:
+        import_lines = {line for n in nodes[f] if isinstance(n, (ast.Import, ast.ImportFrom))
+                        for line in range(n.lineno, n.end_lineno + 1)}
+        uses = {**_text_uses(sources[f], import_lines, heli, private), **_code_uses(nodes[f], heli, private)}
+        if uses:
+            name = str(f.relative_to(ROOT)) if f.is_relative_to(ROOT) else str(f)
+            found[name] = sorted((line, what) for (line, _), what in uses.items())
+    return found
+
+
+def package_files() -> list[Path]:
+    return [*sorted((ROOT / "heli_cli").rglob("*.py")), *sorted((ROOT / "hydra_plugins").rglob("*.py"))]
 
 
 def test_the_package_uses_private_api_only_in_its_modules_for_it_and_at_most_five_times():
-    files = [*sorted((ROOT / "heli_cli").rglob("*.py")), *sorted((ROOT / "hydra_plugins").rglob("*.py"))]
-    found = {str(f.relative_to(ROOT)): n for f in files if (n := _private_uses(f))}
-    assert found == ALLOWED
-    assert sum(found.values()) <= MOST
+    found = private_uses(package_files())
+    assert {path: len(uses) for path, uses in found.items()} == ALLOWED, found
+    assert sum(map(len, found.values())) <= MOST
+
+
+USES = '''"""A module of uses: ``FunctionCache._load_overload`` and ``hydra._internal.core_plugins`` in a docstring."""
+from hydra._internal.utils import a, b
+import omegaconf._utils
+from numba.core.caching import FunctionCache
+from omegaconf import _utils
+x = rr.RecordingStream._from_native(n)  # a comment on config_loader_impl
+c = getattr(d, "_cache", None)
+NAMES = ("_load_overload", "_guard_against_spurious_io_errors")
+TARGET = "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"  # numba's _Cache.disable
+
+
+class Loader(FunctionCache):
+    def load_overload(self, sig, target_context):
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+
+
+class Own:
+    def __init__(self):
+        self._cache = {}
+
+    def get(self):
+        return self._cache, self._mine
+'''
+PUBLIC = '''"""Heli's own underscores: ``Own._plan``, ``_target_``, z1_k, ``{col}_n``; hydra.core.utils is public."""
+from hydra import compose
+from hydra.core.utils import JobReturn
+y = obj.run
+t = {"_target_": "hydra_plugins.heli_plugins.sweeper.HeliSweeper"}
+code = sys._getframe(1)
+
+
+class Own:
+    _plan = None
+
+    def run(self):
+        return self._plan, self._mine
+'''
 
 
 def test_the_scan_sees_each_kind_of_private_use(tmp_path):
-    written = tmp_path / "uses.py"
-    written.write_text("from hydra._internal.utils import a, b\nimport omegaconf._utils\n"
-                       "from hydra._internal.hydra import Hydra\nx = rr.RecordingStream._from_native(n)\n"
-                       "c = getattr(d, '_cache', None)\nfrom hydra import compose\ny = obj.run\n")
-    assert _private_uses(written) == 6  # a, b, omegaconf._utils, Hydra, _from_native, _cache
+    (tmp_path / "uses.py").write_text(USES)
+    (tmp_path / "public.py").write_text(PUBLIC)
+    found = private_uses([tmp_path / "uses.py", tmp_path / "public.py"])
+    assert list(found) == [str(tmp_path / "uses.py")], found
+    assert [what for _, what in found[str(tmp_path / "uses.py")]] == [
+        "FunctionCache._load_overload", "hydra._internal.core_plugins",  # the docstring
+        "from hydra._internal.utils import a", "from hydra._internal.utils import b", "import omegaconf._utils",
+        "from omegaconf import _utils", "._from_native", "config_loader_impl", "'_cache'",
+        "'_guard_against_spurious_io_errors'", "'_load_overload'", "_Cache", "hydra._internal.core_plugins.basic_sweeper.BasicSweeper",
+        "self._guard_against_spurious_io_errors", "self._load_overload"]
 
 
 def test_the_pinned_hydra_is_installed():
@@ -247,3 +407,11 @@ def test_the_guard_allows_hydra_s_basic_launcher_and_sweeper_by_the_names_hydra_
     with pytest.raises(GuardError, match="hydra.launcher._target_"):
         bad = {"_target_": basic_launcher.replace("basic_launcher", "basic")}
         _check_launcher(OmegaConf.create({"launcher": bad}), bad)
+
+
+if __name__ == "__main__":
+    uses = private_uses(package_files())
+    for path, lines in uses.items():
+        for line, what in lines:
+            print(f"{path}:{line}: {what}")
+    print(f"{sum(map(len, uses.values()))} private uses")
