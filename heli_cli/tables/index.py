@@ -31,7 +31,6 @@ import math
 import os
 import sqlite3
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +44,7 @@ from heli_cli.tables.index_place import INDEX_NAME, index_file, on_network_fs, r
 SCHEMA_VERSION = 4
 #: Milliseconds a writer waits for another's lock before giving up (the index is a cache: it is synced later).
 BUSY_MS = 2000
-#: A row's status as shown: a ``running`` row whose heartbeat stopped reads ``stale`` (``live_state``, registered on
+#: A row's status as shown: a ``running`` row whose heartbeat stopped reads ``stale`` (``_live_state_sql``, registered on
 #: every connection), so ``--where status=running`` finds the live jobs and ``status=stale`` the stopped ones.
 _LIVE_STATUS = ("(CASE WHEN status = 'running' THEN heli_live_state(host, pid, heartbeat, beat_every) "
                 "ELSE status END)")
@@ -453,9 +452,8 @@ class Result:
     total: int  # rows matching before the limit
 
 
-def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = False, columns=(), limit: int = 0,
-          root: Path | None = None) -> Result:
-    """Rows of the index (under ``root``) meeting every condition, sorted (missing values last), the
+def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = False, columns=(), limit: int = 0) -> Result:
+    """Rows of the index meeting every condition, sorted (missing values last), the
     ``columns`` asked for (fixed columns or keys), at most ``limit`` rows (0: all).
 
     ``status`` is shown live: a ``running`` row whose heartbeat stopped reads ``stale`` (``status=running``
@@ -463,10 +461,6 @@ def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = Fal
     from heli_cli.tables.conditions import Condition, parse_condition
 
     where, params = [], []
-    if root is not None:
-        real = os.path.realpath(root)
-        where.append("(path = ? OR path LIKE ? ESCAPE '\\')")
-        params += [real, _like_prefix(real)]
     for cond in conditions:
         cond = cond if isinstance(cond, Condition) else parse_condition(cond)
         sql, more = _condition_sql(db, cond)
@@ -509,17 +503,11 @@ def query(db: sqlite3.Connection, conditions=(), sort=(), descending: bool = Fal
     return Result(wanted, rows, total)
 
 
-def live_state(status: str, host: str | None, pid: int | None, heartbeat: float | None, every: float | None = None,
-               now: float | None = None) -> str:
-    """A row's status as shown: a ``running`` row whose heartbeat stopped is ``stale`` (``live_status.state``)."""
-    if status != live_status.RUNNING or heartbeat is None:
-        return status
-    record = {"host": host, "pid": pid, "heartbeat": heartbeat, "every": every}
-    return live_status.state(record, time.time() if now is None else now)
-
-
 def _live_state_sql(host, pid, heartbeat, every) -> str:
-    return live_state(live_status.RUNNING, host, pid, heartbeat, every)
+    """A ``running`` row's status as shown: ``stale`` once its heartbeat stopped (``live_status.state``)."""
+    if heartbeat is None:
+        return live_status.RUNNING
+    return live_status.state({"host": host, "pid": pid, "heartbeat": heartbeat, "every": every})
 
 
 #: Stored statuses whose folders a prefilter always keeps: their table rows read the folder afresh.
