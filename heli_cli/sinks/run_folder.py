@@ -38,7 +38,7 @@ from pathlib import Path
 
 from heli_cli.sinks.files import write_json, write_parquet
 from heli_cli.sinks.safe_read import JSON_BYTES, Unreadable, open_binary, read_bytes, read_yaml_text
-from heli_cli.sinks.safe_read import load_yaml as safe_load_yaml
+from heli_cli.sinks.safe_read import load_yaml as read_yaml  # bounded, FileNotFoundError or Unreadable
 
 METRICS = "metrics.json"
 #: A running job's live status (``heli_cli.sinks.live_status``): present only while it runs, or after it was killed.
@@ -251,13 +251,6 @@ def load_yaml(path: Path):
         return read_yaml(path)
     except (FileNotFoundError, Unreadable):
         return None
-
-
-def read_yaml(path: Path):
-    """A YAML file of a run or sweep folder as plain data, bounded (``heli_cli.sinks.safe_read.load_yaml``:
-    a regular file, its size and its nodes with aliases expanded); raises FileNotFoundError or
-    ``Unreadable`` with a one-line reason."""
-    return safe_load_yaml(path)
 
 
 def _mapping(value) -> dict:
