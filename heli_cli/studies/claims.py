@@ -16,6 +16,8 @@ from heli_cli.sinks.markup import md_bold, md_table
 
 #: The input limit of Cases 1 and 2 [V], used to judge Case 3's overshoot.
 LIMIT = 24.0
+#: The columns of every study's claims table.
+CLAIM_COLUMNS = ("claim", "verdict", "evidence", "why not")
 
 
 @dataclass(frozen=True)
@@ -145,6 +147,6 @@ def check_claims(c1, c2, c3) -> list[Claim]:
 
 def claims_markdown(claims: list[Claim], header: str = "") -> str:
     lines = [header, ""] if header else []
-    lines.append(md_table(["claim", "verdict", "evidence", "why not"],
+    lines.append(md_table(CLAIM_COLUMNS,
                           [[c.text, md_bold(c.verdict), c.evidence, c.reason] for c in claims]))
     return "\n".join(lines) + "\n"

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from heli_cli.model.quanser import ENCODER_COUNTS
 from heli_cli.sinks.markup import md_bold, md_table
+from heli_cli.studies.claims import CLAIM_COLUMNS
 from heli_cli.studies.runs import choice
 
 #: The identification record [s], its sample time [s] and the seeds of the fitted and the validation record.
@@ -183,7 +184,7 @@ def identify_claims(designs: dict, parameters: list[dict], fits: dict, header: s
                    md_bold("reproduced" if worse and _inside(found) else "not reproduced"), f"{_run(table1)}; {_run(found)}",
                    "" if worse and _inside(found) else "the identified design does not keep the envelope" if worse
                    else "Table 1's design keeps the envelope and tracks no worse on some axis"])
-    return header + "\n\n" + md_table(["claim", "verdict", "evidence", "why not"], claims) + "\n"
+    return header + "\n\n" + md_table(CLAIM_COLUMNS, claims) + "\n"
 
 
 def _job(table, nominal: str):

@@ -33,6 +33,7 @@ import numpy as np
 from heli_cli.overrides import key_of, value_of
 from heli_cli.sinks.markup import md_bold, md_table
 from heli_cli.sinks.run_folder import load_config_snapshot
+from heli_cli.studies.claims import CLAIM_COLUMNS
 
 MARGIN_COLUMNS = ("min_margin_lower_1", "min_margin_lower_2", "min_margin_upper_1", "min_margin_upper_2")
 VARIANT_KEY = "controller"
@@ -318,7 +319,7 @@ def stress_claims(fr, severity_key: str, bound=None, strong: str = "full", weak:
             claims += [_barrier_claim(s, w, strong, weak, bisected, where),
                        _saturation_claim(s, strong, bisected, bound, saturated, where)]
     if claims:
-        lines += ["", md_table(["claim", "verdict", "evidence", "why not"], claims)]
+        lines += ["", md_table(CLAIM_COLUMNS, claims)]
     return "\n".join(lines) + "\n"
 
 
