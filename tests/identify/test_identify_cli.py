@@ -12,6 +12,9 @@ from heli_cli.model.plant import PlantParams
 from in_process import heli_main
 from tests.identify.records import frames
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 @pytest.fixture(scope="module")
 def identified(tmp_path_factory):

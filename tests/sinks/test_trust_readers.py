@@ -23,6 +23,9 @@ from in_process import heli_main
 
 from heli_cli.sinks.run_folder import read_payload, read_timeseries
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 #: Seconds a command may take here (each takes well under one when its readers are bounded).
 DEADLINE = 30
 

@@ -10,6 +10,9 @@ from heli_cli.plots.figures import panel_titles
 from heli_cli.plots.paper import case_figure
 from heli_cli.sim.simulate import simulate
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 @pytest.mark.parametrize("case, rows", [("1", ["tracking", "tracking error", "controller output", "applied input"]),
                                         ("3", ["tracking", "tracking error", "control input"])])

@@ -21,6 +21,9 @@ from heli_cli.cli.app import app
 from heli_cli.sinks.files import write_json
 from heli_cli.sinks.run_folder import read_payload
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 RUNNER = CliRunner()
 
 

@@ -14,6 +14,9 @@ from typer.testing import CliRunner
 from heli_cli.cli.app import app
 from heli_cli.tables.columns import header, unit_of
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 SHORT = ("rerun.enabled=false", "output.summary=false", "output.timeseries=false")
 
 
