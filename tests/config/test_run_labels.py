@@ -14,6 +14,9 @@ from heli_cli.cli.app import app
 from heli_cli.config.identity import build_labels
 from heli_cli.errors import ConfigError
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 SHORT = ("sim.T=0.1", "rerun.enabled=false", "output.summary=false")
 
 

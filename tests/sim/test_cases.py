@@ -11,6 +11,9 @@ import pytest
 from heli_cli.metrics.core import compute_metrics
 from heli_cli.sim.simulate import simulate
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 @pytest.fixture(scope="module")
 def runs():

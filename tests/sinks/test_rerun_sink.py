@@ -13,6 +13,9 @@ from heli_cli.sim.trajectory import AXIS_SIGNALS, SCALAR_SIGNALS, Trajectory
 from heli_cli.sinks import rerun_layout as layout
 from heli_cli.sinks.rerun_sink import recording_id, recording_name, write_recording
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 LIMITS = ([-24.0, -20.0], [24.0, 22.0])
 
 

@@ -15,6 +15,9 @@ import pytest
 
 from in_process import heli_main
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 def tree(root: Path) -> dict:
     """Every entry under ``root`` (links not followed): relative path -> (size, mtime_ns, bytes of a small file)."""
