@@ -543,8 +543,11 @@ def _tables(loop: ClosedLoop, dt: float, k0: int, k1: int):
 def kernel_is_cached() -> bool:
     """Whether numba's on-disk cache holds the kernel's index file.
 
-    False means the next call compiles it (a few seconds, once per install).
+    False means the next call compiles it (a few seconds, once per install). A kernel that left the disk cache
+    (``_recover``) is cached once it is compiled in this process.
     """
+    if rk4_chunk.stats.cache_path is None:
+        return bool(rk4_chunk.signatures)
     index, _ = cache_file_names(rk4_chunk)
     return os.path.exists(os.path.join(rk4_chunk.stats.cache_path, index))
 

@@ -71,12 +71,14 @@ def probe(tmp_path, name: str):
 
 @pytest.fixture
 def refreshes(monkeypatch):
-    """The number of full refreshes of numba's CPU context made while the test runs."""
+    """The full refreshes of numba's CPU context made while the test runs: the name of each one's thread."""
+    import threading
+
     made = []
     full = CPUContext.refresh
 
     def counted(self):
-        made.append(self)
+        made.append(threading.current_thread().name)
         return full(self)
 
     monkeypatch.setattr(CPUContext, "refresh", counted)
@@ -112,6 +114,44 @@ def test_a_loaded_signature_or_a_function_without_disk_cache_is_left_to_numba(tm
     assert "refresh" not in vars(loaded.targetctx)
 
 
+def test_loads_from_threads_and_a_compile_beside_them_each_get_what_they_need(tmp_path, refreshes):
+    """The shadowed refresh stands only under numba's compiler lock: a compilation in another thread meanwhile
+    gets the full refresh, and threads loading the same function at once load it once."""
+    import threading
+
+    from numba import njit
+
+    probe(tmp_path, "cache_probe_t0")(np.float64(1.0))  # on disk
+    loaded = probe(tmp_path, "cache_probe_t1")
+
+    def fresh(x):
+        return np.tanh(x) + 1.0
+
+    compiled_beside = njit(fresh)
+    start = threading.Barrier(5)
+    results = []
+
+    def load():
+        start.wait(timeout=30)
+        results.append(load_cached(loaded, (np.float64(1.0),)))
+
+    def compile_():
+        start.wait(timeout=30)
+        results.append(compiled_beside(np.float64(0.5)) == np.tanh(0.5) + 1.0)
+
+    refreshes.clear()
+    threads = [threading.Thread(target=load, name=f"load{k}") for k in range(4)]
+    threads.append(threading.Thread(target=compile_, name="compile"))
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=120)
+    assert not any(thread.is_alive() for thread in threads)
+    assert results == [True] * 5 and len(loaded.signatures) == 1 and sum(loaded.stats.cache_hits.values()) == 1
+    assert "compile" in refreshes and not any(name.startswith("load") for name in refreshes)
+    assert "refresh" not in vars(loaded.targetctx)
+
+
 def test_outside_the_checked_numba_its_own_load_stays(tmp_path, monkeypatch):
     from heli_cli.sim import numba_private
 
@@ -139,10 +179,16 @@ from heli_cli.sim import compiled
 def refuse():
     raise PermissionError("read-only")
 compiled._remove_cache_files = refuse
-sys.argv = ["heli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
-            "hydra.run.dir=" + sys.argv[1]]
 from heli_cli.cli.app import main
-main()
+folder = sys.argv[1]
+for run in ("b", "c"):  # the second run in the same process: the kernel stays off the disk cache
+    sys.argv = ["heli", "run", "case=1", "sim.T=0.05", "rerun.enabled=false", "output.summary=false",
+                f"hydra.run.dir={folder}/{run}"]
+    try:
+        main()
+    except SystemExit:
+        pass
+print("CACHED", compiled.kernel_is_cached(), len(compiled.rk4_chunk.signatures))
 """
 
 
@@ -158,11 +204,14 @@ def test_a_broken_cache_that_cannot_be_removed_is_bypassed_and_left_as_it_is(tmp
     assert files
     for path in files:
         path.write_bytes(b"garbage\n")
-    second = subprocess.run([sys.executable, "-c", UNREMOVABLE, str(tmp_path / "b")], env=env, capture_output=True,
+    second = subprocess.run([sys.executable, "-c", UNREMOVABLE, str(tmp_path)], env=env, capture_output=True,
                             text=True, timeout=600)
     assert second.returncode == 0, second.stderr
-    assert "compiling it again without the disk cache" in second.stderr and "Traceback" not in second.stderr
-    assert '"status": "ok"' in (tmp_path / "b" / "metrics.json").read_text()
+    assert second.stderr.count("compiling it again without the disk cache") == 1, second.stderr
+    assert "Traceback" not in second.stderr
+    for run in ("b", "c"):
+        assert '"status": "ok"' in (tmp_path / run / "metrics.json").read_text()
+    assert "CACHED True 1" in second.stdout
     assert sorted((tmp_path / "numba-cache").rglob("compiled.*.nb[ic]")) == files
     assert all(path.read_bytes() == b"garbage\n" for path in files)
 
