@@ -9,6 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 #: Modules a run may not need: numba's compiler registries (and scipy.linalg, which their BLAS check
 #: imports) are needed only to compile, and a cached kernel loads without them (sim/numba_private.py);
 #: pydantic, which typer 0.29 and later parse every option through (pyproject.toml pins typer below it).

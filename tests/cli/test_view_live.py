@@ -16,6 +16,9 @@ from in_process import heli_main
 
 from tests.tables.test_table import m, make_job, make_sweep
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 HELI = [sys.executable, "-m", "heli_cli"]
 
 

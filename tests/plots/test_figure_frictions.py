@@ -7,10 +7,14 @@ import matplotlib as mpl
 import numpy as np
 import pytest
 
-from heli_cli.plots.figures import BREAK_MARK, LEGEND_RUNS, figure2, panel_titles
+from heli_cli.plots.figures import BREAK_MARK, LEGEND_RUNS, figure2
 from heli_cli.plots.paper import case_figure
 from heli_cli.plots.style import swept_value
 from heli_cli.sim.simulate import simulate
+from tests.plots.panels import panel_titles
+
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,9 @@ import pytest
 from heli_cli.model.plant import PlantParams
 from heli_cli.studies import identify as study
 
+#: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group(__name__)
+
 
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):

@@ -32,7 +32,9 @@ from typer.testing import CliRunner
 from heli_cli.cli.app import app
 from tests.tables.test_export_mlflow import expected_params, flat_leaves
 
-pytestmark = pytest.mark.slow  # a server's start takes seconds (a minute on a loaded machine)
+#: a server's start takes seconds (a minute on a loaded machine); the module's fixtures are made once: all its
+#: tests on one xdist worker (pyproject: --dist loadgroup)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group(__name__)]
 
 SERVER_ENV = "HELI_TEST_MLFLOW_SERVER"
 #: Seconds the server may take to answer /health (its database migrations, its imports on a loaded machine).
