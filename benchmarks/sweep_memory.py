@@ -9,6 +9,12 @@ each, and prints the peak resident set size of each (``ru_maxrss`` of that
 child, from ``os.wait4``) side by side with their ratio. A sweep whose memory
 is flat in its length has a ratio near 1; before the fix every job kept its
 Rerun streams (~3 MB) alive until the process ended.
+
+``--check-jobs N`` measures instead, in this process, the heap that ``heli run -m``'s
+check of an N-job seed sweep keeps for the batched launcher (the experiments it built:
+``launch.checked_sweep.CheckedPlan``, at most ``KEPT_PLANS``), by tracemalloc: the
+heap while the check's ``CheckedSweep`` holds them, less the heap once it dropped them;
+``--kept K`` sets the bound (``--kept N``: every job's).
 """
 
 from __future__ import annotations
@@ -39,6 +45,25 @@ def peak_rss_mb(jobs: int, T: float, launcher: str, extra: tuple[str, ...] = ())
     return usage.ru_maxrss / 1024, wall  # Linux: ru_maxrss is in KiB
 
 
+def kept_by_check(jobs: int, kept: int | None) -> tuple[float, int]:
+    """(heap [MB] that the check of ``controller.rbf.seed=range(0,jobs)`` keeps for the launcher, plans kept)."""
+    import tracemalloc
+
+    from heli_cli.config.compose import check_overrides
+    from heli_cli.launch.checked_sweep import CheckedSweep
+
+    checked = CheckedSweep(None, kept=kept)
+    tracemalloc.start()
+    check_overrides(["-m", f"controller.rbf.seed=range(0,{jobs})", "rerun.enabled=false"], on_job=checked.checked,
+                    max_jobs=jobs)
+    holding = tracemalloc.get_traced_memory()[0]
+    plans = len(checked.plans)
+    checked.close()
+    dropped = tracemalloc.get_traced_memory()[0]
+    tracemalloc.stop()
+    return (holding - dropped) / 2**20, plans
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--short", type=int, default=60, help="jobs in the short sweep")
@@ -47,7 +72,13 @@ def main() -> None:
     parser.add_argument("--launcher", default="basic", help="hydra/launcher (basic: every job in the heli process)")
     parser.add_argument("--no-recordings", action="store_true", help="rerun.enabled=false")
     parser.add_argument("overrides", nargs="*", help="more overrides for both sweeps (e.g. hydra.launcher.window=32)")
+    parser.add_argument("--check-jobs", type=int, default=None, help="measure the check's kept plans of N jobs instead")
+    parser.add_argument("--kept", type=int, default=None, help="with --check-jobs: plans kept at most (KEPT_PLANS)")
     a = parser.parse_args()
+    if a.check_jobs is not None:
+        mb, plans = kept_by_check(a.check_jobs, a.kept)
+        print(f"check of {a.check_jobs} jobs keeps {plans} plans: {mb:.1f} MB ({mb * 2**20 / max(plans, 1) / 1e3:.1f} kB each)")
+        return
     extra = (*a.overrides, *(["rerun.enabled=false"] if a.no_recordings else []))
     rows = [(n, *peak_rss_mb(n, a.T, a.launcher, extra)) for n in (a.short, a.long)]
     print(f"{'jobs':>6} {'peak RSS [MB]':>14} {'wall [s]':>9}")

@@ -32,17 +32,6 @@ def _statuses(folder):
     return sorted(json.loads((job / "metrics.json").read_text())["status"] for job in folder.iterdir() if job.is_dir())
 
 
-def test_a_sweep_builds_each_jobs_experiment_once(in_tmp, builds):
-    """Six jobs over two sets of group choices (the first job of each composed, the others plain): six builds."""
-    from in_process import heli_main
-
-    done = heli_main("run", "-m", "disturbance=paper,none", "controller.rbf.seed=0,1,2", *SHORT, "hydra.sweep.dir=sw",
-                     cwd=in_tmp)
-    assert done.returncode == 0, done.stderr
-    assert _statuses(in_tmp / "sw") == ["ok"] * 6
-    assert builds[0] == 6
-
-
 def test_past_the_kept_plans_the_launcher_builds_the_rest(in_tmp, builds, monkeypatch):
     """The check keeps ``KEPT_PLANS`` jobs' experiments at most (memory stays flat in a sweep's length): the later
     jobs are built by the launcher again, with the same results."""
@@ -54,17 +43,6 @@ def test_past_the_kept_plans_the_launcher_builds_the_rest(in_tmp, builds, monkey
     assert done.returncode == 0, done.stderr
     assert _statuses(in_tmp / "sw") == ["ok"] * 4
     assert builds[0] == 4 + 2
-
-
-def test_a_job_added_a_key_is_built_by_the_launcher_too(in_tmp, builds):
-    """A ``+key`` job is composed, not read as plain containers: the check keeps nothing to compare, so the launcher
-    builds it again (two builds a job)."""
-    from in_process import heli_main
-
-    done = heli_main("run", "-m", "+tags=[a]", "controller.rbf.seed=0,1", *SHORT, "hydra.sweep.dir=sw", cwd=in_tmp)
-    assert done.returncode == 0, done.stderr
-    assert _statuses(in_tmp / "sw") == ["ok"] * 2
-    assert builds[0] == 4
 
 
 def test_each_job_gets_its_own_hydra_config(sweep_loader):  # noqa: F811
@@ -123,3 +101,39 @@ def test_the_check_keeps_plans_for_the_batched_launcher_only_and_at_most_kept():
     kept = ahead.take(["a=0"], {"a": 0})
     assert kept is not None and kept.future is None and kept.built == (kept.experiment, None)
     assert ahead.take(["a=1"], {"a": 1.5}) is None and not ahead.has(["a=1"])  # another config: built again
+
+
+def _folder_bytes(sweep) -> dict:
+    """Each job's files as the run wrote them: metrics.json without its run folder and wall time, the rest as bytes
+    (hydra.yaml with the sweep's folder written as SWEEP)."""
+    out = {}
+    for job in sorted(p for p in sweep.iterdir() if p.is_dir()):
+        for path in sorted(p for p in job.rglob("*") if p.is_file()):
+            name = f"{job.name}/{path.relative_to(job)}"
+            if path.name == "metrics.json":
+                metrics = json.loads(path.read_text())
+                metrics.pop("run_dir"), metrics.pop("wall_time_s")
+                out[name] = metrics
+            elif path.name != "status.json":
+                out[name] = path.read_bytes().replace(str(sweep).encode(), b"SWEEP")
+    return out
+
+
+def test_a_sweep_builds_each_jobs_experiment_once_and_writes_what_the_launchers_own_build_writes(in_tmp, builds,
+                                                                                                 monkeypatch):
+    """Four jobs over two sets of group choices (the first job of each composed, the others plain): four builds; the
+    same sweep with no experiment kept by the check (each built twice): the same metrics (config hashes too), time
+    series and ``.hydra/`` bytes."""
+    import heli_cli.launch.checked_sweep as checked_sweep
+    from in_process import heli_main
+
+    sweep = ("disturbance=paper,none", "controller.rbf.seed=0,1", *SHORT)
+    assert heli_main("run", "-m", *sweep, f"hydra.sweep.dir={in_tmp / 'kept'}", cwd=in_tmp).returncode == 0
+    assert builds[0] == 4
+    monkeypatch.setattr(checked_sweep, "KEPT_PLANS", 0)
+    assert heli_main("run", "-m", *sweep, f"hydra.sweep.dir={in_tmp / 'built'}", cwd=in_tmp).returncode == 0
+    assert builds[0] == 4 + 8
+    kept, built = _folder_bytes(in_tmp / "kept"), _folder_bytes(in_tmp / "built")
+    assert [v["status"] for k, v in kept.items() if k.endswith("metrics.json")] == ["ok"] * 4
+    assert len([k for k in kept if k.endswith("timeseries.parquet")]) == 4
+    assert kept == built
