@@ -73,11 +73,11 @@ class SweepComposer(_Composer):
     def hydra_yaml(self, overrides: list[str]):
         """``to_yaml`` of the Hydra config ``hydra_config`` gives for ``overrides``, as a function of that config
         (it changes from job to job in five keys only, so the rest is dumped once), or None without one."""
+        import pickle
+
         from omegaconf import OmegaConf
 
         from heli_cli.config.yaml_text import Fragments
-
-        import pickle
 
         split = self._split(overrides)
         node = None if split is None else self.hydra_nodes.get(split[1])
@@ -171,7 +171,7 @@ class SweepComposer(_Composer):
         parsed, choices, node = self._shared_node(overrides)
         if node is None:
             return None
-        hydra_cfg = pickle.loads(node)  # writable: set below without a context whose exit a signal could cut short
+        hydra_cfg = pickle.loads(node)  # writable: set directly, no context whose exit walks a node a signal cut short
         hydra = hydra_cfg.hydra
         hydra.overrides.task = list(overrides)
         naming = hydra.job.config.override_dirname
@@ -188,13 +188,12 @@ class SweepComposer(_Composer):
         config, where ``hydra_config`` gives one whose ``subdir`` is ``subdir`` (heli's own:
         ``<num>_<slug of override_dirname>``) and whose ``dir`` is a plain path; else None."""
         import os
+        import pickle
 
         from omegaconf import OmegaConf
 
         from heli_cli.config.apply import override_dirname
         from heli_cli.overrides import slug
-
-        import pickle
 
         parsed, choices, node = self._shared_node(overrides)
         if node is None:
