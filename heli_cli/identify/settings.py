@@ -6,11 +6,7 @@ import math
 
 from heli_cli.errors import KeyedError
 from heli_cli.identify.fit import DEFAULT_FIXED
-from heli_cli.model.plant import PlantParams
-
-#: Parameters that must be positive, and those that may be zero; the rest may have either sign.
-POSITIVE = ("J_opp", "J_oyy", "M_o")
-NON_NEGATIVE = ("D_opp", "D_oyy", "l_o", "g_o")
+from heli_cli.model.plant import NON_NEGATIVE, POSITIVE, PlantParams
 
 
 def _number(text: str, key: str) -> float:

@@ -26,6 +26,11 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 
+#: Parameters that must be positive, and those that may also be zero (the torque gains may have either sign).
+POSITIVE = ("J_opp", "J_oyy", "M_o")
+NON_NEGATIVE = ("D_opp", "D_oyy", "l_o", "g_o")
+
+
 @dataclass(frozen=True)
 class PlantParams:
     """Physical parameters, Table 1 of the paper (Quanser 2-DOF helicopter).
