@@ -234,7 +234,3 @@ def _columns(handles, fig_width: float) -> int:
     """Legend columns that fit the width: about 0.062 in a character at 8 pt plus the line sample."""
     longest = max(len(re.sub(r"[$\\{}_^]", "", h.get_label())) for h in handles)
     return max(1, min(len(handles), int(fig_width / (0.062 * longest + 0.45))))
-
-
-def panel_titles(fig) -> list[str]:
-    return [a.get_title(loc="left") for a in fig.axes]

@@ -103,10 +103,6 @@ def to_json(table: pd.DataFrame) -> str:
 CSV_CHUNK_ROWS = 100
 
 
-def to_csv(table: pd.DataFrame) -> str:
-    return table.to_csv(index=False)
-
-
 def render(table: pd.DataFrame, fmt: str, precision: int = 4, units: bool = False) -> str:
     """The table as text in ``fmt`` (not ``parquet``, which is binary).
 
@@ -124,7 +120,7 @@ def render(table: pd.DataFrame, fmt: str, precision: int = 4, units: bool = Fals
     if fmt == "json":
         return to_json(table)
     if fmt == "csv":
-        return to_csv(table)
+        return table.to_csv(index=False)
     raise ValueError(f"format {fmt!r} has no text form; allowed: csv, md, latex, json")
 
 

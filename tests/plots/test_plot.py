@@ -6,8 +6,9 @@ import pytest
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.plots.figures import figure2, panel_titles
+from heli_cli.plots.figures import figure2
 from heli_cli.sim.simulate import simulate
+from tests.plots.panels import panel_titles
 
 
 def test_figure_has_the_four_panels_per_axis(experiment_for):

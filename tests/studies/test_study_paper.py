@@ -6,9 +6,9 @@ import pytest
 from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
-from heli_cli.plots.figures import panel_titles
 from heli_cli.plots.paper import case_figure
 from heli_cli.sim.simulate import simulate
+from tests.plots.panels import panel_titles
 
 #: the module's fixtures are made once: all its tests on one xdist worker (pyproject: --dist loadgroup)
 pytestmark = pytest.mark.xdist_group(__name__)
