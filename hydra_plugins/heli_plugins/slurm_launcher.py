@@ -38,6 +38,10 @@ def group_size(jobs: int, jobs_per_task: int | None) -> int:
     return max(1, size, math.ceil(jobs / MAX_ARRAY_TASKS))
 
 
+#: submitit's name of the cluster this launcher submits to (its parameters are prefixed with it).
+CLUSTER = "slurm"
+
+
 class GroupedSlurmLauncher(SlurmLauncher):
     def __init__(self, jobs_per_task: Optional[int] = None, **params: Any) -> None:
         super().__init__(**params)
@@ -51,7 +55,7 @@ class GroupedSlurmLauncher(SlurmLauncher):
         setup_globals()
         return run_jobs(self.hydra_context, self.task_function, self.config, job_overrides, first_job)
 
-    def _executor(self):
+    def slurm_executor(self):
         """submitit's Slurm executor with this launcher's parameters (as Hydra's submitit launcher builds it).
 
         The parameters, resolved, are checked again as they reach the sbatch script: no control character in any
@@ -66,10 +70,10 @@ class GroupedSlurmLauncher(SlurmLauncher):
         check_launcher_fields(self.params)
 
         init = {"folder": self.params["submitit_folder"]}
-        init.update({f"{self._EXECUTOR}_{k}": v for k, v in self.params.items() if k in {"max_num_timeout"}})
-        executor = submitit.AutoExecutor(cluster=self._EXECUTOR, **init)
+        init.update({f"{CLUSTER}_{k}": v for k, v in self.params.items() if k in {"max_num_timeout"}})
+        executor = submitit.AutoExecutor(cluster=CLUSTER, **init)
         base = set(OmegaConf.structured(BaseQueueConf).keys())
-        executor.update_parameters(**{k if k in base else f"{self._EXECUTOR}_{k}": v for k, v in self.params.items()
+        executor.update_parameters(**{k if k in base else f"{CLUSTER}_{k}": v for k, v in self.params.items()
                                       if k not in {"max_num_timeout", "submitit_folder"}})
         return executor
 
@@ -80,7 +84,7 @@ class GroupedSlurmLauncher(SlurmLauncher):
                   for i in range(0, len(job_overrides), size)]
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         log.info(f"Submitit 'slurm': {len(job_overrides)} jobs in {len(groups)} array tasks of up to {size}")
-        tasks = self._executor().map_array(self.run_group, *zip(*groups))
+        tasks = self.slurm_executor().map_array(self.run_group, *zip(*groups))
         returns: list[JobReturn] = []
         for (overrides, _, _), task in zip(groups, tasks):
             try:
