@@ -37,23 +37,10 @@ class Draws:
     phases: np.ndarray | None
 
 
-def draw(n: int, seed: int, parameters=DEFAULT_PARAMETERS, plant_spread: float = 0.0,
-         amplitude_spread: float = 0.0, random_phase: bool = False) -> Draws:
-    """All random numbers of a study of n scenarios."""
-    plant_rng, dist_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    plant = plant_rng.uniform(1.0 - plant_spread, 1.0 + plant_spread, size=(n, len(parameters)))
-    amplitude = dist_rng.uniform(1.0 - amplitude_spread, 1.0 + amplitude_spread, size=(n, 2))
-    phases = dist_rng.uniform(0.0, 2.0 * np.pi, size=(n, 2)) if random_phase else None
-    if plant_spread == 0.0:
-        plant = np.ones_like(plant)  # exactly the nominal plant
-    if amplitude_spread == 0.0:
-        amplitude = np.ones_like(amplitude)
-    return Draws(tuple(parameters), plant, amplitude, phases)
-
-
 def draw_rows(n: int, seed: int, start: int, stop: int, parameters=DEFAULT_PARAMETERS, plant_spread: float = 0.0,
               amplitude_spread: float = 0.0, random_phase: bool = False) -> Draws:
-    """Rows ``start:stop`` of ``draw(n, seed, ...)``, bit for bit, without drawing the others.
+    """Rows ``start:stop`` of a study's n draws, bit for bit the rows of drawing all n at once from the two
+    streams (``default_rng`` of each), without drawing the others.
 
     Every uniform double takes one 64-bit output of PCG64 (numpy's default), so the
     streams are advanced past the rows before ``start``: plant factors are row-major
@@ -72,7 +59,7 @@ def draw_rows(n: int, seed: int, start: int, stop: int, parameters=DEFAULT_PARAM
     amplitude = stream(dist_seed, 2 * start).uniform(1.0 - amplitude_spread, 1.0 + amplitude_spread, size=(rows, 2))
     phases = stream(dist_seed, 2 * n + 2 * start).uniform(0.0, 2.0 * np.pi, size=(rows, 2)) if random_phase else None
     if plant_spread == 0.0:
-        plant = np.ones_like(plant)
+        plant = np.ones_like(plant)  # exactly the nominal plant
     if amplitude_spread == 0.0:
         amplitude = np.ones_like(amplitude)
     return Draws(tuple(parameters), plant, amplitude, phases)

@@ -9,11 +9,12 @@ from typer.testing import CliRunner
 
 from heli_cli.cli.app import app
 from heli_cli.montecarlo import runner, sampling, settings as mc_settings
+from tests.montecarlo.draws import draw
 
 
 def test_drawing_rows_in_chunks_gives_the_bits_of_one_draw():
     for n, size, phase in ((10, 3, True), (7, 7, False), (1000, 333, True)):
-        whole = sampling.draw(n, 5, plant_spread=0.2, amplitude_spread=0.3, random_phase=phase)
+        whole = draw(n, 5, plant_spread=0.2, amplitude_spread=0.3, random_phase=phase)
         parts = [sampling.draw_rows(n, 5, i, min(n, i + size), plant_spread=0.2, amplitude_spread=0.3, random_phase=phase)
                  for i in range(0, n, size)]
         for field in ("plant_factors", "amplitude_factors", "phases"):

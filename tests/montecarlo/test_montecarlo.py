@@ -31,7 +31,7 @@ def test_clopper_pearson_hand_checked_values():
 
 def test_sampled_parameters_stay_within_the_spread_and_keep_signs():
     nominal = PlantParams()
-    d = sampling.draw(2000, seed=5, plant_spread=0.2)
+    d = sampling.draw_rows(2000, 5, 0, 2000, plant_spread=0.2)
     assert d.plant_factors.min() >= 0.8 and d.plant_factors.max() <= 1.2
     assert d.plant_factors.min() < 0.81 and d.plant_factors.max() > 1.19  # the whole range is used
     for factors in d.plant_factors[:50]:
@@ -43,8 +43,8 @@ def test_sampled_parameters_stay_within_the_spread_and_keep_signs():
 
 
 def test_disturbance_draws_do_not_change_the_plant_draws():
-    a = sampling.draw(10, seed=1, plant_spread=0.2)
-    b = sampling.draw(10, seed=1, plant_spread=0.2, amplitude_spread=0.3, random_phase=True)
+    a = sampling.draw_rows(10, 1, 0, 10, plant_spread=0.2)
+    b = sampling.draw_rows(10, 1, 0, 10, plant_spread=0.2, amplitude_spread=0.3, random_phase=True)
     np.testing.assert_array_equal(a.plant_factors, b.plant_factors)
     assert b.phases.shape == (10, 2) and np.all((0 <= b.phases) & (b.phases < 2 * np.pi))
     assert np.all(np.abs(b.amplitude_factors - 1) <= 0.3)
