@@ -80,8 +80,7 @@ class StudySettings:
 @dataclass
 class MonteCarloResult:
     rows: object  #: pandas DataFrame, one row per scenario (None from ``run_to_file``: the rows are in the file)
-    summary: dict
-    worst_index: int
+    summary: dict  #: its ``worst`` names the worst scenario (``scenario``: its index)
     worst_trajectory: Trajectory
     bands: dict  #: {"t": (k,), name: {"p5": (k, 2), "p50": ..., "p95": ...}}
 
@@ -230,7 +229,7 @@ def _finish(experiment, settings: StudySettings, column, outcomes: _Outcomes, ba
     summary["varied"] = settings.varied()
     summary["worst"] = {"scenario": worst, "by": settings.worst_by, "status": outcomes.names[outcomes.codes[worst]]}
     (loop, s0), = scenarios(experiment, settings, worst, worst + 1)[0]
-    return MonteCarloResult(rows, summary, worst, _simulate_one(loop, s0, solver), bands)
+    return MonteCarloResult(rows, summary, _simulate_one(loop, s0, solver), bands)
 
 
 def run(experiment, settings: StudySettings, progress=None, chunk_size: int = CHUNK_SCENARIOS) -> MonteCarloResult:

@@ -44,8 +44,7 @@ def test_three_chunks_streamed_to_parquet_equal_one_chunk_in_memory(experiment_f
     assert [pq.ParquetFile(path).metadata.row_group(i).num_rows for i in range(3)] == [2, 2, 1]
     assert three.rows is None and list(tmp_path.iterdir()) == [path]  # no temporary file left
     pd.testing.assert_frame_equal(pd.read_parquet(path), one.rows, check_exact=True)
-    assert json.dumps(three.summary) == json.dumps(one.summary)
-    assert three.worst_index == one.worst_index
+    assert json.dumps(three.summary) == json.dumps(one.summary)  # the worst scenario's index too
     for name in one.worst_trajectory.signals:
         assert np.array_equal(three.worst_trajectory[name], one.worst_trajectory[name], equal_nan=True)
     for name in runner.BAND_SIGNALS:
