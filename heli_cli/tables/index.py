@@ -38,7 +38,7 @@ from heli_cli.config.identity import KEYS as LABEL_KEYS
 from heli_cli.config.identity import override_labels, payload_labels
 from heli_cli.overrides import split_override
 from heli_cli.sinks import live_status
-from heli_cli.sinks.run_folder import METRICS, STATUS, job_number, read_payload, usable
+from heli_cli.sinks.run_folder import METRICS, STATUS, is_sweep, job_number, read_payload, usable
 from heli_cli.tables.index_place import INDEX_NAME, index_file, on_network_fs, results_root
 
 SCHEMA_VERSION = 4
@@ -150,7 +150,7 @@ def folder_row(folder: Path, payload: dict | None = None, mark: Marker | None = 
     """(the ``runs`` row, the ``vals`` rows) of a job folder; ``payload``: its metrics.json as just written."""
     folder = Path(os.path.realpath(folder))
     mark = marker(folder) if mark is None else mark
-    sweep = folder.parent if (folder.parent / "multirun.yaml").is_file() else None
+    sweep = folder.parent if is_sweep(folder.parent) else None
     row = {"path": str(folder), "sweep": None if sweep is None else str(sweep),
            "job": job_number(folder) if sweep is not None else None, "marker": mark.name, "mtime_ns": mark.mtime_ns,
            "size": mark.size, "host": None, "pid": None, "started": None, "heartbeat": None, "beat_every": None,
