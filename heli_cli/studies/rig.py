@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 
+from heli_cli.sim.trajectory import STATUSES
 from heli_cli.sinks.markup import Raw, md_bold, md_escape, md_table
 from heli_cli.sinks.run_folder import saturation_limits
 from heli_cli.studies.runs import choice, load_jobs
@@ -356,7 +357,7 @@ def rig(context) -> None:
     from heli_cli.tables import export
 
     table = context.table
-    table = table[table["status"].isin(("ok", "diverged", "barrier_crossed", "solver_failed"))]
+    table = table[table["status"].isin(STATUSES)]
     swept = set(swept_keys(context.study.overrides))
     out = context.out_dir
     if PULSE_KEY in swept and len(table):

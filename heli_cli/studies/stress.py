@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from heli_cli.overrides import key_of, value_of
+from heli_cli.sim.trajectory import STATUSES
 from heli_cli.sinks.markup import md_bold, md_table
 from heli_cli.sinks.run_folder import load_config_snapshot
 from heli_cli.studies.claims import CLAIM_COLUMNS
@@ -352,7 +353,7 @@ def stress(context) -> None:
                    f"before it), got {keys}; no frontier")
         return
     table = context.table
-    table = table[table["status"].isin(("ok", "diverged", "barrier_crossed", "solver_failed"))]
+    table = table[table["status"].isin(STATUSES)]
     variant_key, labels = VARIANT_KEY, None
     if len(keys) == 2:  # a frontier per controller and value of the grouping key
         group = keys.pop(0)

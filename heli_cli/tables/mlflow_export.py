@@ -56,14 +56,14 @@ from urllib.parse import unquote, urlparse
 
 from heli_cli.errors import KeyedError
 from heli_cli.overrides import label as overrides_label
+from heli_cli.sim.trajectory import STATUSES
 from heli_cli.sinks import run_folder
 from heli_cli.sinks.run_folder import CORRUPT, MISSING, SWEEP_MARKER, TABLE_NAMES, job_number, read_payload
 from heli_cli.tables.collect import FAILED, effective_value, find_jobs, read_job
 
 EXTRA = "install the extra: pip install 'heli[mlflow]' (from a checkout: pip install -e '.[mlflow]')"
 #: heli status -> MLflow run status.
-RUN_STATUS = {"ok": "FINISHED", "diverged": "FINISHED", "barrier_crossed": "FINISHED", "solver_failed": "FINISHED",
-              "error": "FAILED", "interrupted": "KILLED"}
+RUN_STATUS = {**dict.fromkeys(STATUSES, "FINISHED"), "error": "FAILED", "interrupted": "KILLED"}
 #: Bare words MLflow reads as remote services, not as folder names.
 _REMOTE_WORDS = ("databricks", "databricks-uc", "uc")
 _NAME = re.compile(r"[^/\w.\- :]")  # what MLflow allows in param and metric names
