@@ -138,7 +138,7 @@ def test_monte_carlo_report_has_wall_time_and_next_commands(tmp_path, monkeypatc
 
 def test_sweep_job_lines_count_k_of_n_and_resume_keeps_the_count(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    result = CliRunner().invoke(app, ["run", "-m", "case=1,2,3", "sim.T=0.05", "rerun.enabled=false", "hydra.sweep.dir=sw"])
+    result = CliRunner().invoke(app, ["run", "-m", "disturbance.scale=0.5,0.75,1", "sim.T=0.05", "rerun.enabled=false", "hydra.sweep.dir=sw"])
     assert result.exit_code == 0, result.output
     assert JOBS_ENV not in os.environ  # Hydra set it around each job only
     jobs = sorted(p.name for p in (tmp_path / "sw").iterdir() if p.is_dir())

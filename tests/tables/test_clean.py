@@ -35,7 +35,7 @@ def heli(*args: str):
 def made_sweep(tmp_path_factory):
     base = tmp_path_factory.mktemp("clean_sweep")
     with contextlib.chdir(base):
-        result = heli("run", "-m", "case=1,2,3", "sim.T=0.05", f"hydra.sweep.dir={base / 'sw'}")
+        result = heli("run", "-m", "disturbance.scale=0.5,0.75,1", "sim.T=0.05", f"hydra.sweep.dir={base / 'sw'}")
     assert result.exit_code == 0, result.output
     return base / "sw"
 
