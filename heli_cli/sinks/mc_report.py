@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-from contextlib import contextmanager
 from pathlib import Path
 
 from rich.console import Console
@@ -13,7 +11,7 @@ from rich.table import Table
 from heli_cli.metrics.labels import HEADLINE, LABELS, RUN_LABELS
 from heli_cli.sinks.files import write_json, write_parquet
 from heli_cli.sinks.run_folder import MC_METRICS, MC_SUMMARY
-from heli_cli.sinks.terminal import COMPILING, print_next, value_text
+from heli_cli.sinks.terminal import print_next, progress_bar, value_text
 
 
 def write_study(run_dir: Path, rows, summary: dict) -> None:
@@ -51,18 +49,6 @@ def print_study(summary: dict, title: str, run_dir: str, console: Console | None
     print_next(run_dir, console)
 
 
-@contextmanager
 def study_progress(total: int, compiling: bool = False):
-    """Yield ``update(done)`` advancing a bar over scenarios; silent off a terminal (yields None).
-
-    ``compiling``: the label says the kernel compiles (``terminal.COMPILING``) until the first update.
-    """
-    if not sys.stderr.isatty():
-        yield None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
-
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                  console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(COMPILING if compiling else "Monte Carlo", total=total)
-        yield lambda done: bar.update(task, completed=done, description="Monte Carlo")
+    """``terminal.progress_bar`` over a study's ``total`` scenarios: ``update(done)``, None off a terminal."""
+    return progress_bar(total, "Monte Carlo", compiling, counted=True)

@@ -100,8 +100,9 @@ COMPILING = "compiling the kernel (first run, 3-9 s)"
 
 
 @contextmanager
-def progress_bar(total: float, description: str, compiling: bool = False):
-    """Yield ``update(t)`` that advances a bar to simulated time t [s]; silent off a terminal (yields None).
+def progress_bar(total: float, description: str, compiling: bool = False, counted: bool = False):
+    """Yield ``update(t)`` that advances a bar to simulated time t [s] (``counted``: to t of ``total`` steps, the
+    scenarios of a Monte Carlo study); silent off a terminal (yields None).
 
     ``compiling``: the kernel compiles inside the first simulation call, so the
     bar says so (``COMPILING``, a spinner turning) until the first update, which
@@ -110,10 +111,10 @@ def progress_bar(total: float, description: str, compiling: bool = False):
     if not sys.stderr.isatty():
         yield None
         return
-    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeRemainingColumn
 
-    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                  TextColumn("{task.completed:.1f}/{task.total:.0f} s"), TimeRemainingColumn(),
+    done = MofNCompleteColumn() if counted else TextColumn("{task.completed:.1f}/{task.total:.0f} s")
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), done, TimeRemainingColumn(),
                   console=Console(stderr=True), transient=True) as bar:
         task = bar.add_task(COMPILING if compiling else description, total=total)
         yield lambda t: bar.update(task, completed=t, description=description)
