@@ -100,7 +100,7 @@ def test_a_run_snapshot_is_the_text_hydra_writes(in_tmp):
 def test_a_sweep_jobs_snapshot_is_written_whole_or_not_at_all(in_tmp, monkeypatch):
     """The batched launcher writes ``.hydra/`` through the atomic writer: a refused hydra.yaml leaves no part of it."""
     _refuse_replace(monkeypatch, {"hydra.yaml"}, errno.ENOSPC)
-    done = heli_main("run", "-m", "case=1,2", "sim.T=0.05", "hydra.sweep.dir=s", *QUIET)
+    done = heli_main("run", "-m", "disturbance.scale=0.5,1", "sim.T=0.05", "hydra.sweep.dir=s", *QUIET)
     assert done.returncode == 1 and "Traceback" not in done.stderr, done.stderr
     job = next((in_tmp / "s").glob("0_*"))
     assert (job / ".hydra" / "config.yaml").is_file()
@@ -114,7 +114,7 @@ def test_a_sweep_table_the_disk_refuses_is_one_line_and_the_jobs_stay(in_tmp, mo
     file and the reason, exit 1, the job records as they were."""
     with monkeypatch.context() as patch:
         _refuse_replace(patch, {"metrics.csv"}, errno.ENOSPC)
-        done = heli_main("run", "-m", "case=1,2", "sim.T=0.05", "hydra.sweep.dir=s", *QUIET)
+        done = heli_main("run", "-m", "disturbance.scale=0.5,1", "sim.T=0.05", "hydra.sweep.dir=s", *QUIET)
     assert done.returncode == 1
     _one_error_line(done, "metrics.csv not written", os.strerror(errno.ENOSPC))
     assert (in_tmp / "s" / "metrics.parquet").is_file() and not (in_tmp / "s" / "metrics.csv").exists()
@@ -140,7 +140,7 @@ def test_an_interrupted_sweep_says_its_table_was_not_written(in_tmp, monkeypatch
 
     monkeypatch.setattr(sweep, "call_hydra", interrupted)
     _refuse_replace(monkeypatch, {"metrics.parquet"}, errno.ENOSPC)
-    done = heli_main("run", "-m", "case=1,2", "sim.T=0.05", "hydra.sweep.dir=s", *QUIET)
+    done = heli_main("run", "-m", "disturbance.scale=0.5,1", "sim.T=0.05", "hydra.sweep.dir=s", *QUIET)
     assert done.returncode == 130
     line = _one_error_line(done, "interrupted", "metrics.parquet not written")
     assert "table written" not in line

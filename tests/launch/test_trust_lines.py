@@ -112,7 +112,7 @@ def test_batched_job_stopped_after_its_snapshot_records_the_stop(in_tmp, monkeyp
 
     monkeypatch.setattr(hydra_utils, "env_override", stopped_at_the_second)
     sweep = in_tmp / "sweep"
-    done = heli_main("run", "-m", "case=1,2,3", *SHORT, f"hydra.sweep.dir={sweep}")
+    done = heli_main("run", "-m", "disturbance.scale=0.5,0.75,1", *SHORT, f"hydra.sweep.dir={sweep}")
     assert done.returncode == 130, done.stderr
     statuses = {p.parent.name.split("_")[0]: json.loads(p.read_text())["status"] for p in sweep.glob("*/metrics.json")}
     assert statuses == {"0": "ok", "1": "interrupted"}, statuses
@@ -134,7 +134,7 @@ def test_batched_job_stopped_before_its_snapshot_leaves_no_empty_folder(in_tmp, 
 
     monkeypatch.setattr(hydra_utils, "configure_log", stopped_in_the_second_job)
     sweep = in_tmp / "sweep"
-    done = heli_main("run", "-m", "case=1,2,3", *SHORT, f"hydra.sweep.dir={sweep}")
+    done = heli_main("run", "-m", "disturbance.scale=0.5,0.75,1", *SHORT, f"hydra.sweep.dir={sweep}")
     assert done.returncode == 130, done.stderr
     folders = sorted(p.name.split("_")[0] for p in sweep.iterdir() if p.is_dir())
     assert folders == ["0"], folders

@@ -184,7 +184,7 @@ def test_a_sweep_subdir_must_be_unique_and_inside(in_tmp, subdir):
 
 
 def test_a_sweep_subdir_with_the_job_number_works(in_tmp):
-    result = heli("run", "-m", "case=1,2", "sim.T=0.05", "hydra.sweep.dir=sw", "hydra.sweep.subdir=job${hydra.job.num}", *QUIET)
+    result = heli("run", "-m", "disturbance.scale=0.5,1", "sim.T=0.05", "hydra.sweep.dir=sw", "hydra.sweep.subdir=job${hydra.job.num}", *QUIET)
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in (in_tmp / "sw").glob("job*")) == ["job0", "job1"]
 
@@ -192,7 +192,7 @@ def test_a_sweep_subdir_with_the_job_number_works(in_tmp):
 # 7. reusing a folder -------------------------------------------------------------------------
 
 def test_a_sweep_into_a_used_folder_is_refused_and_resume_is_named(in_tmp):
-    assert heli("run", "-m", "case=1,2", "sim.T=0.05", "hydra.sweep.dir=sw", *QUIET).exit_code == 0
+    assert heli("run", "-m", "disturbance.scale=0.5,1", "sim.T=0.05", "hydra.sweep.dir=sw", *QUIET).exit_code == 0
     before = snapshot(in_tmp / "sw")
     result = heli("run", "-m", "case=1,2,3", "sim.T=0.05", "hydra.sweep.dir=sw", *QUIET)
     assert_one_line_exit_2(result, "is not empty", "heli run --resume")
