@@ -262,7 +262,7 @@ def test_view_does_not_write_through_a_dangling_recording_symlink(tmp_path, monk
 
 def test_view_does_not_write_a_comparison_through_a_dangling_symlink(tmp_path, monkeypatch):
     monkeypatch.setenv("RERUN_CLI_PATH", "/bin/false")
-    done = heli_main("run", "-m", "case=1,2", "sim.T=0.1", "output.summary=false", "hydra.sweep.dir=sw", cwd=tmp_path)
+    done = heli_main("run", "-m", "disturbance.scale=0.5,1", "sim.T=0.1", "output.summary=false", "hydra.sweep.dir=sw", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     comparison = tmp_path / "sw" / "comparison.rrd"
     comparison.unlink(missing_ok=True)

@@ -171,7 +171,7 @@ def test_a_failing_job_does_not_stop_the_sweep_and_resume_reruns_only_it(in_tmp,
 
 
 def test_resume_runs_a_job_that_never_finished(in_tmp):
-    assert heli("run", "-m", "case=1,2", SHORT, "hydra.sweep.dir=sw").exit_code == 0
+    assert heli("run", "-m", "disturbance.scale=0.5,1", SHORT, "hydra.sweep.dir=sw").exit_code == 0
     first, second = jobs_of(in_tmp / "sw")
     (second / "metrics.json").unlink()
     table = heli("table", "sw", "-c", "status", "-f", "csv")
