@@ -25,10 +25,6 @@ RUN_ROOT = Path("outputs") / "runs"
 MULTIRUN_FLAGS = ("-m", "--multirun")
 
 
-def is_multirun(args: list[str]) -> bool:
-    return any(a in MULTIRUN_FLAGS for a in args)
-
-
 def with_folder(args: list[str], key: str, root: Path, overrides: list[str] | None = None) -> tuple[list[str], Path]:
     """The arguments with an explicit, absolute ``key`` (``hydra.sweep.dir`` or ``hydra.run.dir``) and that folder.
 

@@ -65,6 +65,7 @@ class HeliSweeper(Sweeper):
 
         from heli_cli.overrides import split_jobs
         from heli_cli.sinks.files import atomic_path
+        from heli_cli.sinks.run_folder import SWEEP_MARKER
 
         assert self.config is not None and self.launcher is not None and self.hydra_context is not None
         params = [f"{key}={value}" for key, value in self.params.items()]
@@ -72,7 +73,7 @@ class HeliSweeper(Sweeper):
         planned = batches(jobs, self.max_batch_size)
         sweep_dir = Path(self.config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
-        with atomic_path(sweep_dir / "multirun.yaml", key="hydra.sweep.dir") as tmp:
+        with atomic_path(sweep_dir / SWEEP_MARKER, key="hydra.sweep.dir") as tmp:
             tmp.write_text(OmegaConf.to_yaml(self.config), encoding="utf-8")
         returns = []
         first = 0
