@@ -40,7 +40,7 @@ def test_damaged_runs_and_an_existing_overlay_are_left_alone(tmp_path, monkeypat
     """A malformed metrics.json costs only the name, a truncated time series only that run's line,
     and a comparison.rrd already in the sweep folder is never replaced (the new one goes elsewhere)."""
     monkeypatch.chdir(tmp_path)
-    result = CliRunner().invoke(app, ["run", "-m", "case=1,2,3", "sim.T=0.1", "output.summary=false", "hydra.sweep.dir=sw"])
+    result = CliRunner().invoke(app, ["run", "-m", "disturbance.scale=0.5,0.75,1", "sim.T=0.1", "output.summary=false", "hydra.sweep.dir=sw"])
     assert result.exit_code == 0, result.output
     sweep = tmp_path / "sw"
     jobs = sorted(p for p in sweep.iterdir() if p.is_dir() and p.name[0].isdigit())
