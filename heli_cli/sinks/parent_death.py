@@ -82,7 +82,10 @@ def die_with_pool_parent() -> None:
     Read off ``multiprocessing.parent_process()`` when ``multiprocessing`` is imported
     already: a pool's worker imported it to start, and a process that did not is none.
     """
-    mp = sys.modules.get("multiprocessing")
-    parent = mp.parent_process() if mp is not None else None
+    if "multiprocessing" not in sys.modules:
+        return
+    import multiprocessing  # waits while another thread of this process is still importing it
+
+    parent = multiprocessing.parent_process()
     if parent is not None and parent.pid:
         die_with_parent(parent.pid)
