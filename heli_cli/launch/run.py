@@ -8,7 +8,7 @@ only prints what comes back and picks the exit code.
 from __future__ import annotations
 
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from heli_cli.overrides import MAX_JOBS
@@ -89,7 +89,8 @@ class RunRequest:
         if len(given) == 1 and folder.is_absolute() and folder == folder.expanduser():  # fixed already
             return self, folder
         args, folder = with_folder(list(self.args), key, root, overrides=list(self.overrides))
-        return RunRequest.parse(args), folder
+        kept = tuple(o for o in self.overrides if key_of(o) != key)  # what with_folder keeps, then its own override
+        return replace(self, args=tuple(args), overrides=(*kept, args[-1])), folder
 
     def with_args(self, args) -> RunRequest:
         """This request, or a new one for a changed argument list."""

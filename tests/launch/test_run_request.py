@@ -61,3 +61,23 @@ def test_a_folder_fixed_once_is_kept_without_reading_the_list_again(tmp_path):
     assert request.args[-1] == f"hydra.sweep.dir={folder}"
     again, same = request.with_folder("hydra.sweep.dir", tmp_path / "elsewhere")
     assert again is request and same == folder
+
+
+@pytest.mark.parametrize("args", [
+    ["case=1", "sim.T=0.2"],
+    ["case=2", "hydra.run.dir=rel/one", "name=base", "--config-dir", "c"],
+    ["-m", "case=1,2", "hydra.sweep.dir=~/s", "hydra.sweep.dir=x", "-cd", "c", "sim.T=1"],
+])
+def test_a_request_given_its_folder_is_the_request_its_new_argument_list_reads_as(args, tmp_path):
+    key = "hydra.sweep.dir" if "-m" in args else "hydra.run.dir"
+    request, folder = RunRequest.parse(args).with_folder(key, tmp_path)
+    assert request == RunRequest.parse(list(request.args))
+    assert request.overrides[-1] == f"{key}={folder}" and folder.is_absolute()
+
+
+def test_a_single_run_splits_its_command_line_once_in_all(splits, in_tmp):
+    from in_process import heli_main
+
+    done = heli_main("run", "case=1", "sim.T=0.2", "rerun.enabled=false", "output.summary=false", cwd=in_tmp)
+    assert done.returncode == 0, done.stderr
+    assert sum(splits.values()) == 1, splits
