@@ -219,16 +219,18 @@ def _did_you_mean(word: str, allowed: list[str]) -> str:
     return f" (did you mean {nearest[0]}?)" if nearest else ""
 
 
-def check_allowed(args: list[str], study: bool = False, split: tuple | None = None) -> None:
+def check_allowed(args: list[str], study: bool = False, split: tuple | None = None, parsed=None) -> None:
     """The guard alone (``heli_cli.config.guard``), on the override strings: raise ConfigError naming the key.
 
-    ``split``: ``overrides.split_args(args)``, when the caller has it."""
+    ``split``: ``overrides.split_args(args)``, and ``parsed``: Hydra's parse of ``args``
+    (``overrides.parse_hydra_args``), when the caller has them."""
     from heli_cli.config.guard import GuardError, check_overrides_allowed
 
     from heli_cli.config.hydra_args import args_parser
 
     overrides, _, info = split_args(args) if split is None else split
-    parse_hydra_args(args, args_parser())  # an unknown flag, or one without its value
+    if parsed is None:
+        parse_hydra_args(args, args_parser())  # an unknown flag, or one without its value
     if info:
         return
     try:

@@ -7,8 +7,11 @@ only prints what comes back and picks the exit code.
 
 from __future__ import annotations
 
+import argparse
+
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
 from heli_cli.overrides import MAX_JOBS
@@ -35,6 +38,15 @@ class RunRequest:
         quoted = quote_case(list(args))
         overrides, flags, prints = split_args(quoted)
         return cls(tuple(quoted), tuple(overrides), flags, prints)
+
+    @cached_property
+    def hydra_args(self):
+        """Hydra's parse of the list (its ``argparse`` namespace, ``overrides.parse_hydra_args``), made once; raises
+        KeyedError naming a flag Hydra does not know or one without its value."""
+        from heli_cli.config.hydra_args import args_parser
+        from heli_cli.overrides import parse_hydra_args
+
+        return parse_hydra_args(list(self.args), args_parser())
 
     @property
     def multirun(self) -> bool:
@@ -90,7 +102,11 @@ class RunRequest:
             return self, folder
         args, folder = with_folder(list(self.args), key, root, overrides=list(self.overrides))
         kept = tuple(o for o in self.overrides if key_of(o) != key)  # what with_folder keeps, then its own override
-        return replace(self, args=tuple(args), overrides=(*kept, args[-1])), folder
+        request = replace(self, args=tuple(args), overrides=(*kept, args[-1]))
+        if "hydra_args" in vars(self):  # parsed already: the same flags, and these overrides in their order
+            parsed = {**vars(self.hydra_args), "overrides": list(request.overrides)}
+            vars(request)["hydra_args"] = argparse.Namespace(**parsed)
+        return request, folder
 
     def with_args(self, args) -> RunRequest:
         """This request, or a new one for a changed argument list."""
@@ -168,7 +184,8 @@ def prepare(request, resume: Path | None = None, checked=None, max_jobs: int = M
         args = check_overrides(list(request.args), on_job=same.checked, max_jobs=max_jobs, split=split)
         same.warn()
         return request.with_args(args)
-    check_allowed(list(request.args), split=split)  # a single run is composed and checked once, by run_single
+    # the guard on the overrides; a single run is composed and checked once, by run_single
+    check_allowed(list(request.args), split=split, parsed=request.hydra_args)
     return request
 
 
@@ -202,7 +219,8 @@ def run_single(request: RunRequest) -> RunOutcome:
 
     request, run_dir = request.with_folder("hydra.run.dir", sweep.RUN_ROOT)
     try:
-        with SingleRun(list(request.args)) as single:  # composed, its Hydra node checked and its plan built: bad input stops here
+        # composed, its Hydra node checked and its plan built: bad input stops here
+        with SingleRun(list(request.args), parsed=request.hydra_args) as single:
             with claim(run_dir, "hydra.run.dir"):  # removed again only if this process made it and nothing was written
                 try:
                     result = single.run()

@@ -265,7 +265,8 @@ class RunCallbacks:
 class SingleRun:
     """One run composed and checked once: ``heli run`` composes its config a single time.
 
-    ``SingleRun(args)`` composes the config with its ``hydra`` node (what Hydra's
+    ``SingleRun(args, parsed)`` (``parsed``: Hydra's parse of ``args``, when the caller
+    has it: ``launch.run.RunRequest.hydra_args``) composes the config with its ``hydra`` node (what Hydra's
     ``Hydra.run`` composes), checks the Hydra node (``guard.check_hydra_node``) and
     builds the run plan, raising ConfigError before any folder exists. ``run()``
     then does the rest of ``Hydra.run`` on that same config: logging, callbacks,
@@ -274,7 +275,7 @@ class SingleRun:
     it as a context manager (Hydra's global state is cleared on leaving).
     """
 
-    def __init__(self, args: list[str]):
+    def __init__(self, args: list[str], parsed=None):
         from hydra.core.global_hydra import GlobalHydra
         from hydra.types import RunMode
         from omegaconf import open_dict, read_write
@@ -287,7 +288,7 @@ class SingleRun:
         from heli_cli.errors import ConfigError
         from heli_cli.overrides import parse_hydra_args
 
-        parsed = parse_hydra_args(args, args_parser())
+        parsed = parse_hydra_args(args, args_parser()) if parsed is None else parsed
         try:
             self.app, self.config_name = _hydra(parsed)
             self.cfg = self.app.compose_config(config_name=self.config_name, overrides=[*parsed.overrides, "hydra.mode=RUN"],

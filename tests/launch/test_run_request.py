@@ -81,3 +81,32 @@ def test_a_single_run_splits_its_command_line_once_in_all(splits, in_tmp):
     done = heli_main("run", "case=1", "sim.T=0.2", "rerun.enabled=false", "output.summary=false", cwd=in_tmp)
     assert done.returncode == 0, done.stderr
     assert sum(splits.values()) == 1, splits
+
+
+def test_a_folder_fixed_after_the_parse_keeps_it_equal_to_a_parse_of_the_new_list(tmp_path):
+    from heli_cli.config.hydra_args import args_parser
+    from heli_cli.overrides import parse_hydra_args
+
+    first = RunRequest.parse(["case=2", "--config-dir", "c", "hydra.run.dir=rel", "name=b", "-cn", "config"])
+    first.hydra_args  # parsed before the folder is fixed, as heli run's check does
+    request, _ = first.with_folder("hydra.run.dir", tmp_path)
+    assert vars(request.hydra_args) == vars(parse_hydra_args(list(request.args), args_parser()))
+
+
+def test_a_single_run_reads_its_flags_with_hydras_parser_once(monkeypatch, in_tmp):
+    from heli_cli import overrides
+    from heli_cli.config import compose
+    from in_process import heli_main
+
+    calls = []
+    real = overrides.parse_hydra_args
+
+    def counted(args, parser):
+        calls.append(list(args))
+        return real(args, parser)
+
+    monkeypatch.setattr(overrides, "parse_hydra_args", counted)
+    monkeypatch.setattr(compose, "parse_hydra_args", counted)
+    done = heli_main("run", "case=1", "sim.T=0.2", "rerun.enabled=false", "output.summary=false", cwd=in_tmp)
+    assert done.returncode == 0, done.stderr
+    assert len(calls) == 1, calls

@@ -147,7 +147,7 @@ def test_an_error_a_signal_left_behind_is_reported_as_the_stop(in_tmp, monkeypat
     from heli_cli.errors import ConfigError
     from heli_cli.launch.task import SingleRun
 
-    def composition_stopped(self, args):
+    def composition_stopped(self, args, parsed=None):
         try:
             raise KeyboardInterrupt  # what cli.common.signals_interrupt raises inside the library's read
         finally:
