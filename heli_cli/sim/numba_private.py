@@ -14,13 +14,12 @@ How, with numba's public names only: ``load_cached`` compiles the dispatcher
 for the types of its call's arguments (``Dispatcher.typeof_pyval``, then
 ``Dispatcher.compile``, the two steps of a first call) while the dispatcher's
 target context (``Dispatcher.targetctx``) has its ``refresh`` shadowed, once, by
-the runtime's initialisation. The shadow removes itself when called, and in
-every case when the load ends, and it stands only while this thread holds
-numba's compiler lock (``numba.core.compiler_lock.global_compiler_lock``, which
-every compilation takes): no other compilation can meet it. When the cache
-misses, numba compiles, and its compiler refreshes the context itself (the
-shadow is gone by then), so any code compiled in the process gets the full
-context. The cached machine code is the same bytes either way.
+the runtime's initialisation. The shadow acts once, in the loading thread only,
+and is removed in every case when the load ends: a compilation in another thread
+meanwhile, and the loading thread's own compiler after a miss, get the full
+refresh, so any code compiled in the process gets the full context. heli's loads
+take one lock of heli's own, so two of them never share a shadow. The cached
+machine code is the same bytes either way.
 
 What it relies on, checked against numba ``CHECKED_NUMBA`` (the pin in
 pyproject.toml) by tests/sim/test_numba_private.py: that numba's cache load
@@ -31,10 +30,13 @@ numba's own.
 
 from __future__ import annotations
 
+import threading
+
 import numba
-from numba.core.compiler_lock import global_compiler_lock
 from numba.core.runtime import rtsys
 
+#: Held by each ``load_cached``: one shadowed refresh at a time on numba's shared target context.
+_LOADING = threading.Lock()
 #: The numba releases this module was checked against: (lowest, first one not checked), as pinned in pyproject.toml.
 CHECKED_NUMBA = ((0, 60), (0, 69))
 
@@ -55,12 +57,17 @@ def load_cached(dispatcher, args: tuple) -> bool:
     if not numba_is_checked() or dispatcher.stats.cache_path is None:
         return False
     context = dispatcher.targetctx
+    loader = threading.get_ident()
+    shadowed = [True]  # until the load's own refresh
 
     def initialise_runtime_instead() -> None:
-        vars(context).pop("refresh", None)  # once: the compiler's own refresh, after a miss, is the full one
-        rtsys.initialize(context)  # what the cached code calls into (NRT_*); safe to call repeatedly
+        if shadowed[0] and threading.get_ident() == loader:
+            shadowed[0] = False
+            rtsys.initialize(context)  # what the cached code calls into (NRT_*); safe to call repeatedly
+        else:  # another thread's compilation, or this one's after a miss: the full refresh
+            type(context).refresh(context)
 
-    with global_compiler_lock:
+    with _LOADING:
         signature = tuple(dispatcher.typeof_pyval(arg) for arg in args)
         context.refresh = initialise_runtime_instead
         try:

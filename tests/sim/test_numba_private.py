@@ -44,12 +44,11 @@ def test_the_checked_range_is_read_by_major_and_minor(version, checked):
 
 def test_numba_still_refreshes_first_when_it_loads_and_again_when_it_compiles():
     """``load_cached`` relies on these: the cache load's first statement is the context's refresh (the one it
-    shadows), a dispatcher loads under the compiler lock with its ``targetctx``, and the compiler refreshes."""
+    shadows), a dispatcher loads with its ``targetctx``, and the compiler refreshes."""
     load = ast.parse(textwrap.dedent(inspect.getsource(FunctionCache.load_overload))).body[0]
     statements = [s for s in load.body if not (isinstance(s, ast.Expr) and isinstance(s.value, ast.Constant))]
     assert ast.unparse(statements[0]) == "target_context.refresh()", ast.unparse(load)
     compile_ = inspect.getsource(Dispatcher.compile)
-    assert "scope.enter_context(global_compiler_lock)" in compile_
     assert "self._cache.load_overload(sig, self.targetctx)" in compile_
     assert "targetctx.refresh()" in inspect.getsource(CompilerBase.__init__)
     assert "refresh" not in vars(CPUContext) or callable(vars(CPUContext)["refresh"])
@@ -115,8 +114,8 @@ def test_a_loaded_signature_or_a_function_without_disk_cache_is_left_to_numba(tm
 
 
 def test_loads_from_threads_and_a_compile_beside_them_each_get_what_they_need(tmp_path, refreshes):
-    """The shadowed refresh stands only under numba's compiler lock: a compilation in another thread meanwhile
-    gets the full refresh, and threads loading the same function at once load it once."""
+    """The shadowed refresh acts only in the loading thread: a compilation in another thread meanwhile gets the
+    full refresh, and threads loading the same function at once load it once."""
     import threading
 
     from numba import njit
