@@ -9,6 +9,7 @@ raises the limit (``heli run --max-jobs N``).
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,12 +34,13 @@ class _Composer:
     group by the groups Hydra's config loader lists, so the result is Hydra's, key for key.
     """
 
-    def __init__(self, config_name: str, search_path: list[str]):
+    def __init__(self, config_name: str, search_path: list[str], keep=None):
         from hydra.core.global_hydra import GlobalHydra
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
         self.config_name = config_name
-        self.search_path = search_path
+        self.search_path = search_path  #: the launch's Hydra overrides, composed before each set of choices
+        self.keep = keep  #: called with each set of choices' ``composition_key`` and its pickled config, or None
         self.parser = OverridesParser.create()
         self.loader = GlobalHydra.instance().config_loader()
         self.groups: dict[str, bool] = {}
@@ -90,7 +92,7 @@ class _Composer:
     def _compose(self, overrides: list[str]):
         import pickle
 
-        from hydra import compose
+        from hydra.types import RunMode
         from omegaconf import open_dict
 
         from heli_cli.config.apply import apply_overrides
@@ -100,10 +102,17 @@ class _Composer:
         choices = tuple(o.input_line for o in parsed if self._is_group(o))
         values = [o for o in parsed if not self._is_group(o)]
         if choices not in self.bases:
-            base = compose(config_name=self.config_name, overrides=[*choices, *self.search_path], return_hydra_config=True)
+            # the very composition the sweep's launcher makes of these choices (config_name, overrides, app)
+            overrides_ = [*self.search_path, *choices]
+            key = composition_key(self.loader, self.config_name, overrides_)
+            base = self.loader.load_configuration(config_name=self.config_name, overrides=overrides_,
+                                                  run_mode=RunMode.RUN, from_shell=False)
             check_hydra_node(base.hydra)  # a group option from a user's --config-dir may set hydra.* too
             self.directions = base.hydra.sweeper.get("direction")
             self.launchers[choices] = str(base.hydra.launcher.get("_target_", ""))
+            if self.keep is not None:
+                self.keep(key, tuple((name, os.environ.get(name)) for name in base.hydra.job.env_copy),
+                          pickle.dumps(base))
             with open_dict(base):
                 del base["hydra"]
             self.bases[choices] = pickle.dumps(base)  # a pickled copy loads faster than a deepcopy
@@ -164,6 +173,14 @@ class _Composer:
         experiment, study = check_plan(cfg, check_keys=appends or choices not in self.keys_checked)
         self.keys_checked.add(choices)
         return CheckedJob(overrides, self.plain.job(choices, values), experiment, study, self.launchers.get(choices, ""))
+
+
+def composition_key(loader, config_name: str, overrides: list[str]) -> tuple:
+    """What Hydra's ``load_configuration`` result depends on, but for the environment (``hydra.job.env_copy``):
+    the config name, the override list in order, the loader's search path and the working directory
+    (``hydra.runtime.cwd``). A kept composition serves only a composition with the same key."""
+    path = tuple((element.provider, element.path) for element in loader.get_search_path().get_path())
+    return config_name, tuple(overrides), path, os.getcwd()
 
 
 @dataclass(frozen=True)
@@ -240,7 +257,7 @@ def check_allowed(args: list[str], study: bool = False, split: tuple | None = No
 
 
 def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs: int = MAX_JOBS,
-                    split: tuple | None = None) -> list[str]:
+                    split: tuple | None = None, launch_tail: tuple[str, ...] = (), keep=None) -> list[str]:
     """Check every job the arguments describe before anything runs; raise KeyedError on the first bad one.
 
     First the guard (``heli_cli.config.guard``: no ``_target_``, no deletions, only
@@ -254,14 +271,18 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
     bounds instead (``overrides.search_bounds``), and its ``objective`` must be set.
     ``on_job``: called with each job's ``CheckedJob`` as it passes (``launch.checked_sweep.CheckedSweep.checked``);
     ``split``: ``overrides.split_args(args)``, when the caller has it (``launch.run.RunRequest``).
+    Each set of group choices is composed as the sweep's launcher composes it: in Hydra's app of the launch
+    (``hydra_private.hydra_app``), after the Hydra overrides of ``args`` and ``launch_tail`` (what the launch
+    appends: ``hydra.mode=MULTIRUN``); ``keep``: called with its ``composition_key``, the values of its
+    ``hydra.job.env_copy`` variables and the pickled config (``launch.checked_sweep.CheckedSweep.keep``).
 
     Returns ``args`` with every ``glob(...)`` written out as its options (what
     Hydra's sweeper will make of it), for the launch.
     """
-    from hydra import initialize_config_module
     from hydra.core.global_hydra import GlobalHydra
 
     from heli_cli.config.guard import GuardError
+    from heli_cli.config.hydra_private import hydra_app
     from heli_cli.config.schema import register
 
     split = split_args(args) if split is None else split
@@ -272,41 +293,38 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
     register()
     config_name = flags.get("--config-name") or flags.get("-cn") or "config"
     config_dir = flags.get("--config-dir") or flags.get("-cd")
-    search_path = []
-    if config_dir:
-        if not Path(config_dir).is_dir():
-            raise ConfigError("--config-dir", f"not a folder: {config_dir}")
-        search_path.append(f"hydra.searchpath=[file://{Path(config_dir).resolve()}]")
+    if config_dir and not Path(config_dir).is_dir():
+        raise ConfigError("--config-dir", f"not a folder: {config_dir}")
     # the Hydra settings compose with every set of group choices: hydra/launcher=nope or
     # hydra.launcher.n_jobs=two is refused here, and check_hydra_node sees the launcher they choose
-    search_path += [o for o in overrides if is_hydra(o)]
+    search_path = [*(o for o in overrides if is_hydra(o)), *launch_tail]
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_module(config_module="heli_cli.conf", version_base="1.3"):
-            composer = _Composer(config_name, search_path)
-            expanded = composer.expand_globs(overrides)
-            own = [o for o in expanded if not is_hydra(o)]
-            search = search_sweeper(expanded) is not None
-            jobs = sweep_job_count(expanded)
-            if jobs > max_jobs:
-                raise KeyedError("--max-jobs", f"the sweep has {jobs:,} jobs, more than the limit of {max_jobs:,}; "
-                                               f"check its values, or pass --max-jobs {jobs} to run them all")
-            combos = search_bounds(own) if search else split_jobs(own)
-            if search:
-                _check_objective(composer.compose(combos[0]), composer.directions)
-            with _check_progress(len(combos)) as advance:
-                for combo in combos:
-                    try:
-                        checked = composer.check(combo)
-                    except ConfigError:
-                        raise
-                    except GuardError as exc:
-                        raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
-                    except Exception as exc:
-                        raise ConfigError("override", one_line(exc)) from exc
-                    if on_job is not None:
-                        on_job(checked)
-                    advance()
+        hydra_app("pkg://heli_cli.conf", config_dir or None)
+        composer = _Composer(config_name, search_path, keep=keep)
+        expanded = composer.expand_globs(overrides)
+        own = [o for o in expanded if not is_hydra(o)]
+        search = search_sweeper(expanded) is not None
+        jobs = sweep_job_count(expanded)
+        if jobs > max_jobs:
+            raise KeyedError("--max-jobs", f"the sweep has {jobs:,} jobs, more than the limit of {max_jobs:,}; "
+                                           f"check its values, or pass --max-jobs {jobs} to run them all")
+        combos = search_bounds(own) if search else split_jobs(own)
+        if search:
+            _check_objective(composer.compose(combos[0]), composer.directions)
+        with _check_progress(len(combos)) as advance:
+            for combo in combos:
+                try:
+                    checked = composer.check(combo)
+                except ConfigError:
+                    raise
+                except GuardError as exc:
+                    raise ConfigError(exc.key, str(exc).removeprefix(f"{exc.key}: ")) from exc
+                except Exception as exc:
+                    raise ConfigError("override", one_line(exc)) from exc
+                if on_job is not None:
+                    on_job(checked)
+                advance()
     except KeyedError:
         raise
     except Exception as exc:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 
-from heli_cli.config.compose import _Composer
+from heli_cli.config.compose import _Composer, composition_key
 from heli_cli.config.plain import PlainJobs, strings
 
 
@@ -26,14 +26,17 @@ class SweepComposer(_Composer):
     and each job gets a copy with its values applied and those two keys set as Hydra sets them.
     ``tests/launch/test_batched_launcher.py`` checks the result against ``load_sweep_config`` key for key.
     Job lists with a Hydra override (never made by the basic sweeper) go to Hydra's own loader.
+    ``kept``: a set of choices that ``heli run``'s check composed with the same inputs (``compose.composition_key``)
+    is taken from it (``launch.checked_sweep.CheckedSweep``), not composed again.
     """
 
-    def __init__(self, config_loader, master_config):
+    def __init__(self, config_loader, master_config, kept=None):
         from omegaconf import OmegaConf
 
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
         self.master = master_config
+        self.kept = kept  #: what ``heli run``'s check composed (``launch.checked_sweep.CheckedSweep.composed``), or None
         self.loader = config_loader
         self.config_name = master_config.hydra.job.config_name
         self.hydra_overrides = list(OmegaConf.to_container(master_config.hydra.overrides.hydra))
@@ -259,9 +262,12 @@ class SweepComposer(_Composer):
         choices = tuple(o.input_line for o in parsed if self._is_group(o))
         values = [o for o in parsed if not self._is_group(o)]
         if choices not in self.bases:
-            base = self.loader.load_configuration(config_name=self.config_name, overrides=[*self.hydra_overrides, *choices],
-                                                  run_mode=RunMode.RUN)
-            self.bases[choices] = (pickle.dumps(base), pickle.dumps(_without_hydra(base)))
+            overrides_ = [*self.hydra_overrides, *choices]
+            kept = None if self.kept is None else self.kept.composed(composition_key(self.loader, self.config_name,
+                                                                                     overrides_))
+            base = pickle.loads(kept) if kept is not None else self.loader.load_configuration(
+                config_name=self.config_name, overrides=overrides_, run_mode=RunMode.RUN)
+            self.bases[choices] = (kept or pickle.dumps(base), pickle.dumps(_without_hydra(base)))
         full = pickle.loads(self.bases[choices][0])
         apply_overrides(full, values)
         job = self._job(choices, values) if job else None

@@ -36,6 +36,9 @@ log = logging.getLogger(__name__)
 #: Simulations started before the launch at most: the batched launcher's own look-ahead (2 x its window of 8),
 #: so memory stays what the launcher holds anyway.
 EARLY_JOBS = 16
+#: Sets of group choices whose composed config (with its ``hydra`` node) the check keeps for the launcher at most
+#: (a pickle of about 28 kB each: 7 MB at most); the launcher composes the others itself.
+KEPT_CONFIGS = 256
 #: Jobs whose experiment the check keeps for the launcher at most (about 13 kB each, a seed's RBF centres most of
 #: it: 13 MB at most); a longer sweep's later jobs are built again by the launcher, so memory stays flat beyond.
 KEPT_PLANS = 1024
@@ -78,6 +81,7 @@ class CheckedSweep:
         self.kept = KEPT_PLANS if kept is None else kept
         self.checked_jobs: set[tuple[str, ...]] = set()
         self.plans: dict[tuple[str, ...], CheckedPlan] = {}
+        self.configs: dict[tuple, tuple[tuple, bytes]] = {}  #: per ``compose.composition_key``: (env, pickled config)
         self.started = 0  #: early simulations sent
 
     @property
@@ -115,6 +119,19 @@ class CheckedSweep:
                 log.debug("no early simulation for %s", key, exc_info=True)
         self.plans[key] = CheckedPlan(job.plain, job.experiment, job.study, future)
 
+    def keep(self, key: tuple, env: tuple, config: bytes) -> None:
+        """Hydra's config that the check composed with ``key`` (``config.compose.composition_key``), pickled, and the
+        values ``env`` of its ``hydra.job.env_copy`` variables then; one of the first ``KEPT_CONFIGS``."""
+        if len(self.configs) < KEPT_CONFIGS:
+            self.configs[key] = (env, config)
+
+    def composed(self, key: tuple) -> bytes | None:
+        """The pickled config the check composed with this same ``key`` in this same environment, or None."""
+        import os
+
+        env, config = self.configs.get(key, ((), None))
+        return config if all(os.environ.get(name) == value for name, value in env) else None
+
     def was_checked(self, overrides) -> bool:
         """Whether the check passed this override list (the sweeper then need not compose it again)."""
         return tuple(overrides) in self.checked_jobs
@@ -139,6 +156,7 @@ class CheckedSweep:
         for entry in self.plans.values():
             entry.cancel()
         self.plans.clear()
+        self.configs.clear()
 
 
 def _run_job():

@@ -181,7 +181,11 @@ def prepare(request, resume: Path | None = None, checked=None, max_jobs: int = M
     if request.multirun:
         # every combination and the Hydra settings, before any folder is made or any job starts
         same = SameJobs(request.search, then=None if checked is None else checked.checked)  # two jobs of one config
-        args = check_overrides(list(request.args), on_job=same.checked, max_jobs=max_jobs, split=split)
+        # composed as the launch composes them (its folder, job count and mode), for the launcher to take as they are
+        request, _ = sweep.launch_request(request)
+        args = check_overrides(list(request.args), on_job=same.checked, max_jobs=max_jobs,
+                               split=(list(request.overrides), request.flags, request.prints),
+                               launch_tail=(sweep.MULTIRUN_MODE,), keep=None if checked is None else checked.keep)
         same.warn()
         return request.with_args(args)
     # the guard on the overrides; a single run is composed and checked once, by run_single

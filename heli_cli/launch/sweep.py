@@ -150,6 +150,25 @@ def call_hydra(args: list[str], config_errors: bool = False, checked=None) -> in
     return 0
 
 
+#: What ``launch.task.launch`` appends to a multirun's overrides: the last of its ``hydra.overrides.hydra``.
+MULTIRUN_MODE = "hydra.mode=MULTIRUN"
+
+
+def launch_request(request, root: Path = SWEEP_ROOT):
+    """``(request, sweep folder)``: the request as ``run_sweep`` hands it to Hydra, its ``hydra.sweep.dir`` fixed
+    (``RunRequest.with_folder``) and, when the sweep's jobs can be counted, their number for the k/N of each job
+    line (Hydra's run_job sets it around the task wherever the job runs, then restores it). The check composes
+    with the same list (``launch.run.prepare``); a request made by it comes back as it is."""
+    from heli_cli.environment import JOBS_ENV
+
+    request, sweep_dir = request.with_folder("hydra.sweep.dir", root)
+    expected = request.expected_jobs
+    line = f"++hydra.job.env_set.{JOBS_ENV}={expected}"
+    if expected is not None and request.args[-1:] != (line,):
+        request = request.with_args([*request.args, line])
+    return request, sweep_dir
+
+
 def run_sweep(request, root: Path = SWEEP_ROOT, checked=None) -> SweepOutcome:
     """Claim the sweep folder, launch the multirun, then write ``metrics.parquet``/``metrics.csv`` whatever happened.
 
@@ -163,16 +182,12 @@ def run_sweep(request, root: Path = SWEEP_ROOT, checked=None) -> SweepOutcome:
     from heli_cli.sinks.folders import claim
     from heli_cli.sinks.run_folder import SWEEP_MARKER
     from heli_cli.tables.collect import FAILED
-    from heli_cli.environment import JOBS_ENV
     from heli_cli.launch.resume import RESUME_OVERRIDE
     from heli_cli.launch.callbacks import caller_writes_table
 
-    request, sweep_dir = request.with_folder("hydra.sweep.dir", root)
+    request, sweep_dir = launch_request(request, root)
     outcome = SweepOutcome(sweep_dir=sweep_dir, expected=request.expected_jobs)
     args = list(request.args)
-    if outcome.expected is not None:
-        # the k/N of each job line: Hydra's run_job sets it around the task wherever the job runs, then restores it
-        args = [*args, f"++hydra.job.env_set.{JOBS_ENV}={outcome.expected}"]
     with claim(sweep_dir, "hydra.sweep.dir", sweep_marker=SWEEP_MARKER, resume=RESUME_OVERRIDE in args):
         try:
             with caller_writes_table():  # below, once

@@ -38,9 +38,12 @@ class BatchedLauncher(Launcher):
         configure_log(self.config.hydra.hydra_logging, self.config.hydra.verbose)
         Path(str(self.config.hydra.sweep.dir)).mkdir(parents=True, exist_ok=True)
         log.info(f"Launching {len(job_overrides)} jobs locally, batched")
+        from heli_cli.config.sweep_compose import SweepComposer
         from heli_cli.sinks.run_folder import COMPARISON
 
+        checked = getattr(self.task_function, "ahead", None)  # launch.checked_sweep.CheckedSweep
+        composer = self.composer if self.composer is not None else SweepComposer(
+            self.hydra_context.config_loader, self.config, kept=checked)
         return run_jobs(self.hydra_context, self.task_function, self.config, job_overrides, initial_job_idx,
-                        window=self.window, threads=self.threads, composer=self.composer,
-                        checked=getattr(self.task_function, "ahead", None),  # launch.checked_sweep.CheckedSweep
+                        window=self.window, threads=self.threads, composer=composer, checked=checked,
                         comparison=Path(str(self.config.hydra.sweep.dir)) / COMPARISON)

@@ -92,7 +92,7 @@ class HeliSweeper(Sweeper):
 
         assert self.config is not None and self.hydra_context is not None
         ahead = getattr(getattr(self.launcher, "task_function", None), "ahead", None)
-        composer = SweepComposer(self.hydra_context.config_loader, self.config)
+        composer = SweepComposer(self.hydra_context.config_loader, self.config, kept=ahead)
         for overrides in batch:
             if ahead is None or not ahead.was_checked(overrides):
                 composer.validate(list(overrides))
