@@ -1,6 +1,6 @@
 """Check command-line overrides before Hydra runs anything.
 
-Every combination of a sweep is composed with ``hydra.compose`` and built into
+Every combination of a sweep is composed with Hydra's config loader and built into
 an experiment, so that a typo or an out-of-range value is reported as one line
 naming the key, before any run folder is created or any job starts. A sweep of
 more than ``MAX_JOBS`` jobs (counted, not made) is refused unless the caller
@@ -28,7 +28,7 @@ class _Composer:
 
     Hydra composes the defaults list (config-group choices) and then applies the
     value overrides to the merged config in struct mode. This does the same two
-    steps, composing once per set of group choices (``hydra.compose``) and
+    steps, composing once per set of group choices (Hydra's ``load_configuration``, as the launch composes it) and
     applying each list's value overrides to a copy (``config.apply``), with the
     overrides parsed by Hydra's ``OverridesParser`` and a key told from a config
     group by the groups Hydra's config loader lists, so the result is Hydra's, key for key.

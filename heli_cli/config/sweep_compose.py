@@ -36,7 +36,7 @@ class SweepComposer(_Composer):
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
         self.master = master_config
-        self.kept = kept  #: what ``heli run``'s check composed (``launch.checked_sweep.CheckedSweep.composed``), or None
+        self.kept = kept  #: what ``heli run``'s check composed (``launch.checked_sweep.CheckedSweep``), or None
         self.loader = config_loader
         self.config_name = master_config.hydra.job.config_name
         self.hydra_overrides = list(OmegaConf.to_container(master_config.hydra.overrides.hydra))
