@@ -167,6 +167,7 @@ def prepare(request, resume: Path | None = None, checked=None, max_jobs: int = M
     from heli_cli.config.same_jobs import SameJobs
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import resume_args
+    from heli_cli.launch.task import MULTIRUN_MODE
 
     if not isinstance(request, RunRequest):
         request = RunRequest.parse(request)
@@ -185,7 +186,7 @@ def prepare(request, resume: Path | None = None, checked=None, max_jobs: int = M
         request, _ = sweep.launch_request(request)
         args = check_overrides(list(request.args), on_job=same.checked, max_jobs=max_jobs,
                                split=(list(request.overrides), request.flags, request.prints),
-                               launch_tail=(sweep.MULTIRUN_MODE,), keep=None if checked is None else checked.keep)
+                               launch_tail=(MULTIRUN_MODE,), keep=None if checked is None else checked.keep)
         same.warn()
         return request.with_args(args)
     # the guard on the overrides; a single run is composed and checked once, by run_single

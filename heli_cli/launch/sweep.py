@@ -150,10 +150,6 @@ def call_hydra(args: list[str], config_errors: bool = False, checked=None) -> in
     return 0
 
 
-#: What ``launch.task.launch`` appends to a multirun's overrides: the last of its ``hydra.overrides.hydra``.
-MULTIRUN_MODE = "hydra.mode=MULTIRUN"
-
-
 def launch_request(request, root: Path = SWEEP_ROOT):
     """``(request, sweep folder)``: the request as ``run_sweep`` hands it to Hydra, its ``hydra.sweep.dir`` fixed
     (``RunRequest.with_folder``) and, when the sweep's jobs can be counted, their number for the k/N of each job

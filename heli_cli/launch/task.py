@@ -33,6 +33,10 @@ register_plugins()
 
 CONFIG_PATH, CONFIG_NAME = "pkg://heli_cli.conf", "config"
 
+#: What ``launch`` appends to a multirun's overrides: the last of its ``hydra.overrides.hydra``, which the check of
+#: its jobs composes with too (``launch.run.prepare``).
+MULTIRUN_MODE = "hydra.mode=MULTIRUN"
+
 if not OmegaConf.has_resolver("heli_slug"):
     OmegaConf.register_new_resolver("heli_slug", slug)
 
@@ -196,7 +200,7 @@ def launch(args: list[str], task=None):
     try:
         if parsed.multirun:
             return app.multirun(config_name=config_name, task_function=run_job if task is None else task,
-                                overrides=[*parsed.overrides, "hydra.mode=MULTIRUN"])
+                                overrides=[*parsed.overrides, MULTIRUN_MODE])
         job = app.run(config_name=config_name, task_function=run_job, overrides=[*parsed.overrides, "hydra.mode=RUN"])
         return job.return_value if job.status == JobStatus.COMPLETED else None
     finally:
