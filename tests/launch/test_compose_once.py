@@ -70,8 +70,7 @@ def checked_then_launched(tmp_path, monkeypatch):
     from heli_cli.config.hydra_private import hydra_app
     from heli_cli.config.sweep_compose import SweepComposer
     from heli_cli.launch.checked_sweep import CheckedSweep
-    from heli_cli.launch.task import MULTIRUN_MODE
-    from heli_cli.launch.task import CONFIG_PATH
+    from heli_cli.launch.task import CONFIG_PATH, MULTIRUN_MODE
 
     sweep_dir = f"hydra.sweep.dir={tmp_path / 'sw'}"
     (tmp_path / "cd").mkdir()
