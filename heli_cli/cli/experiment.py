@@ -79,9 +79,9 @@ def experiment(
         study = load(name)
     except StudyError as exc:
         fail(str(exc))
+    from heli_cli.launch import run as launch_run
     from heli_cli.launch import sweep
     from heli_cli.launch.run import RunRequest
-    from heli_cli.config.compose import check_overrides
     from heli_cli.overrides import quote_case
     from heli_cli.errors import KeyedError
 
@@ -97,12 +97,16 @@ def experiment(
     else:
         args = ["-m", *quote_case(merge_overrides(study.overrides, extra))]
     try:
-        check_overrides(args)
-        # the file that runs, said once the check passed (bad input stays one line)
-        typer.echo(f"study {study.name}: {Path(study.path).absolute()}", err=True)
-        args, sweep_dir = sweep.with_sweep_dir(args, EXPERIMENT_ROOT / study.name)
-        with signals_interrupt():  # SIGTERM as Ctrl-C: the job that runs records it, the table is written
-            outcome = sweep.run_sweep(RunRequest.parse(args))
+        args, folder = sweep.with_sweep_dir(args, EXPERIMENT_ROOT / study.name)
+        request = RunRequest.parse(args)
+        # the path of heli run -m: every job checked, its plan and composition kept for the launch, its workers
+        with launch_run.sweep_start(request, resume, single=False) as checked:
+            request = launch_run.prepare(request, checked=checked)
+            # the file that runs, said once the check passed (bad input stays one line)
+            typer.echo(f"study {study.name}: {Path(study.path).absolute()}", err=True)
+            sweep_dir = folder
+            with signals_interrupt():  # SIGTERM as Ctrl-C: the job that runs records it, the table is written
+                outcome = sweep.run_sweep(request, checked=checked)
     except KeyedError as exc:  # a bad value, or a folder that is not new, empty or this study's sweep
         fail(str(exc).removeprefix("override: "))
     except KeyboardInterrupt as exc:

@@ -133,3 +133,15 @@ def test_a_kept_composition_serves_only_the_environment_it_copied(monkeypatch):
     assert sweep.composed(("unset",)) is None and sweep.composed(("set",)) == b"set"
     monkeypatch.setenv("HELI_TEST_COPIED", "b")
     assert sweep.composed(("set",)) is None and sweep.composed(("other",)) is None
+
+
+def test_a_study_composes_each_set_of_group_choices_once_as_heli_run_m_does(tmp_path, monkeypatch):
+    """``heli experiment`` takes ``heli run -m``'s path: each case of paper_cases is composed by the check alone."""
+    calls: list = []
+    _observe(_loader_class(), calls, monkeypatch)
+    done = heli_main("experiment", "paper_cases", "sim.T=0.2", "rerun.enabled=false", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert len(list(tmp_path.glob("outputs/experiments/paper_cases/*/*/*/metrics.json"))) == 3
+    runs = [overrides for overrides, mode in calls if mode.endswith("RUN") and not mode.endswith("MULTIRUN")]
+    assert sorted(next(o for o in overrides if o.startswith("case=")) for overrides in runs) == [
+        'case="1"', 'case="2"', 'case="3"'], runs
