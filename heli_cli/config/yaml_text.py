@@ -68,11 +68,16 @@ def _dump(container, sort_keys: bool) -> str:
 _NOTHING = object()
 
 
-def _nested(value) -> bool:
+def _simple(key) -> bool:
+    """Whether PyYAML writes ``key`` on one line as a simple key (``key:``): a printable text of at most 100
+    characters (another key is written as an explicit one, ``? key`` then ``: value``)."""
+    return type(key) is str and len(key) <= 100 and key.isprintable()
+
+
+def _nested(key, value) -> bool:
     """Whether a changed mapping is written as its ``key:`` line and its entries one by one: a non-empty dict
-    whose keys are texts that PyYAML writes on one line as simple keys (printable, at most 100 characters)."""
-    return (type(value) is dict and bool(value)
-            and all(type(k) is str and len(k) <= 100 and k.isprintable() for k in value))
+    under a simple key whose own keys are simple."""
+    return type(value) is dict and bool(value) and _simple(key) and all(_simple(k) for k in value)
 
 
 class Fragments:
@@ -111,7 +116,7 @@ class Fragments:
             if (path, sort_keys) not in self.texts:
                 self.texts[path, sort_keys] = self._leaf(path, value, sort_keys)
             parts.append(self.texts[path, sort_keys])
-        elif _nested(value):
+        elif _nested(path[-1], value):
             parts.append(self._header(path))
             below = base if type(base) is dict else {}
             for key in (sorted(value) if sort_keys else value):

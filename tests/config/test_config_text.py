@@ -149,3 +149,20 @@ def test_fragments_give_the_text_of_the_whole_mapping():
             assert fragments.dump(job, sort_keys=sort_keys, without=without) == want
 
     same()
+
+
+@pytest.mark.parametrize("key", ["\r", "k" * 130], ids=["not printable", "longer than 128"])
+@pytest.mark.parametrize("nest", [None, "hydra"])
+def test_fragments_write_a_changed_mapping_under_an_explicit_key_as_yaml_does(key, nest):
+    """A key PyYAML writes as an explicit one (``? key`` then ``: value``) holding a changed mapping: its text is the
+    dump of the whole, not a ``key:`` line with the entries below it."""
+    import yaml
+
+    from heli_cli.config.yaml_text import Fragments, _dumper
+
+    job = {key: {"0": None, "1": None}, "b": 1}
+    fragments = Fragments({"b": 1}, nest=nest)
+    for sort_keys in (False, True):
+        want = yaml.dump({nest: job} if nest else job, default_flow_style=False, allow_unicode=True,
+                         sort_keys=sort_keys, Dumper=_dumper())
+        assert fragments.dump(job, sort_keys=sort_keys) == want
