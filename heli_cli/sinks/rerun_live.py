@@ -57,7 +57,7 @@ class LiveStream:
         (raises after ``FLUSH_TIMEOUT_S``)."""
         import rerun as rr
 
-        from heli_cli.sinks.rerun_sink import release
+        from heli_cli.sinks.rerun_private import release
 
         application_id, recording_id = recording_ids(Path(rrd))
         self.begun += 1

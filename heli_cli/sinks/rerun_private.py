@@ -1,4 +1,5 @@
-"""Rerun's private API, all of heli's use of it: a recording's default blueprint sent without rerun's leak.
+"""Rerun's private API, all of heli's use of it: a recording's default blueprint sent without rerun's leak, and
+the streams heli dropped freed.
 
 Why: ``RecordingStream.send_blueprint(blueprint, make_active=False,
 make_default=True)`` (and every public route to a default blueprint:
@@ -15,7 +16,8 @@ tests/sinks/test_rerun_private.py fails once rerun's own route stops keeping the
 
 It uses two private names of rerun-sdk ``CHECKED_RERUN`` (the pin in
 pyproject.toml), each at its one use below with what it stands for, both
-checked by tests/sinks/test_rerun_private.py.
+checked by tests/sinks/test_rerun_private.py, and the functions of rerun's
+native module (imported below as ``bindings``), which rerun's own Python calls.
 """
 
 from __future__ import annotations
@@ -45,3 +47,13 @@ def send_default_blueprint(rec, blueprint) -> None:
         bindings.send_blueprint(storage, make_active=False, make_default=True, recording=rec.to_native())
     finally:
         blueprint_stream.disconnect()
+
+
+def release() -> None:
+    """Free the native side of every RecordingStream no longer referenced.
+
+    Dropping a ``RecordingStream`` only disconnects it: rerun keeps it (two
+    threads, its buffers) in a process-wide list until this is called, which
+    ``rr.init`` does (with a global recording heli does not want) and heli never calls.
+    """
+    bindings.flush_and_cleanup_orphaned_recordings()

@@ -192,7 +192,7 @@ def encode_stream(application_id: str, rec_id: str, default_blueprint, send) -> 
     """
     import rerun as rr
 
-    from heli_cli.sinks.rerun_private import send_default_blueprint
+    from heli_cli.sinks.rerun_private import release, send_default_blueprint
 
     rec = rr.RecordingStream(application_id, recording_id=rec_id, make_default=False, make_thread_default=False)
     stream = None
@@ -208,18 +208,6 @@ def encode_stream(application_id: str, rec_id: str, default_blueprint, send) -> 
     if not data:
         raise RuntimeError("rerun encoded no data (is rerun disabled by RERUN=off?)")
     return data
-
-
-def release() -> None:
-    """Free the native side of every RecordingStream no longer referenced.
-
-    Dropping a ``RecordingStream`` only disconnects it: rerun keeps it (two
-    threads, its buffers) in a process-wide list until this is called, which
-    ``rr.init`` does and heli never calls.
-    """
-    from rerun import bindings
-
-    bindings.flush_and_cleanup_orphaned_recordings()
 
 
 def decimate(traj, max_points: int):

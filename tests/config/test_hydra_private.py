@@ -12,9 +12,9 @@ script (``PYTHONPATH=tests python tests/config/test_hydra_private.py``) this fil
 What stands: ``heli_cli/config/hydra_private.py`` makes Hydra's app object through public API
 (``initialize_config_module``, ``GlobalHydra``, a search-path plugin for ``--config-dir``); its methods (``run``,
 ``multirun``, ``compose_config``, ``config_loader``) are those of a class in Hydra's private package, named once in
-that module's docstring, and pinned here. Rerun's two private names stand in ``heli_cli/sinks/rerun_private.py``
-(tests/sinks/test_rerun_private.py). numba's cache is reached through its public names only
-(``heli_cli/sim/numba_private.py``, tests/sim/test_numba_private.py).
+that module's docstring, and pinned here. Rerun's two private names and its native module (``UNDOCUMENTED``) stand
+in ``heli_cli/sinks/rerun_private.py`` (tests/sinks/test_rerun_private.py); numba's runtime, which its cached kernel
+is loaded with, in ``heli_cli/sim/numba_private.py`` (tests/sim/test_numba_private.py).
 """
 
 from __future__ import annotations
@@ -33,11 +33,14 @@ from paths import ROOT
 
 #: The libraries whose private API is counted (their top-level packages).
 LIBRARIES = ("hydra", "omegaconf", "rerun", "rerun_bindings", "numba")
+#: Modules the libraries do not document for users, though named without an underscore: rerun's native bindings and
+#: numba's runtime (NRT), both documented only as internals.
+UNDOCUMENTED = ("rerun.bindings", "rerun_bindings", "numba.core.runtime")
 #: Functions of Hydra's and OmegaConf's private modules, public-looking, that heli imported before it had its own.
 KNOWN_PRIVATE = ("get_args_parser", "create_main_hydra2", "create_automatic_config_search_path",
                  "get_omega_conf_dumper", "_run_hydra", "_flush_loggers", "BasicSweeper", "BasicLauncher")
 #: Where the package uses private API, and how many times: one module per library.
-ALLOWED = {"heli_cli/config/hydra_private.py": 1, "heli_cli/sinks/rerun_private.py": 2}
+ALLOWED = {"heli_cli/config/hydra_private.py": 1, "heli_cli/sinks/rerun_private.py": 3, "heli_cli/sim/numba_private.py": 1}
 #: The most private uses the whole package may make.
 MOST = 5
 
@@ -87,7 +90,8 @@ def _heli_names(nodes) -> set:
 
 def _private_module(module: str | None) -> bool:
     parts = (module or "").split(".")
-    return parts[0] in LIBRARIES and any(_is_private(p) or _MODULE_WORD.fullmatch(p) for p in parts)
+    undocumented = any(".".join(parts[:k]) in UNDOCUMENTED for k in range(1, len(parts) + 1))
+    return parts[0] in LIBRARIES and (undocumented or any(_is_private(p) or _MODULE_WORD.fullmatch(p) for p in parts))
 
 
 def _code_uses(nodes, heli: set, private: frozenset) -> dict:
@@ -101,7 +105,8 @@ def _code_uses(nodes, heli: set, private: frozenset) -> dict:
         if isinstance(node, ast.ImportFrom):
             library = (node.module or "").split(".")[0] in LIBRARIES
             for alias in node.names:
-                if _private_module(node.module) or library and (_is_private(alias.name) or alias.name in KNOWN_PRIVATE):
+                if (_private_module(node.module) or _private_module(f"{node.module}.{alias.name}")
+                        or library and (_is_private(alias.name) or alias.name in KNOWN_PRIVATE)):
                     found[node.lineno, alias.name] = f"from {node.module} import {alias.name}"
         elif isinstance(node, ast.Import):
             found.update({(node.lineno, a.name): f"import {a.name}" for a in node.names if _private_module(a.name)})
@@ -176,6 +181,8 @@ from hydra._internal.utils import a, b
 import omegaconf._utils
 from numba.core.caching import FunctionCache
 from omegaconf import _utils
+from rerun import bindings
+from numba.core.runtime import rtsys
 x = rr.RecordingStream._from_native(n)  # a comment on config_loader_impl
 c = getattr(d, "_cache", None)
 NAMES = ("_load_overload", "_guard_against_spurious_io_errors")
@@ -198,6 +205,7 @@ class Own:
 PUBLIC = '''"""Heli's own underscores: ``Own._plan``, ``_target_``, z1_k, ``{col}_n``; hydra.core.utils is public."""
 from hydra import compose
 from hydra.core.utils import JobReturn
+from numba.core import config
 y = obj.run
 t = {"_target_": "hydra_plugins.heli_plugins.sweeper.HeliSweeper"}
 code = sys._getframe(1)
@@ -219,7 +227,8 @@ def test_the_scan_sees_each_kind_of_private_use(tmp_path):
     assert [what for _, what in found[str(tmp_path / "uses.py")]] == [
         "FunctionCache._load_overload", "hydra._internal.core_plugins",  # the docstring
         "from hydra._internal.utils import a", "from hydra._internal.utils import b", "import omegaconf._utils",
-        "from omegaconf import _utils", "._from_native", "config_loader_impl", "'_cache'",
+        "from omegaconf import _utils", "from rerun import bindings", "from numba.core.runtime import rtsys",
+        "._from_native", "config_loader_impl", "'_cache'",
         "'_guard_against_spurious_io_errors'", "'_load_overload'", "_Cache", "hydra._internal.core_plugins.basic_sweeper.BasicSweeper",
         "self._guard_against_spurious_io_errors", "self._load_overload"]
 
