@@ -576,16 +576,6 @@ def cache_warnings() -> list[str]:
     return list(_cache_notes)
 
 
-def _is_cache_failure(exc: BaseException) -> bool:
-    """Whether the exception was raised while numba read its on-disk cache (not by the kernel itself)."""
-    tb = exc.__traceback__
-    while tb is not None:
-        if tb.tb_frame.f_code.co_filename.replace(os.sep, "/").endswith("numba/core/caching.py"):
-            return True
-        tb = tb.tb_next
-    return False
-
-
 def _kernel_dispatchers() -> list:
     """This module's numba functions cached on disk (those whose statistics name a cache folder)."""
     return [f for f in globals().values() if is_jitted(f) and f.stats.cache_path is not None]
@@ -638,7 +628,9 @@ def _run_kernel(*args):
                 load_cached(rk4_chunk, args)
             return rk4_chunk(*args)
         except Exception as exc:
-            if attempt == 2 or not _is_cache_failure(exc):
+            # a failure before the kernel has a compiled signature is its load (from the disk cache): the kernel's
+            # own errors come once it runs, compiled
+            if attempt == 2 or rk4_chunk.signatures:
                 raise
             _recover(exc, attempt)
 
