@@ -34,12 +34,12 @@ class _Composer:
     group by the groups Hydra's config loader lists, so the result is Hydra's, key for key.
     """
 
-    def __init__(self, config_name: str, search_path: list[str], keep=None):
+    def __init__(self, config_name: str, hydra_overrides: list[str], keep=None):
         from hydra.core.global_hydra import GlobalHydra
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
         self.config_name = config_name
-        self.search_path = search_path  #: the launch's Hydra overrides, composed before each set of choices
+        self.hydra_overrides = hydra_overrides  #: the launch's Hydra overrides, composed before each set of choices
         self.keep = keep  #: called with each set of choices' ``composition_key`` and its pickled config, or None
         self.parser = OverridesParser.create()
         self.loader = GlobalHydra.instance().config_loader()
@@ -67,7 +67,7 @@ class _Composer:
         parent, _, name = key.rpartition("/")
         if parent not in self.group_names:
             self.group_names[parent] = frozenset(self.loader.get_group_options(
-                parent, results_filter=ObjectType.GROUP, config_name=self.config_name, overrides=self.search_path))
+                parent, results_filter=ObjectType.GROUP, config_name=self.config_name, overrides=self.hydra_overrides))
         return name in self.group_names[parent]
 
     def _group_options(self, key: str) -> list[str]:
@@ -75,7 +75,7 @@ class _Composer:
         from hydra.core.object_type import ObjectType
 
         return self.loader.get_group_options(key, results_filter=ObjectType.CONFIG, config_name=self.config_name,
-                                             overrides=self.search_path)
+                                             overrides=self.hydra_overrides)
 
     def _is_group(self, override) -> bool:
         key = override.key_or_group
@@ -103,7 +103,7 @@ class _Composer:
         values = [o for o in parsed if not self._is_group(o)]
         if choices not in self.bases:
             # the very composition the sweep's launcher makes of these choices (config_name, overrides, app)
-            overrides_ = [*self.search_path, *choices]
+            overrides_ = [*self.hydra_overrides, *choices]
             key = composition_key(self.loader, self.config_name, overrides_)
             base = self.loader.load_configuration(config_name=self.config_name, overrides=overrides_,
                                                   run_mode=RunMode.RUN, from_shell=False)
@@ -297,11 +297,11 @@ def check_overrides(args: list[str], study: bool = False, on_job=None, max_jobs:
         raise ConfigError("--config-dir", f"not a folder: {config_dir}")
     # the Hydra settings compose with every set of group choices: hydra/launcher=nope or
     # hydra.launcher.n_jobs=two is refused here, and check_hydra_node sees the launcher they choose
-    search_path = [*(o for o in overrides if is_hydra(o)), *launch_tail]
+    hydra_overrides = [*(o for o in overrides if is_hydra(o)), *launch_tail]
     GlobalHydra.instance().clear()
     try:
         hydra_app("pkg://heli_cli.conf", config_dir or None)
-        composer = _Composer(config_name, search_path, keep=keep)
+        composer = _Composer(config_name, hydra_overrides, keep=keep)
         expanded = composer.expand_globs(overrides)
         own = [o for o in expanded if not is_hydra(o)]
         search = search_sweeper(expanded) is not None

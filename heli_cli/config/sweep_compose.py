@@ -40,7 +40,6 @@ class SweepComposer(_Composer):
         self.loader = config_loader
         self.config_name = master_config.hydra.job.config_name
         self.hydra_overrides = list(OmegaConf.to_container(master_config.hydra.overrides.hydra))
-        self.search_path = self.hydra_overrides  # what the config loader lists the groups with
         self.parser = OverridesParser.create()
         self.groups, self.group_names, self.parsed, self.bases, self.hydra_refs = {}, {}, {}, {}, {}
         self.hydra_nodes: dict[tuple[str, ...], bytes | None] = {}  #: per set of choices: its Hydra config, pickled

@@ -49,6 +49,11 @@ class RunRequest:
         return parse_hydra_args(list(self.args), args_parser())
 
     @property
+    def split(self) -> tuple:
+        """``overrides.split_args`` of the list, as read: (overrides, flags, prints)."""
+        return list(self.overrides), self.flags, self.prints
+
+    @property
     def multirun(self) -> bool:
         from heli_cli.launch.sweep import MULTIRUN_FLAGS
 
@@ -167,7 +172,6 @@ def prepare(request, resume: Path | None = None, checked=None, max_jobs: int = M
     from heli_cli.config.same_jobs import SameJobs
     from heli_cli.launch import sweep
     from heli_cli.launch.resume import resume_args
-    from heli_cli.launch.task import MULTIRUN_MODE
 
     if not isinstance(request, RunRequest):
         request = RunRequest.parse(request)
@@ -178,19 +182,20 @@ def prepare(request, resume: Path | None = None, checked=None, max_jobs: int = M
     from heli_cli.sinks.live_status import check_setting
 
     check_setting()  # HELI_HEARTBEAT_S, which every job of the run reads
-    split = (list(request.overrides), request.flags, request.prints)
     if request.multirun:
+        from heli_cli.launch.task import MULTIRUN_MODE
+
         # every combination and the Hydra settings, before any folder is made or any job starts
         same = SameJobs(request.search, then=None if checked is None else checked.checked)  # two jobs of one config
         # composed as the launch composes them (its folder, job count and mode), for the launcher to take as they are
         request, _ = sweep.launch_request(request)
         args = check_overrides(list(request.args), on_job=same.checked, max_jobs=max_jobs,
-                               split=(list(request.overrides), request.flags, request.prints),
-                               launch_tail=(MULTIRUN_MODE,), keep=None if checked is None else checked.keep)
+                               split=request.split, launch_tail=(MULTIRUN_MODE,),
+                               keep=None if checked is None else checked.keep)
         same.warn()
         return request.with_args(args)
     # the guard on the overrides; a single run is composed and checked once, by run_single
-    check_allowed(list(request.args), split=split, parsed=request.hydra_args)
+    check_allowed(list(request.args), split=request.split, parsed=request.hydra_args)
     return request
 
 
