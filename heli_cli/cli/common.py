@@ -32,22 +32,26 @@ RETRY_S = 0.02
 def signals_interrupt():
     """SIGTERM raises KeyboardInterrupt like Ctrl-C, so a terminated run marks its job and keeps the rest.
 
-    Neither is raised inside an import (Ctrl-C only where it would raise anyway: not
-    where it is ignored). There the exception can leave Python's import lock held,
-    so that another thread's next import waits for good (a batched sweep's writer
-    thread, and the sweep with it), or be swallowed by importlib's own cleanup, so
-    that the stop is lost. The signal is then delivered again ``RETRY_S`` later,
-    until this thread is out of the import; one still held back when the block
-    ends is raised there.
+    Neither is raised inside an import or inside OmegaConf (Ctrl-C only where it would
+    raise anyway: not where it is ignored). In an import the exception can leave Python's
+    import lock held, so that another thread's next import waits for good (a batched
+    sweep's writer thread, and the sweep with it), or be swallowed by importlib's own
+    cleanup, so that the stop is lost. In OmegaConf it can cut a list assignment between
+    its placeholder and its item, and OmegaConf's own flag context then walks the
+    half-written list on its way out and raises AttributeError in the stop's place (the
+    sweep then reports a config error, not the stop). The signal is then delivered again
+    ``RETRY_S`` later, until this thread is out of that code; one still held back when
+    the block ends is raised there.
     """
     import signal
     import sys
 
     held = _HeldSignal()
     block = sys._getframe(2)  # the frame of the ``with`` (below: this generator, contextlib's __enter__)
+    unsafe = _unsafe_code()
 
     def interrupt(signum, frame):
-        if _in_import(frame, block):
+        if _runs_code_in(frame, block, unsafe):
             held.hold(signum)
             return
         held.release()
@@ -115,11 +119,22 @@ class _HeldSignal:
         return self.release()
 
 
-def _in_import(frame, block) -> bool:
-    """Whether ``frame`` or a frame that called it, up to ``block``, runs importlib's machinery: an import begun
-    inside the block (a block that is itself inside an import, a script's, is not held back for that one)."""
+def _unsafe_code() -> tuple[str, ...]:
+    """The file-name prefixes of the code a KeyboardInterrupt must not cut (``signals_interrupt``): importlib's
+    machinery and OmegaConf's package (found without importing it)."""
+    import os
+    from importlib.util import find_spec
+
+    spec = find_spec("omegaconf")
+    return ("<frozen importlib", *(os.path.join(folder, "") for folder in spec.submodule_search_locations or ()))
+
+
+def _runs_code_in(frame, block, prefixes: tuple[str, ...]) -> bool:
+    """Whether ``frame`` or a frame that called it, up to ``block``, runs code from a file whose name starts with
+    one of ``prefixes``: a call begun inside the block (a block that is itself inside an import, a script's, is not
+    held back for that one)."""
     while frame is not None and frame is not block:
-        if frame.f_code.co_filename.startswith("<frozen importlib"):
+        if frame.f_code.co_filename.startswith(prefixes):
             return True
         frame = frame.f_back
     return False

@@ -181,6 +181,47 @@ def test_a_signal_during_an_import_is_raised_once_the_import_is_done(tmp_path, m
     sys.modules.pop("heli_signal_mid_import", None)
 
 
+def test_a_signal_inside_omegaconf_is_raised_once_its_call_is_done_and_leaves_the_list_whole():
+    """A SIGTERM that came inside OmegaConf's list assignment (a typed list: Hydra's ``hydra.overrides.task``),
+    between the placeholder it appends and the item, left the list holding None: OmegaConf's own flag context
+    then raised AttributeError on its way out, or the next write to the list did, where the stop was meant."""
+    from dataclasses import dataclass, field
+
+    from omegaconf import OmegaConf
+
+    from heli_cli.cli.common import signals_interrupt
+
+    @dataclass
+    class Overrides:
+        task: list[str] = field(default_factory=lambda: ["a=1"])
+
+    cfg = OmegaConf.structured(Overrides)
+    sent = []
+
+    def signal_between_placeholder_and_item(frame, event, arg):  # ListConfig.append -> _set_item_impl
+        if event == "call" and frame.f_code.co_name == "_set_item_impl" and frame.f_back.f_code.co_name == "append" \
+                and not sent:
+            sent.append(True)
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    waited_out = False
+    with pytest.raises(KeyboardInterrupt):
+        with signals_interrupt():
+            sys.settrace(signal_between_placeholder_and_item)
+            try:
+                cfg.task = ["b=2", "c=3"]
+            finally:
+                sys.settrace(None)
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:  # the signal comes again as soon as OmegaConf's call is over
+                time.sleep(0.005)
+            waited_out = True
+    assert sent and not waited_out, "the signal held back inside OmegaConf was not sent again after it"
+    assert list(cfg.task) == ["b=2", "c=3"]
+    cfg.task = ["d=4"]  # the list takes the next write
+    assert list(cfg.task) == ["d=4"]
+
+
 def test_a_signal_held_back_as_the_block_ends_is_raised_there_and_not_sent_again(tmp_path, monkeypatch):
     import threading
 
