@@ -6,10 +6,12 @@ newly finished job's recording (made from its folder when the sweep left it to
 with the sweep's blueprint, to the viewer (``sinks/rerun_live.py``). The stream ends
 when every job of the sweep finished, after ``--idle`` seconds without a job running
 or finishing, when the viewer is closed, or on Ctrl-C; the viewer then stays open
-until it is closed. ``--save PATH`` also streams to a Rerun server that writes
-``PATH`` (instead of a native viewer; with ``--web``, beside it); ``PATH`` appears,
-complete, when the stream ends. Every server is started by heli on 127.0.0.1 with
-heli's own environment (``environment.program_env``).
+until it is closed. ``--save PATH`` also keeps every recording streamed (instead of a
+native viewer; with ``--web``, beside it): each job's file is appended, whole, to a
+temporary file beside ``PATH`` as it is sent, and ``rerun rrd merge`` writes ``PATH``,
+complete, when the stream ends. The saved file holds exactly the job files read, however
+late the viewer takes them in. Every server is started by heli on 127.0.0.1 with heli's
+own environment (``environment.program_env``).
 """
 
 from __future__ import annotations
@@ -103,45 +105,39 @@ def viewer_server_command(binary: str, grpc_port: int, web_port: int | None = No
     return cmd
 
 
-def saver_command(binary: str, grpc_port: int, target: Path) -> list[str]:
-    """A Rerun server on 127.0.0.1 that writes what it receives to ``target``, until it gets SIGINT."""
-    return [binary, "--save", str(target), "--bind", LOOPBACK, "--port", str(grpc_port)]
-
-
-def _start(cmd: list[str], interruptible: bool = False) -> subprocess.Popen:
-    settings = quiet()
-    if interruptible:  # SIGINT ends the saving server cleanly, though heli's own SIGINT may be ignored (a background job)
-        ends = settings["preexec_fn"]
-
-        def preexec() -> None:
-            if ends is not None:
-                ends()
-            signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-        settings["preexec_fn"] = preexec
-    return subprocess.Popen(cmd, stdin=subprocess.DEVNULL, **settings)
-
-
-class Saver:
-    """The Rerun server that writes the stream into a temporary file beside ``target``, renamed onto it at the end."""
+class SavedStream:
+    """``--save``: the job recordings streamed, appended to a temporary file beside ``target`` as each is sent,
+    merged into ``target`` (Rerun's footer added) by ``rerun rrd merge`` at the end."""
 
     def __init__(self, binary: str, target: Path):
         self.binary, self.target = binary, target
         self.folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
-        self.raw = self.folder / "stream.rrd"  # a new name: rerun creates it
-        self.port = free_port()
-        self.process = _start(saver_command(binary, self.port, self.raw), interruptible=True)
+        self.raw = self.folder / "stream.rrd"
+        self.raw.touch()
+        self.sent = 0  #: recordings appended whole (the saved file, read back, says how many it holds)
 
-    def finish(self, keep: bool) -> Path | None:
-        """Stop the server; with ``keep``, write ``target`` whole (Rerun's footer added by ``rerun rrd merge``)."""
+    def send(self, rrd: Path) -> None:
+        """Append the job's recording file ``rrd`` (a regular file holding a recording) whole, or not at all."""
+        import shutil
+
+        from heli_cli.sinks.rerun_live import recording_ids
+        from heli_cli.sinks.safe_read import open_binary
+
+        recording_ids(Path(rrd))
+        size = self.raw.stat().st_size
         try:
-            if self.process.poll() is None:
-                self.process.send_signal(signal.SIGINT)
-                try:
-                    self.process.wait(timeout=SAVE_TIMEOUT_S)
-                except subprocess.TimeoutExpired:
-                    stop(self.process)
-            if not keep:
+            with open_binary(rrd) as source, open(self.raw, "ab") as out:
+                shutil.copyfileobj(source, out)
+        except BaseException:  # a full disk, a Ctrl-C: the stream stays as it was before this recording
+            os.truncate(self.raw, size)
+            raise
+        self.sent += 1
+
+    def finish(self) -> Path | None:
+        """``target`` written whole from what was appended, or None when nothing was; the temporary file is removed
+        either way."""
+        try:
+            if self.raw.stat().st_size == 0:
                 return None
             from heli_cli.sinks.files import atomic_path
 
@@ -179,25 +175,21 @@ def recording_of(job: Path) -> Path | None:
         return None
 
 
-#: Why a stream stopped besides ``live_jobs.DONE`` and ``IDLE``: the viewer was closed, the saving server ended.
-CLOSED, SAVER_ENDED = "closed", "saver ended"
+#: Why a stream stopped besides ``live_jobs.DONE`` and ``IDLE``: the viewer was closed.
+CLOSED = "closed"
 
 
-def stream(options: LiveOptions, live, viewer: subprocess.Popen | None,
-           saver: subprocess.Popen | None = None) -> tuple[str, int | None]:
-    """Send the sweep's jobs to ``live`` (a ``LiveStream``) as they finish until it stops; (why it stopped, jobs expected).
+def stream(options: LiveOptions, sinks: list, viewer: subprocess.Popen | None) -> tuple[str, int | None]:
+    """Send the sweep's jobs to every sink of ``sinks`` (a ``LiveStream``, a ``SavedStream``) as they finish until
+    it stops; (why it stopped, jobs expected).
 
-    A server that ended stops the stream before the next send (a send to it would wait for its flush timeout).
+    A viewer that was closed stops the stream before the next send (a send to it would wait for its flush timeout).
     """
     from heli_cli.sinks.terminal import count_bar
     from heli_cli.tables.live_jobs import LiveJobs
 
     def ended() -> str | None:
-        if viewer is not None and viewer.poll() is not None:
-            return CLOSED
-        if saver is not None and saver.poll() is not None:
-            return SAVER_ENDED
-        return None
+        return CLOSED if viewer is not None and viewer.poll() is not None else None
 
     jobs = LiveJobs(options.sweep)
     with count_bar(jobs.total, "jobs streamed") as advance:  # no total: rich shows a bar without an end
@@ -206,9 +198,9 @@ def stream(options: LiveOptions, live, viewer: subprocess.Popen | None,
                 if ended() is not None:
                     return ended(), jobs.total
                 rrd = recording_of(job.folder)
-                if rrd is not None:
+                for sink in sinks if rrd is not None else ():
                     try:
-                        live.send(rrd)
+                        sink.send(rrd)
                     except Exception as exc:  # noqa: BLE001  a damaged recording: that job is not shown
                         typer.echo(f"heli: warning: {rrd}: not sent: {type(exc).__name__}: {exc}", err=True)
                 advance()
@@ -219,7 +211,8 @@ def stream(options: LiveOptions, live, viewer: subprocess.Popen | None,
 
 
 def run_live(options: LiveOptions) -> int:
-    """Start the viewer (and the saving server), stream the sweep, then wait for the viewer; the exit code."""
+    """Start the viewer (or only keep the stream, for ``--save``), stream the sweep, then wait for the viewer;
+    the exit code."""
     from heli_cli.cli.common import fail
     from heli_cli.sinks.rerun_live import LiveStream
 
@@ -230,14 +223,14 @@ def run_live(options: LiveOptions) -> int:
     except ViewError as exc:
         fail(str(exc))
     signal.signal(signal.SIGTERM, interrupt)  # a terminated heli view must not leave its servers running
-    viewer = saver = live = None
+    viewer = saved = None
+    sinks: list = []
     reason, code = "interrupted", 130
     try:
-        ports = []
         if options.web or options.save is None:
             grpc_port = free_port()
             web_port = (options.port or free_port()) if options.web else None
-            viewer = _start(viewer_server_command(binary, grpc_port, web_port))
+            viewer = subprocess.Popen(viewer_server_command(binary, grpc_port, web_port), stdin=subprocess.DEVNULL, **quiet())
             if not wait_port(grpc_port, START_TIMEOUT_S, viewer):
                 fail(f"the viewer did not listen on {LOOPBACK}:{grpc_port} within {START_TIMEOUT_S:g} s", code=1)
             if web_port is not None:
@@ -245,26 +238,18 @@ def run_live(options: LiveOptions) -> int:
                     fail(f"the web viewer did not answer on {LOOPBACK}:{web_port} within {options.timeout:g} s", code=1)
                 typer.echo(web_url(web_port, grpc_port))
                 typer.echo("serving on 127.0.0.1 only; Ctrl-C to stop", err=True)
-            ports.append(grpc_port)
+            sinks.append(LiveStream([grpc_port]))
         if options.save is not None:
-            saver = Saver(binary, options.save)
-            if not wait_port(saver.port, START_TIMEOUT_S, saver.process):
-                fail(f"the Rerun server that saves the stream did not listen on {LOOPBACK}:{saver.port} "
-                     f"within {START_TIMEOUT_S:g} s", code=1)
-            ports.append(saver.port)
-        live = LiveStream(ports)
+            saved = SavedStream(binary, options.save)
+            sinks.append(saved)
         typer.echo(f"streaming the jobs of {options.sweep} as they finish; Ctrl-C to stop", err=True)
-        reason, total = stream(options, live, viewer, saver.process if saver is not None else None)
-        sent, of = live.sent, f" of {total}" if total is not None else ""
+        reason, total = stream(options, sinks, viewer)
+        sent, of = sinks[0].sent, f" of {total}" if total is not None else ""
         if reason == "done":
             typer.echo(f"the sweep is finished: {sent} recording(s) streamed{of}", err=True)
             code = 0
         elif reason == "idle":
             typer.echo(f"no job running and none finished for {options.idle:g} s: stopped streaming "
-                       f"({sent} recording(s){of})", err=True)
-            code = 1
-        elif reason == SAVER_ENDED:
-            typer.echo(f"the Rerun server saving the stream ended (exit {saver.process.returncode}): stopped streaming "
                        f"({sent} recording(s){of})", err=True)
             code = 1
         else:
@@ -277,8 +262,8 @@ def run_live(options: LiveOptions) -> int:
             stop(viewer)
         raise
     finally:
-        if saver is not None:
-            _finish_saving(saver, viewer, live)
+        if saved is not None:
+            _finish_saving(saved, viewer)
     if viewer is None or reason == "interrupted":
         if viewer is not None:
             stop(viewer)
@@ -292,19 +277,19 @@ def run_live(options: LiveOptions) -> int:
         return 130
 
 
-def _finish_saving(saver: Saver, viewer: subprocess.Popen | None, live) -> None:
+def _finish_saving(saved: SavedStream, viewer: subprocess.Popen | None) -> None:
     """The saved stream written whole (what was streamed, also after a Ctrl-C), then a line saying so."""
-    begun, sent = (live.begun, live.sent) if live is not None else (0, 0)
     try:
-        written = saver.finish(keep=begun > 0)
+        written = saved.finish()
     except (ViewError, OSError, subprocess.TimeoutExpired) as exc:
         if viewer is not None:
             stop(viewer)
         from heli_cli.cli.common import fail
 
-        fail(str(exc) if isinstance(exc, ViewError) else f"--save: {saver.target} not written: {exc}", code=1)
+        fail(str(exc) if isinstance(exc, ViewError) else f"--save: {saved.target} not written: {exc}", code=1)
     if written is not None:
-        part = " and part of the one being sent when the stream stopped" if begun > sent else ""
-        typer.echo(f"wrote {written}: {sent} job recording(s){part}", err=True)
+        from rerun.chunk import RrdReader
+
+        typer.echo(f"wrote {written}: {len(RrdReader(written).recordings())} job recording(s)", err=True)
     else:
-        typer.echo(f"no job was streamed: {saver.target} not written", err=True)
+        typer.echo(f"no job was streamed: {saved.target} not written", err=True)

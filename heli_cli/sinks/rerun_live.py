@@ -3,10 +3,9 @@
 ``LiveStream.send(rrd)`` forwards a job's ``recording.rrd`` as it is: its recording
 (the job's own recording id, named by its overrides) and its default blueprint (the
 sweep's blueprint, ``rerun_layout.blueprint``), through rerun's public
-``RecordingStream.log_file_from_path``, to every server it was given (the viewer's,
-and the one that saves the stream to a file). The stream that carries them has the
-job's own application and recording id and sends nothing of its own, so the viewer
-lists each job once. Every address is on the loopback interface: ``grpc_url`` takes
+``RecordingStream.log_file_from_path``, to every server it was given. The stream that
+carries them has the job's own application and recording id and sends nothing of its
+own, so the viewer lists each job once. Every address is on the loopback interface: ``grpc_url`` takes
 a port, never a host.
 """
 
@@ -49,8 +48,7 @@ class LiveStream:
         if not ports:
             raise ValueError("ports: at least one server to send to")
         self.urls = [grpc_url(port) for port in ports]
-        #: Recordings begun (some of it may have reached the servers) and recordings flushed to every server.
-        self.begun = self.sent = 0
+        self.sent = 0  #: recordings flushed to every server
 
     def send(self, rrd: Path) -> None:
         """Forward the recording and blueprint of ``rrd`` to every server; returns once they are flushed
@@ -60,7 +58,6 @@ class LiveStream:
         from heli_cli.sinks.rerun_private import release
 
         application_id, recording_id = recording_ids(Path(rrd))
-        self.begun += 1
         rec = rr.RecordingStream(application_id, recording_id=recording_id, make_default=False,
                                  make_thread_default=False, send_properties=False)
         try:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import inspect
 import os
-import re
 import subprocess
 import sys
 import time
@@ -175,29 +174,10 @@ def test_every_server_binds_and_every_stream_connects_to_loopback_only():
     assert rerun_live.LOOPBACK == view.LOOPBACK == "127.0.0.1"
     assert list(inspect.signature(rerun_live.grpc_url).parameters) == ["port"], "an address is a port, never a host"
     assert rerun_live.LiveStream([9876, 9877]).urls == ["rerun+http://127.0.0.1:9876/proxy", "rerun+http://127.0.0.1:9877/proxy"]
-    for cmd in (view_live.viewer_server_command("rerun", 9876), view_live.viewer_server_command("rerun", 9876, 9090),
-                view_live.saver_command("rerun", 9877, Path("x.rrd"))):
+    for cmd in (view_live.viewer_server_command("rerun", 9876), view_live.viewer_server_command("rerun", 9876, 9090)):
         assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and "0.0.0.0" not in cmd
     with pytest.raises(ValueError, match="port: must be an integer in 1..65535"):
         rerun_live.grpc_url(0)
-
-
-def test_a_saving_server_started_by_heli_listens_on_loopback_only(tmp_path):
-    """The real rerun server of ``--save``: it accepts on 127.0.0.1 and writes the file only when stopped."""
-    import socket
-
-    from heli_cli.cli import view_live
-    from heli_cli.cli.view import rerun_binary
-
-    saver = view_live.Saver(rerun_binary(), tmp_path / "s.rrd")
-    try:
-        assert view_live.wait_port(saver.port, 30, saver.process)
-        with pytest.raises(OSError):
-            socket.create_connection((_outward_address(), saver.port), timeout=1.0).close()
-    finally:
-        assert saver.finish(keep=False) is None
-    assert saver.process.returncode is not None and not (tmp_path / "s.rrd").exists()
-    assert list(tmp_path.iterdir()) == []
 
 
 def _outward_address() -> str:
@@ -228,6 +208,56 @@ def finished_run(tmp_path_factory):
     return root / "run"
 
 
+def test_the_saved_stream_holds_each_recording_whole_and_leaves_no_temporary_file(tmp_path, finished_run):
+    """``--save`` keeps the job files themselves: the saved file holds every entity of each recording sent, its
+    static metadata and properties too (the last chunks of its file, the ones a server stopped right after the
+    send could leave out), and its blueprint."""
+    from rerun.chunk import RrdReader
+
+    from heli_cli.cli.view import rerun_binary
+    from heli_cli.cli.view_live import SavedStream
+
+    source = finished_run / "recording.rrd"
+    saved = SavedStream(rerun_binary(), tmp_path / "s.rrd")
+    saved.send(source)
+    assert saved.finish() == tmp_path / "s.rrd"
+    entities = _stores(tmp_path / "s.rrd")
+    assert entities == _stores(source) and "/meta/metrics" in next(iter(entities.values()))
+    assert RrdReader(tmp_path / "s.rrd").blueprints()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.rrd"]
+
+
+def test_a_recording_not_appended_whole_is_left_out_of_the_saved_file(tmp_path, finished_run, monkeypatch):
+    """A full disk in the middle of a job's file: the stream is cut back to the recordings before it, so the
+    next ones and the saved file are whole; nothing sent, nothing written."""
+    import errno
+    import shutil
+
+    from heli_cli.cli.view import rerun_binary
+    from heli_cli.cli.view_live import SavedStream
+
+    source = finished_run / "recording.rrd"
+    saved = SavedStream(rerun_binary(), tmp_path / "s.rrd")
+    copy = shutil.copyfileobj
+
+    def disk_full(src, out, *args):
+        out.write(src.read(1000))
+        out.flush()
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(shutil, "copyfileobj", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        saved.send(source)
+    assert saved.raw.stat().st_size == 0 and saved.sent == 0
+    monkeypatch.setattr(shutil, "copyfileobj", copy)
+    saved.send(source)
+    assert saved.finish() == tmp_path / "s.rrd" and _stores(tmp_path / "s.rrd") == _stores(source)
+
+    empty = SavedStream(rerun_binary(), tmp_path / "none.rrd")
+    assert empty.finish() is None
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.rrd"]
+
+
 @pytest.mark.slow
 def test_ctrl_c_ends_the_stream_and_keeps_what_was_streamed_in_the_saved_file(tmp_path, finished_run):
     """A sweep of two jobs, one finished: the stream is interrupted while it waits for the second."""
@@ -238,8 +268,8 @@ def test_ctrl_c_ends_the_stream_and_keeps_what_was_streamed_in_the_saved_file(tm
     live = subprocess.Popen([*HELI, "view", "--live", "sw", "--save", "live.rrd", "--interval", "0.1"], cwd=tmp_path,
                             env=_headless_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        streamed = lambda: any(f.stat().st_size >= size // 2 for f in tmp_path.glob(".live.rrd.*.tmp/stream.rrd"))
-        _wait_for(streamed, 60, "the first job streamed to the saving server", live)
+        streamed = lambda: any(f.stat().st_size >= size for f in tmp_path.glob(".live.rrd.*.tmp/stream.rrd"))
+        _wait_for(streamed, 60, "the first job's recording kept for --save", live)
         assert not (tmp_path / "live.rrd").exists(), "the file appears only when the stream ends"
         live.send_signal(signal.SIGINT)
         out, err = live.communicate(timeout=60)
@@ -248,7 +278,7 @@ def test_ctrl_c_ends_the_stream_and_keeps_what_was_streamed_in_the_saved_file(tm
             live.kill()
             live.wait(10)
     assert live.returncode == 130, err
-    assert re.search(r"wrote live\.rrd: (1 job recording\(s\)\n|0 job recording\(s\) and part of the one being sent)", err)
+    assert "wrote live.rrd: 1 job recording(s)\n" in err, err
     assert "Traceback" not in err, err
     assert [name.rsplit("_", 1)[0] for name in _stores(tmp_path / "live.rrd")] == ["case=1_sim.T=0.2"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["live.rrd", "sw"]
@@ -332,16 +362,16 @@ def test_the_stream_sends_each_finished_job_once_in_order_and_stops_when_the_swe
     sw = _finished_sweep(tmp_path)
     sink = _Sink()
     options = LiveOptions(sw, False, 0, 30.0, None, 0.1, 120.0)
-    assert stream(options, sink, _Server(), _Server()) == ("done", 2)
-    assert sink.sent_paths == [sw / "0_case=1" / "recording.rrd", sw / "1_case=2" / "recording.rrd"]
+    assert stream(options, [sink, sink], _Server()) == ("done", 2)
+    first, second = sw / "0_case=1" / "recording.rrd", sw / "1_case=2" / "recording.rrd"
+    assert sink.sent_paths == [first, first, second, second]  # each job to every sink
 
 
-@pytest.mark.parametrize("viewer, saver, reason", [(0, None, "closed"), (None, 1, "saver ended")])
-def test_a_server_that_ended_stops_the_stream_before_the_next_send(tmp_path, viewer, saver, reason):
+def test_a_closed_viewer_stops_the_stream_before_the_next_send(tmp_path):
     from heli_cli.cli.view_live import LiveOptions, stream
 
     sw = _finished_sweep(tmp_path)
     sink = _Sink()
     options = LiveOptions(sw, False, 0, 30.0, None, 0.1, 120.0)
-    assert stream(options, sink, _Server(viewer), _Server(saver)) == (reason, 2)
+    assert stream(options, [sink], _Server(0)) == ("closed", 2)
     assert sink.sent_paths == []
