@@ -43,11 +43,11 @@ def signals_interrupt():
     ``RETRY_S`` later, until this thread is out of that code; one still held back when
     the block ends is raised there.
     """
+    import inspect
     import signal
-    import sys
 
     held = _HeldSignal()
-    block = sys._getframe(2)  # the frame of the ``with`` (below: this generator, contextlib's __enter__)
+    block = inspect.currentframe().f_back.f_back  # the ``with``'s frame (below: this generator, contextlib's __enter__)
     unsafe = _unsafe_code()
 
     def interrupt(signum, frame):
