@@ -65,7 +65,6 @@ files cannot be removed it compiles without the disk cache.
 from __future__ import annotations
 
 import os
-import re
 import sys
 import threading
 
@@ -74,7 +73,7 @@ from llvmlite import ir as llvm_ir
 from numba import njit, types
 from numba.extending import intrinsic, is_jitted
 
-from heli_cli.sim.numba_private import load_cached, uncached_copy
+from heli_cli.sim.numba_private import cache_file_names, load_cached, uncached_copy
 from heli_cli.sim.step_metrics import RUNNING_OFFSETS, STEP_COLUMNS, finish, reducer_for
 from heli_cli.sim.closed_loop import ClosedLoop
 from heli_cli.sim.solver import SolverSettings, record, stop_reason
@@ -550,21 +549,6 @@ def kernel_is_cached() -> bool:
         return bool(rk4_chunk.signatures)
     index, _ = cache_file_names(rk4_chunk)
     return os.path.exists(os.path.join(rk4_chunk.stats.cache_path, index))
-
-
-def cache_file_names(dispatcher) -> tuple[str, re.Pattern]:
-    """The name of numba's index file for ``dispatcher`` and the pattern of its data files' names.
-
-    numba's documented layout (``numba.core.caching.Cache``): one index
-    ``<module>.<qualname>-<first line>.py<major><minor><abiflags>.nbi`` per
-    function, one ``<same>.<k>.nbc`` per compiled signature, in the folder that
-    ``dispatcher.stats.cache_path`` names.
-    """
-    code = dispatcher.py_func.__code__
-    module = os.path.splitext(os.path.basename(code.co_filename))[0]
-    qualname = dispatcher.py_func.__qualname__.replace("<", "").replace(">", "")
-    base = f"{module}.{qualname}-{code.co_firstlineno}.py{sys.version_info[0]}{sys.version_info[1]}{sys.abiflags}"
-    return f"{base}.nbi", re.compile(re.escape(base) + r"\.\d+\.nbc")
 
 
 _recovery_lock = threading.Lock()

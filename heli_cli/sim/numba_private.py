@@ -1,4 +1,5 @@
-"""heli's one reach beneath numba's documented behaviour: the cached kernel loaded without the compiler's registries.
+"""heli's reach beneath numba's documented behaviour: the cached kernel loaded without the compiler's registries,
+and the names of its cache files.
 
 Why: numba's disk cache, loading a compiled function, first refreshes the
 target context. The first refresh in a process imports and installs every
@@ -26,10 +27,18 @@ pyproject.toml) by tests/sim/test_numba_private.py: that numba's cache load
 calls ``target_context.refresh()`` before it reads the cache, and that the
 compiler refreshes before it compiles. Outside that numba range the load is
 numba's own.
+
+The names of a function's files in numba's disk cache (``cache_file_names``:
+``compiled`` tells from them whether the kernel is cached, and removes a damaged
+cache) follow numba's internal cache module (``numba.core.caching``); the same
+tests check them against the files numba wrote.
 """
 
 from __future__ import annotations
 
+import os
+import re
+import sys
 import threading
 
 import numba
@@ -81,3 +90,18 @@ def uncached_copy(dispatcher):
     """A new dispatcher of ``dispatcher``'s function with its options (``targetoptions``, ``locals``), without numba's
     disk cache: it neither loads nor saves one, and compiles on its first call."""
     return numba.jit(locals=dict(dispatcher.locals), **dispatcher.targetoptions)(dispatcher.py_func)
+
+
+def cache_file_names(dispatcher) -> tuple[str, re.Pattern]:
+    """The name of numba's index file for ``dispatcher`` and the pattern of its data files' names.
+
+    numba's layout (its internal ``numba.core.caching``): one index
+    ``<module>.<qualname>-<first line>.py<major><minor><abiflags>.nbi`` per
+    function, one ``<same>.<k>.nbc`` per compiled signature, in the folder that
+    ``dispatcher.stats.cache_path`` names.
+    """
+    code = dispatcher.py_func.__code__
+    module = os.path.splitext(os.path.basename(code.co_filename))[0]
+    qualname = dispatcher.py_func.__qualname__.replace("<", "").replace(">", "")
+    base = f"{module}.{qualname}-{code.co_firstlineno}.py{sys.version_info[0]}{sys.version_info[1]}{sys.abiflags}"
+    return f"{base}.nbi", re.compile(re.escape(base) + r"\.\d+\.nbc")

@@ -2,7 +2,7 @@
 
 These fail loudly when the installed numba moves what the registry-free load relies on (tests may read numba's
 private code; the package does not); the cache-file names heli computes from numba's layout
-(compiled.cache_file_names) are checked against the files numba wrote.
+(numba_private.cache_file_names) are checked against the files numba wrote.
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ from numba.core.cpu import CPUContext
 from numba.core.dispatcher import Dispatcher
 
 from paths import ROOT
-from heli_cli.sim.numba_private import CHECKED_NUMBA, load_cached, numba_is_checked, uncached_copy
+from heli_cli.sim.numba_private import (CHECKED_NUMBA, cache_file_names, load_cached, numba_is_checked,
+                                        uncached_copy)
 
 
 def test_the_installed_numba_is_the_checked_one_and_pyproject_pins_that_range():
@@ -224,7 +225,7 @@ def test_the_cache_files_heli_names_are_the_ones_numba_wrote(experiment_for):
     assert standalone <= set(compiled._kernel_dispatchers())
     for dispatcher in standalone:
         folder = dispatcher.stats.cache_path
-        index, data = compiled.cache_file_names(dispatcher)
+        index, data = cache_file_names(dispatcher)
         names = os.listdir(folder)
         assert index in names, (index, sorted(n for n in names if n.startswith("compiled.")))
         assert any(data.fullmatch(name) for name in names), data.pattern
