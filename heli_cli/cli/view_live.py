@@ -198,11 +198,12 @@ def stream(options: LiveOptions, sinks: list, viewer: subprocess.Popen | None) -
                 if ended() is not None:
                     return ended(), jobs.total
                 rrd = recording_of(job.folder)
-                for sink in sinks if rrd is not None else ():
-                    try:
-                        sink.send(rrd)
-                    except Exception as exc:  # noqa: BLE001  a damaged recording: that job is not shown
-                        typer.echo(f"heli: warning: {rrd}: not sent: {type(exc).__name__}: {exc}", err=True)
+                if rrd is not None:
+                    for sink in sinks:
+                        try:
+                            sink.send(rrd)
+                        except Exception as exc:  # noqa: BLE001  a damaged recording: that job is not shown
+                            typer.echo(f"heli: warning: {rrd}: not sent: {type(exc).__name__}: {exc}", err=True)
                 advance()
             reason = jobs.stop(options.idle) or ended()
             if reason is not None:
